@@ -1,0 +1,119 @@
+"""Benchmark keeper policies: random, always_hold, handcoded (spec §11).
+
+Each policy is a numba kernel on the state vector (used by the native runner in
+``keepaway_bench.sim.engine``) wrapped in an agent class with the protocol of ``base.Agent``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .base import register
+
+# native policy codes understood by keepaway_bench.sim.engine.advance
+POLICY_EXTERNAL = 0
+POLICY_RANDOM = 1
+POLICY_ALWAYS_HOLD = 2
+POLICY_HANDCODED = 3
+
+
+@njit(cache=True)
+def handcoded_action(s, n, m, hold_distance, dist_weight, hold_score):
+    """HandCodedAgent::handCoded (§11): hold unless a teammate's lane scores above hold_score."""
+    if s[n] > hold_distance:  # d(K1, T1)
+        return 0
+    best = 0
+    best_score = hold_score
+    for i in range(1, n):  # action i passes to K(i+1)
+        score = dist_weight * s[2 * n + 2 * m - 2 + i] + s[3 * n + 2 * m - 3 + i]  # minD, minA
+        if score > best_score:
+            best = i
+            best_score = score
+    return best
+
+
+@dataclass
+class HandCodedConfig:
+    """Parameters of the hand-coded policy (§11, A.4)."""
+
+    hold_distance: float = 5.0
+    dist_weight: float = 4.0
+    hold_score: float = 90.0
+
+
+class HandCodedAgent:
+    """keepaway-0.6's hand-coded keeper policy, labelled upstream as the policy of AB05."""
+
+    native_policy = POLICY_HANDCODED
+
+    def __init__(self, n_keepers: int, n_takers: int, config: HandCodedConfig | None = None, seed: int = 0) -> None:
+        self.n, self.m = n_keepers, n_takers
+        self.config = config or HandCodedConfig()
+
+    def act(self, obs: np.ndarray) -> int:
+        c = self.config
+        return int(handcoded_action(np.asarray(obs, dtype=np.float64), self.n, self.m,
+                                    float(c.hold_distance), float(c.dist_weight), float(c.hold_score)))
+
+    def start_episode(self, obs: np.ndarray) -> int:
+        return self.act(obs)
+
+    def step(self, reward: float, obs: np.ndarray) -> int:
+        return self.act(obs)
+
+    def end_episode(self, reward: float) -> None:
+        return None
+
+
+@dataclass
+class NoConfig:
+    """A policy without parameters."""
+
+
+class AlwaysHoldAgent:
+    """Always hold the ball (HandCodedAgent::alwaysHold)."""
+
+    native_policy = POLICY_ALWAYS_HOLD
+
+    def __init__(self, n_keepers: int, n_takers: int, config: NoConfig | None = None, seed: int = 0) -> None:
+        self.n = n_keepers
+
+    def start_episode(self, obs: np.ndarray) -> int:
+        return 0
+
+    def step(self, reward: float, obs: np.ndarray) -> int:
+        return 0
+
+    def end_episode(self, reward: float) -> None:
+        return None
+
+
+class RandomAgent:
+    """Uniform over hold and the n - 1 passes (HandCodedAgent::random).
+
+    The Python agent draws from its own numpy Generator; the native runner draws from each
+    field's policy stream, so the two paths give different (equally distributed) episodes.
+    """
+
+    native_policy = POLICY_RANDOM
+
+    def __init__(self, n_keepers: int, n_takers: int, config: NoConfig | None = None, seed: int = 0) -> None:
+        self.n = n_keepers
+        self.rng = np.random.default_rng(seed)
+
+    def start_episode(self, obs: np.ndarray) -> int:
+        return int(self.rng.integers(self.n))
+
+    def step(self, reward: float, obs: np.ndarray) -> int:
+        return int(self.rng.integers(self.n))
+
+    def end_episode(self, reward: float) -> None:
+        return None
+
+
+register("random", RandomAgent, NoConfig)
+register("always_hold", AlwaysHoldAgent, NoConfig)
+register("handcoded", HandCodedAgent, HandCodedConfig)

@@ -1,0 +1,1 @@
+"""The numba simulator: physics, referee, skills and behaviours over batches of fields."""

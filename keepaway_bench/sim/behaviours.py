@@ -1,0 +1,101 @@
+"""Keeper and taker behaviour of one cycle (spec §9), on the acting player's beliefs.
+
+Neck commands (§7.7) only matter for `narrow` perception and are not issued yet: every neck
+stays at 0 relative to the body.
+"""
+
+import math
+
+from numba import njit
+
+from ..features import sort_by_distance
+from .params import HOLD_RATIO_KEEPER, HOLD_RATIO_TAKER, KICKABLE_R, N_KEEPERS, N_TAKERS, PASS_END_SPEED
+from .skills import (
+    BALL_USABLE_AGE,
+    ball_after,
+    closest_to,
+    fastest,
+    get_open,
+    hold_ball,
+    intercept,
+    kick_to,
+    mark_most_open,
+    search_ball,
+    state_of,
+    turn_body_to_point,
+    usable,
+)
+from .world import LAST_EXEC_ACTION, LAST_EXEC_CYCLE, PASS_TARGET
+
+
+@njit(cache=True)
+def ball_kickable(pl, bl, p):
+    """The player believes the ball kickable: distance < 1.085 (§9)."""
+    return math.hypot(bl[0] - pl[p, 0], bl[1] - pl[p, 1]) < KICKABLE_R
+
+
+@njit(cache=True)
+def follows_through(kb, k, t):
+    """Keeper k passed last cycle and repeats the pass without a new decision (§8.5, §9.2)."""
+    return kb[k, LAST_EXEC_ACTION] > 0 and kb[k, LAST_EXEC_CYCLE] == t - 1
+
+
+@njit(cache=True)
+def keeper_command(prm, pl, bl, age, mem, kb, k, t, decided, action, memo, order):
+    """keeper_cycle of §9.1 with keeper_with_ball of §9.2. kb: (n, 3) bookkeeping of this field."""
+    P = pl.shape[0]
+    st = state_of(pl, k)
+    if age[P, 0] > BALL_USABLE_AGE:
+        return search_ball(st, bl, mem, k, t)
+    if ball_kickable(pl, bl, k):
+        if decided:
+            a = action
+            if a > 0:  # the receiver is fixed at the decision (§17, Q9)
+                n = int(prm[N_KEEPERS])
+                sort_by_distance(pl, k, 0, n, k, order)
+                kb[k, PASS_TARGET] = order[a - 1]
+            else:
+                kb[k, PASS_TARGET] = -1
+        elif follows_through(kb, k, t):
+            a = kb[k, LAST_EXEC_ACTION]
+        else:  # no state vector: hold without consulting the policy
+            a = 0
+        kb[k, LAST_EXEC_CYCLE] = t
+        kb[k, LAST_EXEC_ACTION] = a
+        if a == 0:
+            return hold_ball(prm, pl, bl, age, k, HOLD_RATIO_KEEPER)
+        r = kb[k, PASS_TARGET]
+        return kick_to(prm, pl, bl, age, k, pl[r, 0], pl[r, 1], PASS_END_SPEED)
+    f, _ = fastest(prm, pl, bl, age, k, True, memo)
+    if f == k:
+        return intercept(prm, pl, bl, age, mem, k, t)
+    return get_open(prm, pl, bl, age, k, f, memo)
+
+
+@njit(cache=True)
+def taker_command(prm, pl, bl, age, mem, x, t, memo):
+    """taker_cycle of §9.3."""
+    n = int(prm[N_KEEPERS])
+    m = int(prm[N_TAKERS])
+    P = pl.shape[0]
+    st = state_of(pl, x)
+    if age[P, 0] > BALL_USABLE_AGE:
+        return search_ball(st, bl, mem, x, t)
+    dx = math.hypot(bl[0] - st[0], bl[1] - st[1])
+    rank = 0  # position of x among the takers sorted by distance to the ball (stable)
+    for q in range(n, n + m):
+        if q != x and usable(age, q):
+            dq = math.hypot(bl[0] - pl[q, 0], bl[1] - pl[q, 1])
+            if dq < dx or (dq == dx and q < x):
+                rank += 1
+    if dx < KICKABLE_R and rank == 0:
+        return hold_ball(prm, pl, bl, age, x, HOLD_RATIO_TAKER)
+    if m > 2 and rank >= 2:
+        w, _ = fastest(prm, pl, bl, age, x, True, memo)
+        if w >= 0:
+            return mark_most_open(prm, pl, bl, age, x, w)
+    q, dq = closest_to(pl, age, 0, P, bl[0], bl[1], -1)
+    if q >= n and q != x and dq < KICKABLE_R:  # another taker has the ball: face it
+        b1x, b1y = ball_after(bl, 1)
+        return turn_body_to_point(st, b1x, b1y, 1)
+    return intercept(prm, pl, bl, age, mem, x, t)

@@ -1,0 +1,195 @@
+"""Advance B fields until each reaches its next keeper decision or the end of an episode (spec §5.2, §13).
+
+One call of :func:`advance` runs every field of a :class:`~keepaway_bench.sim.world.World` until
+it stops with an event (``world.fi[b, EVENT]``):
+
+* ``EV_DECISION``: keepers ``world.decide[b]`` are at SMDP decision points (§13); their state
+  vectors are in ``world.obs[b]``. Write their actions with :func:`set_actions` before the next call.
+* ``EV_END``: the episode ended (the ``LAST_*`` columns of ``world.fi[b]``) and the field was reset.
+
+With a native policy (POLICY_RANDOM, POLICY_ALWAYS_HOLD, POLICY_HANDCODED) the keepers' decisions
+are taken inside the compiled loop and fields stop only at episode ends.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ..algorithms.baselines import (
+    POLICY_ALWAYS_HOLD,
+    POLICY_EXTERNAL,
+    POLICY_HANDCODED,
+    POLICY_RANDOM,
+    handcoded_action,
+)
+from ..features import state_vector
+from . import physics, referee
+from .behaviours import ball_kickable, follows_through, keeper_command, taker_command
+from .params import HC_DIST_WEIGHT, HC_HOLD_DISTANCE, HC_HOLD_SCORE, INTERCEPT_HORIZON, N_KEEPERS, N_TAKERS
+from .skills import MEMO_EMPTY
+from .world import (
+    CYCLE,
+    EP_NUMBER,
+    EP_START,
+    EV_DECISION,
+    EV_END,
+    EV_NONE,
+    EVENT,
+    PENDING,
+    RNG_POLICY,
+    World,
+    randint,
+)
+
+NATIVE_POLICIES = (POLICY_RANDOM, POLICY_ALWAYS_HOLD, POLICY_HANDCODED)
+
+
+@njit(cache=True)
+def _native_action(prm, policy, rng, b, s, n, m):
+    if policy == POLICY_RANDOM:
+        return randint(rng, b, RNG_POLICY, n)
+    if policy == POLICY_HANDCODED:
+        return handcoded_action(s, n, m, prm[HC_HOLD_DISTANCE], prm[HC_DIST_WEIGHT], prm[HC_HOLD_SCORE])
+    return 0
+
+
+@njit(cache=True)
+def ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl):
+    """Which ball player q acts on in `full` perception: 0 the true ball, 1 the ball stopped.
+
+    Project rule (departure, see README "Fidelity"): a player that does not have the ball
+    kickable itself predicts a ball that an opponent has within kickable distance as stopping,
+    as the world model of §7.5 does between sees. Without it, exact beliefs lock the hold skill
+    (§8.4) and the takers' intercept (§8.9) into a cycle in which the takers never close in.
+    """
+    if ball_kickable(pl, bl, q):
+        return 0
+    opp_ctrl = taker_ctrl if q < n else keeper_ctrl
+    return 1 if opp_ctrl else 0
+
+
+@njit(cache=True)
+def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy):
+    """Run field b until its next event (see the module docstring)."""
+    n = int(prm[N_KEEPERS])
+    m = int(prm[N_TAKERS])
+    P = n + m
+    cmds = np.zeros((P, 3))
+    scratch = np.zeros((P + 1, 5))
+    memo = np.empty((2, P, INTERCEPT_HORIZON + 1, 2), dtype=np.int64)
+    views = np.zeros((2, 4))
+    age = np.zeros((P + 1, 2), dtype=np.int64)  # `full` perception: every belief is fresh (§7.8)
+    order = np.zeros(P, dtype=np.int64)
+    pl = players[b]
+    bl = ball[b]
+    kb = kbook[b]
+    mb = mem[b]
+    while True:
+        t = fi[b, CYCLE]
+        if fi[b, PENDING] == 0:
+            waiting = False
+            for k in range(n):
+                decide[b, k] = 0
+                if (ball_kickable(pl, bl, k) and not follows_through(kb, k, t)
+                        and state_vector(pl, age, k, n, m, obs[b, k], order)):
+                    decide[b, k] = 1
+                    waiting = True
+            if waiting:
+                if policy == POLICY_EXTERNAL:
+                    fi[b, PENDING] = 1
+                    fi[b, EVENT] = EV_DECISION
+                    return
+                for k in range(n):
+                    if decide[b, k] == 1:
+                        actions[b, k] = _native_action(prm, policy, rng, b, obs[b, k], n, m)
+        fi[b, PENDING] = 0
+        # Ball views (§17 project rule, see ball_view): 0 the true ball, 1 stopped.
+        views[0, :] = bl
+        views[1, :] = bl
+        views[1, 2] = 0.0
+        views[1, 3] = 0.0
+        keeper_ctrl = False
+        taker_ctrl = False
+        for q in range(P):
+            if ball_kickable(pl, bl, q):
+                if q < n:
+                    keeper_ctrl = True
+                else:
+                    taker_ctrl = True
+        memo[:] = MEMO_EMPTY  # beliefs are shared in `full` mode: one memo per ball view serves all
+        for q in range(P):
+            v = ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl)
+            if q < n:
+                c = keeper_command(prm, pl, views[v], age, mb, kb, q, t, decide[b, q] == 1, actions[b, q],
+                                   memo[v], order)
+                decide[b, q] = 0
+            else:
+                c = taker_command(prm, pl, views[v], age, mb, q, t, memo[v])
+            cmds[q, 0] = c[0]
+            cmds[q, 1] = c[1]
+            cmds[q, 2] = c[2]
+        physics.step(rng, b, prm, pl, bl, cmds, scratch)
+        fi[b, CYCLE] = t + 1
+        if referee.ball_stuck_enabled(prm):
+            referee.ball_stuck_referee(b, ball, fi, ff)
+        reason = referee.judge(b, prm, players, ball, fi)
+        if reason != 0:
+            referee.end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason)
+            fi[b, EVENT] = EV_END
+            return
+
+
+def _advance_impl(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy):
+    for b in prange(players.shape[0]):
+        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy)
+
+
+_advance_serial = njit(cache=True)(_advance_impl)
+_advance_parallel = njit(cache=True, parallel=True)(_advance_impl)
+
+
+@njit(cache=True)
+def _reset_all(prm, players, ball, fi, ff, kbook, mem, rng):
+    for b in range(players.shape[0]):
+        fi[b, :] = 0
+        fi[b, EP_NUMBER] = 1
+        fi[b, EP_START] = 0
+        fi[b, CYCLE] = 0
+        fi[b, EVENT] = EV_NONE
+        referee.reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng)
+
+
+def reset(world: World) -> None:
+    """Start every field: cycle 0, episode 1, the reset layout of §6.3."""
+    w = world
+    _reset_all(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng)
+
+
+def set_actions(world: World, actions: np.ndarray) -> None:
+    """Validate and store actions (B, n) for the keepers waiting at decision points.
+
+    Only the entries of deciding keepers are read; an out-of-range one raises ValueError and
+    changes no state.
+    """
+    n = world.task.keepers
+    a = np.asarray(actions)
+    if a.shape != (world.B, n):
+        raise ValueError(f"actions: shape {a.shape} is not allowed; expected ({world.B}, {n})")
+    if not np.issubdtype(a.dtype, np.integer):
+        raise ValueError(f"actions: dtype {a.dtype} is not allowed; expected integers 0..{n - 1}")
+    pending = (world.fi[:, PENDING] == 1)[:, None] & (world.decide == 1)
+    bad = pending & ((a < 0) | (a >= n))
+    if bad.any():
+        b, k = map(int, np.argwhere(bad)[0])
+        raise ValueError(f"action: {int(a[b, k])} for keeper {k + 1} of field {b} is out of range; allowed: 0..{n - 1}")
+    world.actions[pending] = a[pending]
+
+
+def advance(world: World, policy: int = POLICY_EXTERNAL, parallel: bool = False) -> None:
+    """Run every field to its next event (module docstring). ``parallel`` spreads fields over cores."""
+    if policy != POLICY_EXTERNAL and policy not in NATIVE_POLICIES:
+        raise ValueError(f"policy: {policy!r} is unknown; allowed: {POLICY_EXTERNAL}, {NATIVE_POLICIES}")
+    w = world
+    fn = _advance_parallel if parallel else _advance_serial
+    fn(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, policy)

@@ -1,0 +1,50 @@
+"""Small 2D geometry helpers for the numba kernels. Angles in degrees (spec §2.1)."""
+
+import math
+
+from numba import njit
+
+DEG = math.pi / 180.0
+
+
+@njit(cache=True)
+def normalize(a):
+    """Angle mapped to (-180, 180] (§2.2)."""
+    if -180.0 < a <= 180.0:
+        return a
+    a = a - 360.0 * math.floor(a / 360.0)  # [0, 360)
+    if a > 180.0:
+        a -= 360.0
+    return a
+
+
+@njit(cache=True)
+def direction(x, y):
+    """dir(v) = atan2(v_y, v_x) in degrees."""
+    return math.atan2(y, x) / DEG
+
+
+@njit(cache=True)
+def polar_x(r, a):
+    return r * math.cos(a * DEG)
+
+
+@njit(cache=True)
+def polar_y(r, a):
+    return r * math.sin(a * DEG)
+
+
+@njit(cache=True)
+def dist(ax, ay, bx, by):
+    return math.hypot(ax - bx, ay - by)
+
+
+@njit(cache=True)
+def clip(v, lo, hi):
+    return lo if v < lo else (hi if v > hi else v)
+
+
+@njit(cache=True)
+def angle_between(ax, ay, ox, oy, bx, by):
+    """Angle at o between the rays to a and to b, in degrees, in [0, 180]."""
+    return abs(normalize(direction(ax - ox, ay - oy) - direction(bx - ox, by - oy)))

@@ -1,0 +1,174 @@
+"""The keepaway referee: reset layout, out-of-bounds and taker-possession ends (spec §6)."""
+
+import math
+
+from numba import njit
+
+from .params import (
+    BALL_STUCK,
+    BALL_STUCK_AREA,
+    DROP_BALL_TIME,
+    LENGTH,
+    MAX_EPISODE_CYCLES,
+    N_KEEPERS,
+    N_TAKERS,
+    POSSESSION_RADIUS,
+    TURNOVER_CYCLES,
+    WIDTH,
+)
+from .world import (
+    BVX,
+    BVY,
+    BX,
+    BY,
+    CYCLE,
+    EP_NUMBER,
+    EP_START,
+    LAST_END,
+    LAST_NUMBER,
+    LAST_REASON,
+    LAST_START,
+    M_POLD_VALID,
+    M_SEARCH_CALL,
+    M_SEARCH_CYCLE,
+    PASS_TARGET,
+    LAST_EXEC_ACTION,
+    LAST_EXEC_CYCLE,
+    PBODY,
+    PENDING,
+    PNECK,
+    PVX,
+    PVY,
+    PX,
+    PY,
+    REASON_OUT,
+    REASON_TAKEN,
+    REASON_TRUNCATED,
+    RNG_REFEREE,
+    STUCK_COUNT,
+    STUCK_X,
+    STUCK_Y,
+    TAKE_COUNT,
+    randint,
+    uniform,
+)
+
+NEVER = -(10**9)
+
+
+@njit(cache=True)
+def reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng):
+    """RESET_FIELD of §6.3 for field b: keepers rotated over three corners, takers in the fourth."""
+    n = int(prm[N_KEEPERS])
+    m = int(prm[N_TAKERS])
+    hl = prm[LENGTH] / 2.0
+    hw = prm[WIDTH] / 2.0
+    k0 = randint(rng, b, RNG_REFEREE, n)
+    for i in range(n):
+        slot = (k0 + i) % n
+        if slot == 0:
+            x = -hl + uniform(rng, b, RNG_REFEREE, 0.0, 3.0)
+            y = -hw + uniform(rng, b, RNG_REFEREE, 0.0, 3.0)
+        elif slot == 1:
+            x = hl - uniform(rng, b, RNG_REFEREE, 0.0, 3.0)
+            y = -hw + uniform(rng, b, RNG_REFEREE, 0.0, 3.0)
+        elif slot == 2:
+            x = hl - uniform(rng, b, RNG_REFEREE, 0.0, 3.0)
+            y = hw - uniform(rng, b, RNG_REFEREE, 0.0, 3.0)
+        else:
+            x = uniform(rng, b, RNG_REFEREE, -1.0, 1.0)
+            y = uniform(rng, b, RNG_REFEREE, -1.0, 1.0)
+        players[b, i, PX] = x
+        players[b, i, PY] = y
+    for j in range(m):
+        players[b, n + j, PX] = -hl + uniform(rng, b, RNG_REFEREE, 0.0, 3.0)
+        players[b, n + j, PY] = hw - uniform(rng, b, RNG_REFEREE, 0.0, 3.0)
+    for p in range(n + m):
+        players[b, p, PVX] = 0.0
+        players[b, p, PVY] = 0.0
+        players[b, p, PBODY] = uniform(rng, b, RNG_REFEREE, -180.0, 180.0)  # project choice (§17, Q14)
+        players[b, p, PNECK] = 0.0
+        mem[b, p, M_SEARCH_CALL] = NEVER
+        mem[b, p, M_POLD_VALID] = 0.0
+        mem[b, p, M_SEARCH_CYCLE] = NEVER
+    ball[b, BX] = -hl + 4.0
+    ball[b, BY] = -hw + 4.0
+    ball[b, BVX] = 0.0
+    ball[b, BVY] = 0.0
+    fi[b, TAKE_COUNT] = 0
+    fi[b, STUCK_COUNT] = 0
+    fi[b, PENDING] = 0
+    ff[b, STUCK_X] = ball[b, BX]
+    ff[b, STUCK_Y] = ball[b, BY]
+    for k in range(n):
+        kbook[b, k, LAST_EXEC_CYCLE] = NEVER
+        kbook[b, k, LAST_EXEC_ACTION] = 0
+        kbook[b, k, PASS_TARGET] = -1
+
+
+@njit(cache=True)
+def ball_stuck_referee(b, ball, fi, ff):
+    """BALL_STUCK_REFEREE of §6.2 (`modern` only): stop a ball that stayed within 3 m for 100 cycles."""
+    if math.hypot(ball[b, BX] - ff[b, STUCK_X], ball[b, BY] - ff[b, STUCK_Y]) > BALL_STUCK_AREA:
+        ff[b, STUCK_X] = ball[b, BX]
+        ff[b, STUCK_Y] = ball[b, BY]
+        fi[b, STUCK_COUNT] = 0
+    else:
+        fi[b, STUCK_COUNT] += 1
+    if fi[b, STUCK_COUNT] >= DROP_BALL_TIME:
+        ball[b, BVX] = 0.0
+        ball[b, BVY] = 0.0
+        ff[b, STUCK_X] = ball[b, BX]
+        ff[b, STUCK_Y] = ball[b, BY]
+        fi[b, STUCK_COUNT] = 0
+
+
+@njit(cache=True)
+def judge(b, prm, players, ball, fi):
+    """KEEPAWAY_REFEREE of §6.1 on the state after the step; returns the end reason or 0.
+
+    Runs with the cycle counter already incremented. Updates the take count when play goes on.
+    """
+    n = int(prm[N_KEEPERS])
+    m = int(prm[N_TAKERS])
+    bx = ball[b, BX]
+    by = ball[b, BY]
+    if not (abs(bx) < prm[LENGTH] / 2.0 and abs(by) < prm[WIDTH] / 2.0):
+        return REASON_OUT
+    if fi[b, TAKE_COUNT] >= int(prm[TURNOVER_CYCLES]):
+        return REASON_TAKEN
+    r = prm[POSSESSION_RADIUS]
+    taker_near = False
+    for j in range(m):
+        if math.hypot(players[b, n + j, PX] - bx, players[b, n + j, PY] - by) < r:
+            taker_near = True
+    keeper_near = False
+    for k in range(n):
+        if math.hypot(players[b, k, PX] - bx, players[b, k, PY] - by) < r:
+            keeper_near = True
+    if taker_near:
+        fi[b, TAKE_COUNT] += 1
+    elif keeper_near:
+        fi[b, TAKE_COUNT] = 0
+    max_cycles = int(prm[MAX_EPISODE_CYCLES])
+    if max_cycles > 0 and fi[b, CYCLE] - fi[b, EP_START] >= max_cycles:
+        return REASON_TRUNCATED
+    return 0
+
+
+@njit(cache=True)
+def end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason):
+    """END_EPISODE of §6.1: record the ended episode in fi's LAST_* columns and reset the field."""
+    t = fi[b, CYCLE]
+    fi[b, LAST_START] = fi[b, EP_START]
+    fi[b, LAST_END] = t
+    fi[b, LAST_REASON] = reason
+    fi[b, LAST_NUMBER] = fi[b, EP_NUMBER]
+    fi[b, EP_NUMBER] += 1
+    fi[b, EP_START] = t
+    reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng)
+
+
+@njit(cache=True)
+def ball_stuck_enabled(prm):
+    return prm[BALL_STUCK] > 0.5

@@ -1,0 +1,783 @@
+"""keepaway-0.6 player skills on one player's beliefs (spec §8).
+
+Conventions of every function here:
+
+* ``pl`` (P, 6) believed player rows (x, y, vx, vy, body, neck); the caller's own row is exact.
+* ``bl`` (4,) believed ball (x, y, vx, vy); ``age`` (P + 1, 2) int ages (position, velocity) of
+  the players and, in row P, of the ball (all 0 in `full` perception, §7.8).
+* ``st`` a noise-free prediction state (x, y, vx, vy, body) of one player.
+* A command is (type, a, b) as in physics.py; (CMD_NONE, 0, 0) also means "no command".
+* ``memo`` (P, 31, 2) caches cycles_to_point(q, ball_after(t)) for one set of beliefs:
+  [q, t, 0] for a player judged by someone else (§8.7 approximation), [q, t, 1] for q itself.
+"""
+
+import math
+
+from numba import njit
+
+from .geom import DEG, clip, direction, normalize
+from .params import (
+    BALL_ACCEL_MAX,
+    BALL_DECAY,
+    BALL_SPEED_MAX,
+    DASH_POWER_RATE,
+    EFFORT,
+    INERTIA_MOMENT,
+    INTERCEPT_HORIZON,
+    KICK_POWER_RATE,
+    KICKABLE_R,
+    LENGTH,
+    MOMENT_MAX,
+    N_KEEPERS,
+    N_TAKERS,
+    PITCH_HALF_LENGTH,
+    PITCH_HALF_WIDTH,
+    PLAYER_DECAY,
+    PLAYER_SPEED_MAX,
+    POWER_MAX,
+    REPOSITION_RATIO,
+    SOCCER_ARTIFACTS,
+    WHEN_TO_KICK,
+    WHEN_TO_TURN_ANGLE,
+    WIDTH,
+)
+from .physics import CMD_DASH, CMD_KICK, CMD_NONE, CMD_TURN, clip_dash_power, kick_accel
+from .world import M_POLD_VALID, M_POLD_X, M_POLD_Y, M_SEARCH_CALL, M_SEARCH_CYCLE, M_SEARCH_SIDE
+
+BALL_USABLE_AGE = 10  # §7.4: confidence >= 0.90
+PLAYER_USABLE_AGE = 12  # §7.4: confidence >= 0.88
+MEMO_EMPTY = -(10**6)
+NO_CMD = (CMD_NONE, 0.0, 0.0)
+
+
+# ----------------------------------------------------------------------------------------------
+# prediction primitives (§8.1)
+# ----------------------------------------------------------------------------------------------
+@njit(cache=True)
+def rint(x):
+    """Round half to even, as C rint (§2.2)."""
+    r = math.floor(x)
+    d = x - r
+    if d > 0.5 or (d == 0.5 and r % 2 != 0):
+        r += 1.0
+    return r
+
+
+@njit(cache=True)
+def state_of(pl, p):
+    return (pl[p, 0], pl[p, 1], pl[p, 2], pl[p, 3], pl[p, 4])
+
+
+@njit(cache=True)
+def speed_of(st):
+    return math.hypot(st[2], st[3])
+
+
+@njit(cache=True)
+def coast(st, k):
+    """Position after k cycles with no command: pos + vel (1 - 0.4^k) / 0.6 (§2.2)."""
+    f = (1.0 - PLAYER_DECAY**k) / (1.0 - PLAYER_DECAY)
+    return st[0] + st[2] * f, st[1] + st[3] * f
+
+
+@njit(cache=True)
+def final_pos(st):
+    return st[0] + st[2] / (1.0 - PLAYER_DECAY), st[1] + st[3] / (1.0 - PLAYER_DECAY)
+
+
+@njit(cache=True)
+def ball_after(bl, t):
+    """Ball position after t cycles without kicks (§2.2)."""
+    f = (1.0 - BALL_DECAY**t) / (1.0 - BALL_DECAY)
+    return bl[0] + bl[2] * f, bl[1] + bl[3] * f
+
+
+@njit(cache=True)
+def moment_for(angle, speed):
+    return clip(angle * (1.0 + INERTIA_MOMENT * speed), -MOMENT_MAX, MOMENT_MAX)
+
+
+@njit(cache=True)
+def first_speed(d, n, decay):
+    """First term of a geometric series of n terms with ratio decay summing to d (§8.1)."""
+    return d * (1.0 - decay) / (1.0 - decay**n)
+
+
+@njit(cache=True)
+def predict(prm, st, cmd):
+    """Noise-free state of a player one cycle after cmd (§8.1), with the profile's dash clip (Q17)."""
+    x, y, vx, vy, body = st
+    if cmd[0] == CMD_DASH:
+        p = clip_dash_power(prm, cmd[1])
+        a = body * DEG
+        vx += EFFORT * DASH_POWER_RATE * p * math.cos(a)
+        vy += EFFORT * DASH_POWER_RATE * p * math.sin(a)
+        v = math.hypot(vx, vy)
+        smax = prm[PLAYER_SPEED_MAX]
+        if v > smax:
+            vx *= smax / v
+            vy *= smax / v
+    elif cmd[0] == CMD_TURN:
+        body = normalize(body + clip(cmd[1], -MOMENT_MAX, MOMENT_MAX) / (1.0 + INERTIA_MOMENT * math.hypot(vx, vy)))
+    return (x + vx, y + vy, vx * PLAYER_DECAY, vy * PLAYER_DECAY, body)
+
+
+@njit(cache=True)
+def ball_after_kick(prm, st, bl, cmd):
+    """Noise-free ball (x, y, vx, vy) one cycle after cmd by the player in st (§8.1)."""
+    vx, vy = bl[2], bl[3]
+    if cmd[0] == CMD_KICK:
+        ax, ay, ok = kick_accel(st[0], st[1], st[4], bl[0], bl[1], cmd[1], cmd[2])
+        if ok:
+            a = math.hypot(ax, ay)
+            if a > BALL_ACCEL_MAX:
+                ax *= BALL_ACCEL_MAX / a
+                ay *= BALL_ACCEL_MAX / a
+            vx += ax
+            vy += ay
+            v = math.hypot(vx, vy)
+            smax = prm[BALL_SPEED_MAX]
+            if v > smax:
+                vx *= smax / v
+                vy *= smax / v
+    return bl[0] + vx, bl[1] + vy, vx * BALL_DECAY, vy * BALL_DECAY
+
+
+@njit(cache=True)
+def k_eff(st, bl):
+    """Kick power rate for the ball's current place relative to the player (§8.1)."""
+    rx, ry = bl[0] - st[0], bl[1] - st[1]
+    ang = abs(normalize(direction(rx, ry) - st[4]))
+    d = math.hypot(rx, ry)
+    return max(1e-9, KICK_POWER_RATE * (1.0 - 0.25 * ang / 180.0 - 0.25 * (d - 0.385) / 0.7))
+
+
+# ----------------------------------------------------------------------------------------------
+# beliefs: usability, teams, closest (§7.4, §8)
+# ----------------------------------------------------------------------------------------------
+@njit(cache=True)
+def usable(age, q):
+    return age[q, 0] <= PLAYER_USABLE_AGE
+
+
+@njit(cache=True)
+def team_range(prm, keepers):
+    """(first, count) of the keepers (True) or the takers (False)."""
+    n = int(prm[N_KEEPERS])
+    return (0, n) if keepers else (n, int(prm[N_TAKERS]))
+
+
+@njit(cache=True)
+def is_keeper(prm, p):
+    return p < int(prm[N_KEEPERS])
+
+
+@njit(cache=True)
+def closest_to(pl, age, first, count, x, y, exclude):
+    """Usable member of [first, first+count) closest to (x, y), ties to the higher number; (-1, inf) if none."""
+    best = -1
+    bd = math.inf
+    for q in range(first + count - 1, first - 1, -1):
+        if q == exclude or not usable(age, q):
+            continue
+        d = math.hypot(pl[q, 0] - x, pl[q, 1] - y)
+        if d < bd:
+            best = q
+            bd = d
+    return best, bd
+
+
+# ----------------------------------------------------------------------------------------------
+# movement and orientation (§8.2)
+# ----------------------------------------------------------------------------------------------
+@njit(cache=True)
+def turn_body_to_point(st, px, py, k):
+    qx, qy = coast(st, k)
+    return (CMD_TURN, moment_for(normalize(direction(px - qx, py - qy) - st[4]), speed_of(st)), 0.0)
+
+
+@njit(cache=True)
+def dash_power_for(prm, relx, rely, st, n):
+    ux, uy = math.cos(st[4] * DEG), math.sin(st[4] * DEG)
+    d_fwd = relx * ux + rely * uy
+    v = min(first_speed(d_fwd, max(n, 1), PLAYER_DECAY), prm[PLAYER_SPEED_MAX])
+    v -= st[2] * ux + st[3] * uy
+    return clip(v / (DASH_POWER_RATE * EFFORT), -POWER_MAX, POWER_MAX)
+
+
+@njit(cache=True)
+def dash_to_point(prm, st, px, py, n):
+    return (CMD_DASH, dash_power_for(prm, px - st[0], py - st[1], st, n), 0.0)
+
+
+@njit(cache=True)
+def direct_towards(prm, st, px, py, thr):
+    fx, fy = final_pos(st)
+    a_to = direction(px - fx, py - fy)
+    sim = st
+    k = 0
+    while k < 5 and abs(normalize(a_to - sim[4])) > thr:
+        sim = predict(prm, sim, (CMD_TURN, moment_for(normalize(a_to - sim[4]), speed_of(sim)), 0.0))
+        k += 1
+    if k == 0:
+        return dash_to_point(prm, st, px, py, 1)
+    if k <= 2:
+        return turn_body_to_point(st, px, py, 2)
+    return dash_to_point(prm, st, st[0], st[1], 1)  # a braking dash first
+
+
+@njit(cache=True)
+def move_to_pos(prm, st, px, py, thr, back_dist):
+    fx, fy = final_pos(st)
+    a = normalize(direction(px - fx, py - fy) - st[4])
+    if abs(a) < thr or (abs(normalize(a + 180.0)) < thr and math.hypot(px - st[0], py - st[1]) < back_dist):
+        return dash_to_point(prm, st, px, py, 1)
+    return direct_towards(prm, st, px, py, thr)
+
+
+@njit(cache=True)
+def search_ball(st, bl, mem, me, t):
+    """Turn in 60-degree steps toward the side where the ball was (§8.2)."""
+    if t - mem[me, M_SEARCH_CYCLE] > 3:
+        a = normalize(direction(bl[0] - st[0], bl[1] - st[1]) - st[4])
+        mem[me, M_SEARCH_SIDE] = 1.0 if a >= 0.0 else -1.0
+    mem[me, M_SEARCH_CYCLE] = t
+    a = st[4] + 60.0 * mem[me, M_SEARCH_SIDE]
+    return turn_body_to_point(st, st[0] + math.cos(a * DEG), st[1] + math.sin(a * DEG), 1)
+
+
+# ----------------------------------------------------------------------------------------------
+# kick skills (§8.3)
+# ----------------------------------------------------------------------------------------------
+@njit(cache=True)
+def _perp_component(bl, a_v):
+    """Component of the ball velocity perpendicular to direction a_v (degrees)."""
+    r = a_v * DEG
+    return -math.sin(r) * bl[2] + math.cos(r) * bl[3]
+
+
+@njit(cache=True)
+def accelerate_ball_to_velocity(st, bl, vdx, vdy):
+    ke = k_eff(st, bl)
+    dx, dy = vdx - bl[2], vdy - bl[3]
+    d = math.hypot(dx, dy)
+    if d < BALL_ACCEL_MAX and d / ke <= POWER_MAX:
+        return (CMD_KICK, d / ke, normalize(direction(dx, dy) - st[4]))
+    s = POWER_MAX * ke
+    a_v = direction(vdx, vdy)
+    y_perp = _perp_component(bl, a_v)
+    return (CMD_KICK, POWER_MAX, normalize(a_v - math.asin(clip(y_perp / s, -1.0, 1.0)) / DEG - st[4]))
+
+
+@njit(cache=True)
+def freeze_ball(prm, st, bl):
+    m1x, m1y = coast(st, 1)
+    ke = k_eff(st, bl)
+    c = (CMD_KICK, min(POWER_MAX, math.hypot(bl[2], bl[3]) / ke), normalize(direction(bl[2], bl[3]) + 180.0 - st[4]))
+    nb = ball_after_kick(prm, st, bl, c)
+    if math.hypot(nb[0] - m1x, nb[1] - m1y) < 0.8 * KICKABLE_R:
+        return c
+    r = min(0.7 * KICKABLE_R, math.hypot(bl[0] - m1x, bl[1] - m1y) - 0.1)
+    a = direction(bl[0] - m1x, bl[1] - m1y) * DEG
+    tx, ty = m1x + r * math.cos(a), m1y + r * math.sin(a)
+    return accelerate_ball_to_velocity(st, bl, tx - bl[0], ty - bl[1])
+
+
+@njit(cache=True)
+def kick_ball_close_to_body(prm, st, bl, rel, ratio):
+    m1x, m1y = coast(st, 1)
+    a = (st[4] + rel) * DEG
+    r = 0.3 + 0.085 + 0.7 * ratio
+    dx = (m1x + r * math.cos(a) - bl[0]) - bl[2]
+    dy = (m1y + r * math.sin(a) - bl[1]) - bl[3]
+    power = math.hypot(dx, dy) / k_eff(st, bl)
+    if power > POWER_MAX and math.hypot(bl[2], bl[3]) > 0.1:
+        return freeze_ball(prm, st, bl)
+    return (CMD_KICK, min(power, POWER_MAX), normalize(direction(dx, dy) - st[4]))
+
+
+@njit(cache=True)
+def hold_ball(prm, pl, bl, age, me, ratio):
+    """Keep the ball close, away from the nearest opponent (§8.4, with the Q1 fix)."""
+    st = state_of(pl, me)
+    keeper = is_keeper(prm, me)
+    of, oc = team_range(prm, not keeper)
+    opp, d = closest_to(pl, age, of, oc, bl[0], bl[1], -1)
+    rel = 0.0
+    if opp >= 0 and d < 5.0:
+        a = direction(st[0] - pl[opp, 0], st[1] - pl[opp, 1])
+        side = -1.0 if normalize(pl[opp, 4] - a) > 0.0 else 1.0
+        rel = normalize(a + 45.0 * side - st[4])
+    r = 0.3 + 0.085 + 0.7 * ratio
+    ha = (st[4] + rel) * DEG
+    hx, hy = st[0] + r * math.cos(ha), st[1] + r * math.sin(ha)
+    if math.hypot(bl[0] - hx, bl[1] - hy) < 0.3:
+        if prm[SOCCER_ARTIFACTS] > 0.5:
+            gx = PITCH_HALF_LENGTH if keeper else -PITCH_HALF_LENGTH
+        else:
+            gx = 0.0
+        c = turn_body_to_point(st, gx, 0.0, 1)
+        s1 = predict(prm, st, c)
+        b1x, b1y = ball_after(bl, 1)
+        if math.hypot(b1x - s1[0], b1y - s1[1]) < 0.85 * KICKABLE_R:
+            return c
+    return kick_ball_close_to_body(prm, st, bl, rel, ratio)
+
+
+@njit(cache=True)
+def kick_speed_to_travel(d, e):
+    """First speed of a pass over d metres that ends at about e (§8.5, Q11 reproduced)."""
+    n = math.log(1.0 + d * (1.0 / BALL_DECAY - 1.0) / e) / math.log(1.0 / BALL_DECAY)
+    return e * (1.0 / BALL_DECAY) ** rint(n)
+
+
+@njit(cache=True)
+def kick_to(prm, pl, bl, age, me, tx, ty, e):
+    """directPass: kick the ball to (tx, ty) so that it arrives at about speed e (§8.5)."""
+    st = state_of(pl, me)
+    v0 = kick_speed_to_travel(math.hypot(tx - bl[0], ty - bl[1]), e)
+    a_v = direction(tx - bl[0], ty - bl[1])
+    ux, uy = math.cos(a_v * DEG), math.sin(a_v * DEG)
+    vdx, vdy = v0 * ux, v0 * uy
+    m1x, m1y = coast(st, 1)
+    if math.hypot(m1x - (bl[0] + vdx), m1y - (bl[1] + vdy)) < 0.385:  # the kicked ball would hit me
+        dp = abs((st[0] - bl[0]) * ux + (st[1] - bl[1]) * uy)
+        sp = dp - 0.385 if v0 < dp else dp + 0.385
+        vdx, vdy = sp * ux, sp * uy
+    of, oc = team_range(prm, not is_keeper(prm, me))
+    _, opp_d = closest_to(pl, age, of, oc, bl[0], bl[1], -1)
+    if math.hypot(vdx, vdy) > prm[BALL_SPEED_MAX]:  # target out of reach
+        ke = k_eff(st, bl)
+        s = POWER_MAX * ke
+        a_k = (a_v - math.asin(clip(_perp_component(bl, a_v) / s, -1.0, 1.0)) / DEG) * DEG
+        s_pred = math.hypot(bl[2] + s * math.cos(a_k), bl[3] + s * math.sin(a_k))
+        if s_pred > WHEN_TO_KICK * BALL_ACCEL_MAX:
+            return accelerate_ball_to_velocity(st, bl, vdx, vdy)
+        if ke > WHEN_TO_KICK * KICK_POWER_RATE:
+            return freeze_ball(prm, st, bl)
+        return kick_ball_close_to_body(prm, st, bl, 0.0, REPOSITION_RATIO)
+    power = math.hypot(vdx - bl[2], vdy - bl[3]) / k_eff(st, bl)
+    if power <= 105.0 or (opp_d < 2.0 and power <= 130.0):
+        return accelerate_ball_to_velocity(st, bl, vdx, vdy)
+    return kick_ball_close_to_body(prm, st, bl, 0.0, REPOSITION_RATIO)  # reposition; pass next cycle
+
+
+# ----------------------------------------------------------------------------------------------
+# moving toward a point inside predictions (§8.6)
+# ----------------------------------------------------------------------------------------------
+@njit(cache=True)
+def _perp(px, py, qx, qy, body):
+    a = body * DEG
+    return abs((px - qx) * math.sin(a) - (py - qy) * math.cos(a))
+
+
+@njit(cache=True)
+def turn_towards(prm, st, px, py, n, back):
+    qx, qy = coast(st, min(n, 4))
+    dp = math.hypot(px - st[0], py - st[1])
+    ratio = 0.9 if dp <= 10.0 else (2.0 if dp <= 20.0 else (3.0 if dp <= 30.0 else 4.0))  # Q3 fixed
+    dqp = math.hypot(qx - px, qy - py)
+    a_to = direction(px - qx, py - qy)
+    sim = st
+    first = NO_CMD
+    k = 0
+    a = normalize(a_to - sim[4])
+    while ((_perp(px, py, qx, qy, sim[4]) > ratio * KICKABLE_R or (dqp > back and abs(a) > 90.0))
+           and k < 5 and abs(a) > WHEN_TO_TURN_ANGLE):  # Q2 fixed: the guard reads the real angle
+        c = (CMD_TURN, moment_for(a, speed_of(sim)), 0.0)
+        if first[0] == CMD_NONE:
+            first = c
+        sim = predict(prm, sim, c)
+        a = normalize(a_to - sim[4])
+        k += 1
+    if k > 1 and n < 4 and dqp < back:  # close, but much turning: consider going backwards
+        c = (CMD_TURN, moment_for(normalize(a_to + 180.0 - st[4]), speed_of(st)), 0.0)
+        if _perp(px, py, qx, qy, predict(prm, st, c)[4]) < 0.9 * KICKABLE_R:
+            return c
+    return first
+
+
+@njit(cache=True)
+def move_command(prm, st, px, py, n):
+    """predictCommandToMoveToPos with back distance 2.5 (§8.6)."""
+    c = turn_towards(prm, st, px, py, n, 2.5)
+    if c[0] != CMD_NONE:
+        return c
+    return dash_to_point(prm, st, px, py, n)
+
+
+# ----------------------------------------------------------------------------------------------
+# cycles to a point / distance / object (§8.7), fastest player (§8.8)
+# ----------------------------------------------------------------------------------------------
+@njit(cache=True)
+def cycles_for_distance(prm, d, s):
+    c = 0
+    s_prev = -1.0
+    smax = prm[PLAYER_SPEED_MAX]
+    while d > KICKABLE_R and (abs(s - s_prev) > 1e-4 or s < 0.3) and c < 40:
+        s_prev = s
+        s = min(s + POWER_MAX * DASH_POWER_RATE, smax)
+        d = max(0.0, d - s)
+        s = PLAYER_DECAY * s
+        c += 1
+    s = s / PLAYER_DECAY
+    if d > KICKABLE_R and s > 0.0:
+        c += int(math.ceil((d - KICKABLE_R) / s))
+    return max(0, c)
+
+
+@njit(cache=True)
+def cycles_to_point(prm, pl, age, me, o, px, py):
+    """Cycles player o needs to reach (px, py), as judged by player me (§8.7)."""
+    x, y = pl[o, 0], pl[o, 1]
+    if math.hypot(px - x, py - y) < KICKABLE_R:
+        return 0
+    a_p = direction(px - x, py - y)
+    if o == me:
+        st = state_of(pl, o)
+        c = 0
+    elif age[o, 1] > 3:
+        st = (x, y, 0.3 * math.cos(a_p * DEG), 0.3 * math.sin(a_p * DEG), a_p)
+        c = -2 if is_keeper(prm, o) != is_keeper(prm, me) else 0
+    else:
+        st = state_of(pl, o)
+        c = -int(age[o, 1])
+        if age[o, 0] < age[o, 1]:
+            c = max(c, -int(age[o, 0]))
+    cmd = move_command(prm, st, px, py, 1)
+    it = 0
+    while it < 100 and (cmd[0] == CMD_TURN or (cmd[0] == CMD_DASH and cmd[1] < 0.0
+                                               and abs(normalize(st[4] - a_p)) > 20.0)):
+        c += 1
+        it += 1
+        st = predict(prm, st, cmd)
+        if math.hypot(px - st[0], py - st[1]) < KICKABLE_R:
+            return c
+        cmd = move_command(prm, st, px, py, 1)
+    if o != me:
+        a = st[4] * DEG
+        return c + cycles_for_distance(prm, math.hypot(px - st[0], py - st[1]), st[2] * math.cos(a) + st[3] * math.sin(a))
+    while math.hypot(px - st[0], py - st[1]) > KICKABLE_R and c < 100:
+        st = predict(prm, st, move_command(prm, st, px, py, 1))
+        c += 1
+    return c
+
+
+@njit(cache=True)
+def cycles_to_ball_after(prm, pl, bl, age, me, q, t, memo):
+    """cycles_to_point(q, ball_after(t)) through the memo."""
+    k = 1 if q == me else 0
+    v = memo[q, t, k]
+    if v == MEMO_EMPTY:
+        bx, by = ball_after(bl, t)
+        v = cycles_to_point(prm, pl, age, me, q, bx, by)
+        memo[q, t, k] = v
+    return v
+
+
+@njit(cache=True)
+def cycles_to_object(prm, pl, bl, age, me, f, memo):
+    """predictNrCyclesToObject: cycles player f (not me) needs to reach the ball (§8.7)."""
+    if math.hypot(pl[f, 0] - bl[0], pl[f, 1] - bl[1]) > 40.0:
+        return 101
+    if math.hypot(bl[2], bl[3]) < 0.01:
+        return cycles_to_ball_after(prm, pl, bl, age, me, f, 0, memo)
+    t = 0
+    c = 100
+    px, py = math.nan, math.nan
+    bx, by = math.nan, math.nan
+    smax = prm[PLAYER_SPEED_MAX]
+    while t <= c and t < INTERCEPT_HORIZON and (t <= 1 or math.hypot(bx - px, by - py) > 1e-4):
+        t += 1
+        px, py = bx, by
+        bx, by = ball_after(bl, t)
+        if math.hypot(pl[f, 0] - bx, pl[f, 1] - by) / smax < t + 1:
+            c = cycles_to_ball_after(prm, pl, bl, age, me, f, t, memo)
+    return c
+
+
+@njit(cache=True)
+def fastest(prm, pl, bl, age, me, keepers, memo):
+    """Fastest usable member of a team to the ball, as judged by me: (player, cycles) (§8.8)."""
+    first, count = team_range(prm, keepers)
+    smax = prm[PLAYER_SPEED_MAX]
+    best = -1
+    for t in range(INTERCEPT_HORIZON + 1):
+        bx, by = ball_after(bl, t)
+        best = -1
+        c_best = 10**9
+        for q in range(first + count - 1, first - 1, -1):
+            if not usable(age, q):
+                continue
+            if math.hypot(pl[q, 0] - bx, pl[q, 1] - by) / smax < t + 1:
+                c = cycles_to_ball_after(prm, pl, bl, age, me, q, t, memo)
+                if c < c_best:
+                    best = q
+                    c_best = c
+        if best >= 0 and c_best <= t:
+            return best, t
+    if best >= 0:
+        return best, INTERCEPT_HORIZON
+    bx, by = ball_after(bl, INTERCEPT_HORIZON)
+    q, _ = closest_to(pl, age, first, count, bx, by, -1)
+    return q, INTERCEPT_HORIZON
+
+
+# ----------------------------------------------------------------------------------------------
+# intercept (§8.9)
+# ----------------------------------------------------------------------------------------------
+@njit(cache=True)
+def desired_heading(prm, st, keeper):
+    """H: own-frame 0 degrees (a soccer artefact), or toward the centre without artefacts (§17, Q13)."""
+    if prm[SOCCER_ARTIFACTS] > 0.5:
+        return 0.0 if keeper else 180.0
+    return direction(-st[0], -st[1])
+
+
+@njit(cache=True)
+def close_intercept(prm, pl, bl, age, me):
+    st = state_of(pl, me)
+    keeper = is_keeper(prm, me)
+    if (math.hypot(bl[0] - st[0], bl[1] - st[1])
+            > 3.0 * prm[PLAYER_SPEED_MAX] + (1.0 + BALL_DECAY) * prm[BALL_SPEED_MAX] + KICKABLE_R):
+        return NO_CMD
+    p1x, p1y = coast(st, 1)
+    b1x, b1y = ball_after(bl, 1)
+    b2x, b2y = ball_after(bl, 2)
+    of, oc = team_range(prm, not keeper)
+    _, od = closest_to(pl, age, of, oc, st[0], st[1], -1)
+    opp_close = od < 3.0
+    dash1 = NO_CMD
+    ux, uy = math.cos(st[4] * DEG), math.sin(st[4] * DEG)
+    wx, wy = p1x - b1x, p1y - b1y
+    r = 0.3 + 0.085 + 0.7 / 6.0
+    bq = wx * ux + wy * uy
+    disc = bq * bq - (wx * wx + wy * wy - r * r)
+    if disc >= 0.0:
+        sq = math.sqrt(disc)
+        s_a, s_b = -bq + sq, -bq - sq
+        if prm[SOCCER_ARTIFACTS] > 0.5:
+            own = 1.0 if keeper else -1.0  # own-frame x: larger first ("as far forward as possible")
+            if own * (s_b * ux) > own * (s_a * ux):
+                s_a, s_b = s_b, s_a
+        elif abs(s_b) < abs(s_a):
+            s_a, s_b = s_b, s_a
+        for s in (s_a, s_b):
+            c = (CMD_DASH, dash_power_for(prm, p1x + s * ux - st[0], p1y + s * uy - st[1], st, 1), 0.0)
+            n1 = predict(prm, st, c)
+            if math.hypot(n1[0] - b1x, n1[1] - b1y) < 0.95 * KICKABLE_R:
+                dash1 = c
+                break
+    if dash1[0] == CMD_NONE:
+        c = dash_to_point(prm, st, b1x, b1y, 1)
+        n1 = predict(prm, st, c)
+        if math.hypot(n1[0] - b1x, n1[1] - b1y) < 0.95 * KICKABLE_R:
+            dash1 = c
+    if opp_close and dash1[0] != CMD_NONE:
+        return dash1
+    h = desired_heading(prm, st, keeper)
+    turn_ok = NO_CMD
+    c = turn_body_to_point(st, p1x + math.cos(h * DEG), p1y + math.sin(h * DEG), 1)
+    s1 = predict(prm, st, c)
+    if math.hypot(s1[0] - b1x, s1[1] - b1y) < 0.8 * KICKABLE_R:
+        turn_ok = c
+        if abs(normalize(h - s1[4])) < 25.0:
+            return c
+    s2 = predict(prm, s1, (CMD_TURN, moment_for(normalize(h - s1[4]), speed_of(s1)), 0.0))
+    if math.hypot(s2[0] - b2x, s2[1] - b2y) < 0.8 * KICKABLE_R:
+        turn_ok = c
+        if abs(normalize(h - s2[4])) < 25.0:
+            return c
+    if abs(normalize(h - st[4])) > 25.0:
+        c = dash_to_point(prm, st, st[0], st[1], 1)  # braking dash
+        n1 = predict(prm, st, c)
+        if math.hypot(n1[0] - b2x, n1[1] - b2y) < 0.8 * KICKABLE_R:
+            return c
+    return turn_ok if turn_ok[0] != CMD_NONE else dash1
+
+
+@njit(cache=True)
+def _reach_error(prm, st, bx, by, t):
+    """Distance to (bx, by) after t cycles of move_command toward it (§8.9)."""
+    s = st
+    for i in range(t):
+        s = predict(prm, s, move_command(prm, s, bx, by, t - i))
+    return math.hypot(s[0] - bx, s[1] - by)
+
+
+@njit(cache=True)
+def intercept_search(prm, pl, bl, mem, me, t_now, close):
+    """predictCommandToInterceptBall, horizon 30 cycles (§8.9; Q4 kept).
+
+    Reach errors are only simulated for cycles whose outcome can change the result.
+    """
+    st = state_of(pl, me)
+    if t_now - mem[me, M_SEARCH_CALL] > 2:
+        mem[me, M_POLD_VALID] = 0.0
+    mem[me, M_SEARCH_CALL] = t_now
+    has_old = mem[me, M_POLD_VALID] > 0.5
+    pox, poy = mem[me, M_POLD_X], mem[me, M_POLD_Y]
+    smax = prm[PLAYER_SPEED_MAX]
+    t_first = -1
+    t_min = 100
+    t_old = -1
+    d_int = 10.0
+    best_old = 100.0
+    t = 0
+    while t <= INTERCEPT_HORIZON and (t_first < 0 or t <= t_first + 20):
+        bx, by = ball_after(bl, t)
+        if t == 0:
+            vbx, vby = bl[2], bl[3]
+        else:
+            qx, qy = ball_after(bl, t - 1)
+            vbx, vby = bx - qx, by - qy
+        if abs(bx) > PITCH_HALF_LENGTH or abs(by) > PITCH_HALF_WIDTH:
+            break
+        cx, cy = coast(st, min(t, 4))
+        if math.hypot(cx - bx, cy - by) / smax > t + KICKABLE_R:
+            t += 1
+            continue
+        d_old = math.hypot(bx - pox, by - poy)
+        cond_old = has_old and d_old < min(1.0, best_old) and math.hypot(vbx, vby) > 0.6
+        cond_safe = d_int > 0.5 * KICKABLE_R and (t <= t_min + 3 or (t_old >= 0 and t <= t_old + 3))
+        if t_first < 0 or cond_old or cond_safe:
+            e = _reach_error(prm, st, bx, by, t)
+            if e < KICKABLE_R:
+                if t_first < 0:
+                    t_first = t
+                    t_min = t
+                if cond_old and e < 0.7 * KICKABLE_R:
+                    t_old = t
+                    d_int = e
+                    best_old = d_old
+                elif e < d_int and d_int > 0.5 * KICKABLE_R and (t <= t_min + 3 or (t_old >= 0 and t <= t_old + 3)):
+                    t_min = t
+                    d_int = e
+                    if t_old == t_min - 1:
+                        t_old = t_min
+        t += 1
+    if t_old >= 0 and t_min <= t_old + 2:
+        t_star = t_old
+    elif t_first >= 0:
+        t_star = t_first
+    else:
+        t_star = 100
+    px, py = ball_after(bl, t_star)
+    mem[me, M_POLD_X] = px
+    mem[me, M_POLD_Y] = py
+    mem[me, M_POLD_VALID] = 1.0
+    if t_star < 3 and close[0] != CMD_NONE:
+        return close
+    cx, cy = coast(st, min(t_star, 4))
+    if math.hypot(cx - px, cy - py) < 0.5:
+        return NO_CMD
+    return move_command(prm, st, px, py, t_star)
+
+
+@njit(cache=True)
+def intercept(prm, pl, bl, age, mem, me, t_now):
+    """Go to the ball: close intercept, else the predicted interception point (§8.9)."""
+    close = close_intercept(prm, pl, bl, age, me)
+    cmd = intercept_search(prm, pl, bl, mem, me, t_now, close)
+    if cmd[0] == CMD_NONE:
+        st = state_of(pl, me)
+        h = desired_heading(prm, st, is_keeper(prm, me)) * DEG
+        return turn_body_to_point(st, st[0] + math.cos(h), st[1] + math.sin(h), 1)
+    return cmd
+
+
+# ----------------------------------------------------------------------------------------------
+# get open (§8.10) and marking (§8.11)
+# ----------------------------------------------------------------------------------------------
+@njit(cache=True)
+def in_cone(ox, oy, ax, ay, bx, by, w):
+    """getNrInSetInCone's test: o inside the cone from a toward b with half-slope w (§8.10)."""
+    abx, aby = bx - ax, by - ay
+    l2 = abx * abx + aby * aby
+    if l2 == 0.0:
+        return False
+    u = ((ox - ax) * abx + (oy - ay) * aby) / l2
+    fx, fy = ax + u * abx, ay + u * aby
+    return (math.hypot(ox - fx, oy - fy) < w * math.hypot(fx - ax, fy - ay)
+            and 0.0 <= u <= 1.0 and math.hypot(ox - ax, oy - ay) < math.sqrt(l2))
+
+
+@njit(cache=True)
+def get_open_point(prm, pl, bl, age, me, f, memo):
+    """Least congested grid point open for a pass from where f will receive the ball (§8.10)."""
+    c = cycles_to_object(prm, pl, bl, age, me, f, memo)
+    fx, fy = ball_after(bl, c)
+    L = prm[LENGTH]
+    W = prm[WIDTH]
+    P = pl.shape[0]
+    of, oc = team_range(prm, not is_keeper(prm, me))
+    best_x, best_y = 0.0, 0.0
+    found = False
+    best_cong = 1000.0
+    for i in range(5):
+        for j in range(5):
+            gx = -L / 2.0 + 0.15 * L + i * 0.7 * L / 4.0
+            gy = -W / 2.0 + 0.15 * W + j * 0.7 * W / 4.0
+            cong = 0.0
+            for q in range(P):
+                if q == me or not usable(age, q):
+                    continue
+                d = math.hypot(pl[q, 0] - gx, pl[q, 1] - gy)
+                if d > 0.0:
+                    cong += 1.0 / d
+            if cong < best_cong:
+                blocked = False
+                for q in range(of, of + oc):
+                    if usable(age, q) and in_cone(pl[q, 0], pl[q, 1], fx, fy, gx, gy, 0.3):
+                        blocked = True
+                        break
+                if not blocked:
+                    best_x, best_y = gx, gy
+                    best_cong = cong
+                    found = True
+    if not found:
+        return 0.0, 0.0
+    return best_x, best_y
+
+
+@njit(cache=True)
+def get_open(prm, pl, bl, age, me, f, memo):
+    st = state_of(pl, me)
+    gx, gy = get_open_point(prm, pl, bl, age, me, f, memo)
+    if math.hypot(st[0] - gx, st[1] - gy) < 1.5:
+        return turn_body_to_point(st, bl[0], bl[1], 1)  # stand still, face the ball
+    return move_to_pos(prm, st, gx, gy, WHEN_TO_TURN_ANGLE, 0.0)
+
+
+@njit(cache=True)
+def mark_most_open(prm, pl, bl, age, me, w):
+    """Block the pass to the most open keeper other than w (§8.11, Q5 fixed)."""
+    st = state_of(pl, me)
+    n = int(prm[N_KEEPERS])
+    m = int(prm[N_TAKERS])
+    best = w
+    best_n = 11
+    for k in range(n - 1, -1, -1):
+        if k == w or not usable(age, k):
+            continue
+        nk = 0
+        for q in range(n, n + m):
+            if usable(age, q) and in_cone(pl[q, 0], pl[q, 1], pl[w, 0], pl[w, 1], pl[k, 0], pl[k, 1], 0.3):
+                nk += 1
+        if nk < best_n:
+            best = k
+            best_n = nk
+    px, py = pl[best, 0], pl[best, 1]
+    if prm[SOCCER_ARTIFACTS] > 0.5 and px < 48.5:
+        px += 1.0
+    a = direction(bl[0] - px, bl[1] - py) * DEG
+    mx = clip(px + 4.0 * math.cos(a), -50.5, 50.5)
+    my = py + 4.0 * math.sin(a)
+    if math.hypot(st[0] - mx, st[1] - my) < 2.0:
+        a2 = direction(pl[best, 0] - st[0], pl[best, 1] - st[1])
+        if normalize(direction(bl[0] - st[0], bl[1] - st[1]) - a2) >= 0.0:
+            a2 += 80.0
+        else:
+            a2 -= 80.0
+        return turn_body_to_point(st, st[0] + math.cos(a2 * DEG), st[1] + math.sin(a2 * DEG), 1)
+    return move_to_pos(prm, st, mx, my, 25.0, 3.0)

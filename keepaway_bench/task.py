@@ -1,0 +1,115 @@
+"""TaskSpec: what one keepaway configuration is (spec §3.1, §6, Appendix A.1).
+
+A TaskSpec is validated on construction; a bad value raises :class:`ConfigError`
+with a one-line message naming the field and the allowed values.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+PROFILES = ("classic", "modern")
+PERCEPTIONS_SPEC = ("full", "unrestricted", "narrow")
+# Only `full` is implemented so far; the noisy modes of spec §7 come with the perception work.
+PERCEPTIONS_AVAILABLE = ("full",)
+
+
+class ConfigError(ValueError):
+    """A configuration value is invalid. The message is one line naming the field."""
+
+
+def _fmt_len(x: float) -> str:
+    """Region length as the .kwy header writes it: integers without a decimal point (§14.1)."""
+    return str(int(x)) if float(x).is_integer() else repr(float(x))
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One keepaway configuration.
+
+    keepers, takers: n >= 3, m >= 2 (§3.1). length, width: region in metres, > 8 (§3.1).
+    profile: physics profile `classic` (default) or `modern` (§4.1).
+    perception: `full` (the noisy modes of §7 are not implemented yet).
+    turnover_cycles, possession_radius: the keepaway referee (§6.1, §6.4).
+    max_episode_cycles: optional truncation, 0 = off (§3.2).
+    soccer_artifacts: reproduce the UvA soccer heuristics (§17, Q13).
+    """
+
+    keepers: int = 3
+    takers: int = 2
+    length: float = 20.0
+    width: float = 20.0
+    profile: str = "classic"
+    perception: str = "full"
+    turnover_cycles: int = 4
+    possession_radius: float = 1.085
+    max_episode_cycles: int = 0
+    soccer_artifacts: bool = True
+
+    def __post_init__(self) -> None:
+        _check_int("task.keepers", self.keepers, 3, 11)
+        _check_int("task.takers", self.takers, 2, 11)
+        for name in ("length", "width"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 8:
+                raise ConfigError(f"task.{name}: {v!r} is not allowed; the region needs a number > 8 (metres)")
+            object.__setattr__(self, name, float(v))
+        if self.profile not in PROFILES:
+            raise ConfigError(f"task.profile: {self.profile!r} is unknown; allowed: {', '.join(PROFILES)}")
+        if self.perception not in PERCEPTIONS_AVAILABLE:
+            if self.perception in PERCEPTIONS_SPEC:
+                raise ConfigError(
+                    f"task.perception: {self.perception!r} is not implemented yet; allowed: "
+                    f"{', '.join(PERCEPTIONS_AVAILABLE)}"
+                )
+            raise ConfigError(
+                f"task.perception: {self.perception!r} is unknown; allowed: {', '.join(PERCEPTIONS_AVAILABLE)}"
+            )
+        _check_int("task.turnover_cycles", self.turnover_cycles, 1, 1000)
+        r = self.possession_radius
+        if isinstance(r, bool) or not isinstance(r, (int, float)) or not (0 < r <= 10):
+            raise ConfigError(f"task.possession_radius: {r!r} is not allowed; allowed: a number in (0, 10] metres")
+        object.__setattr__(self, "possession_radius", float(r))
+        _check_int("task.max_episode_cycles", self.max_episode_cycles, 0, 10**9)
+        if not isinstance(self.soccer_artifacts, bool):
+            raise ConfigError(f"task.soccer_artifacts: {self.soccer_artifacts!r} is not allowed; allowed: true, false")
+
+    @property
+    def n_players(self) -> int:
+        return self.keepers + self.takers
+
+    @property
+    def n_features(self) -> int:
+        """Length of the state vector, 4n + 2m - 3 (§10)."""
+        return 4 * self.keepers + 2 * self.takers - 3
+
+    @property
+    def task_id(self) -> str:
+        """Task id of §3.1, e.g. `3v2-20x20`."""
+        return f"{self.keepers}v{self.takers}-{_fmt_len(self.length)}x{_fmt_len(self.width)}"
+
+    @property
+    def name(self) -> str:
+        """Full configuration name of §3.1, e.g. `3v2-20x20/classic/full`."""
+        return f"{self.task_id}/{self.profile}/{self.perception}"
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_mapping(cls, cfg: Any) -> "TaskSpec":
+        """Build from a dict or OmegaConf node; unknown keys are refused."""
+        data = dict(cfg)
+        allowed = {f.name for f in fields(cls)}
+        extra = sorted(set(data) - allowed - {"id"})
+        if extra:
+            raise ConfigError(f"task.{extra[0]}: unknown field; allowed: {', '.join(sorted(allowed))}")
+        data.pop("id", None)
+        return cls(**data)
+
+
+def _check_int(name: str, v: Any, lo: int, hi: int) -> None:
+    if isinstance(v, bool) or not isinstance(v, int) or not (lo <= v <= hi):
+        raise ConfigError(f"{name}: {v!r} is out of range; allowed: integers {lo}..{hi}")
