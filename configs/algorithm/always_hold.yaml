@@ -1,0 +1,2 @@
+# always hold the ball, spec §11
+name: always_hold

@@ -1,0 +1,12 @@
+# keepaway-bench eval: run a benchmark policy (or a saved agent) for a number of episodes.
+defaults:
+  - eval_schema
+  - task: 3v2
+  - algorithm: handcoded
+  - _self_
+
+episodes: 1000
+seed: 0
+out: null        # run folder; default outputs/eval/<task id>/<algorithm>/<date>_<time>
+progress: true
+native: true     # benchmark policies run inside the compiled loop (same decisions, no Python per step)

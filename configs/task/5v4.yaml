@@ -1,0 +1,15 @@
+# 5v4 on 35x35 (spec §3.1)
+defaults:
+  - task_schema
+  - _self_
+
+keepers: 5
+takers: 4
+length: 35
+width: 35
+profile: classic       # classic (rcssserver 9.4.5 era) | modern (19.0.0), spec §4.1
+perception: full       # full (the noisy modes of §7 are not implemented yet)
+turnover_cycles: 4
+possession_radius: 1.085
+max_episode_cycles: 0  # 0 = no truncation (§3.2)
+soccer_artifacts: true

@@ -1,0 +1,64 @@
+"""keepaway-bench command line: a small dispatcher, one function per subcommand (DESIGN.md §1, §7).
+
+    keepaway-bench eval task=3v2 algorithm=handcoded episodes=1000 seed=0
+    keepaway-bench bench [cycles=300000] [batch=64] [compile=true]
+"""
+
+from __future__ import annotations
+
+import sys
+
+from .task import ConfigError
+
+USAGE = """usage: keepaway-bench <command> [key=value ...]
+
+commands:
+  eval    run a benchmark policy for N episodes; writes a run folder (run.json, episodes.kwy, episodes.parquet)
+          e.g. keepaway-bench eval task=3v2 algorithm=handcoded episodes=1000 seed=0
+  bench   print simulated cycles per second (3v2, full perception, hand-coded keepers)
+          e.g. keepaway-bench bench cycles=300000 batch=64
+"""
+
+
+def cmd_eval(args: list[str]) -> int:
+    from .experiment.config import compose_config, to_container
+    from .experiment.evaluate import run_eval
+
+    cfg = to_container(compose_config("eval", args))
+    out, summary = run_eval(cfg)
+    print(f"{cfg['algorithm']['name']} on {out}:")
+    print(summary.line())
+    print(f"run folder: {out}")
+    return 0
+
+
+def cmd_bench(args: list[str]) -> int:
+    from .bench import main as bench_main
+
+    return bench_main(args)
+
+
+COMMANDS = {"eval": cmd_eval, "bench": cmd_bench}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(USAGE)
+        return 0 if argv else 2
+    name, rest = argv[0], argv[1:]
+    if name not in COMMANDS:
+        print(f"error: command {name!r} is unknown; allowed: {', '.join(COMMANDS)}", file=sys.stderr)
+        return 2
+    try:
+        return COMMANDS[name](rest)
+    except (ConfigError, FileExistsError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,104 @@
+"""Episode records: the keepaway-0.6 `.kwy` log (spec §14.1) and the episodes table (DESIGN.md §5)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+import pandas as pd
+
+from ..task import TaskSpec, _fmt_len
+
+KWY_FIELDS = (
+    "#\n"
+    "# Description of Fields:\n"
+    "# 1) Episode number\n"
+    "# 2) Start time in simulator steps (100ms)\n"
+    "# 3) End time in simulator steps (100ms)\n"
+    "# 4) Duration in simulator steps (100ms)\n"
+    "# 5) (o)ut of bounds / (t)aken away\n"
+    "#\n"
+)
+EPISODE_COLUMNS = ["episode", "start", "end", "duration", "reason", "sim_hours", "wall_s"]
+
+
+def kwy_header(task: TaskSpec) -> str:
+    """The header rcssserver writes, byte for byte (two spaces after 'Takers:' and 'Region:')."""
+    return (
+        f"# Keepers: {task.keepers}\n"
+        f"# Takers:  {task.takers}\n"
+        f"# Region:  {_fmt_len(task.length)} x {_fmt_len(task.width)}\n" + KWY_FIELDS
+    )
+
+
+class KwyWriter:
+    """Appends episode lines to a `.kwy` file, flushed after every episode (§14.1, A.6)."""
+
+    def __init__(self, path: Path, task: TaskSpec) -> None:
+        self._f: IO[str] = open(path, "w", encoding="ascii", newline="\n")
+        self._f.write(kwy_header(task))
+        self._f.flush()
+
+    def write(self, number: int, start: int, end: int, reason: str) -> None:
+        self._f.write(f"{number}\t{start}\t{end}\t{end - start}\t{reason}\n")
+        self._f.flush()
+
+    def close(self) -> None:
+        self._f.close()
+
+
+@dataclass
+class KwyLog:
+    """A parsed `.kwy` file."""
+
+    keepers: int
+    takers: int
+    region: tuple[float, float]
+    episodes: pd.DataFrame  # columns episode, start, end, duration, reason
+
+
+def read_kwy(path: str | os.PathLike) -> KwyLog:
+    """Parse a `.kwy` log; a malformed line raises ValueError naming the file and line."""
+    keepers = takers = 0
+    region = (0.0, 0.0)
+    rows = []
+    with open(path, encoding="ascii") as f:
+        for i, line in enumerate(f, 1):
+            if line.startswith("#"):
+                body = line[1:].strip()
+                if body.startswith("Keepers:"):
+                    keepers = int(body.split(":")[1])
+                elif body.startswith("Takers:"):
+                    takers = int(body.split(":")[1])
+                elif body.startswith("Region:"):
+                    a, b = body.split(":")[1].split("x")
+                    region = (float(a), float(b))
+                continue
+            if not line.strip():
+                continue
+            parts = line.split()
+            if len(parts) != 5 or parts[4] not in ("o", "t", "x"):
+                raise ValueError(f"{path}:{i}: not a .kwy episode line: {line.strip()!r}")
+            try:
+                num, start, end, dur = (int(p) for p in parts[:4])
+            except ValueError:
+                raise ValueError(f"{path}:{i}: not a .kwy episode line: {line.strip()!r}") from None
+            rows.append((num, start, end, dur, parts[4]))
+    df = pd.DataFrame(rows, columns=["episode", "start", "end", "duration", "reason"])
+    return KwyLog(keepers, takers, region, df)
+
+
+def episodes_frame(rows: list[tuple]) -> pd.DataFrame:
+    """The episodes table of a run folder from rows in EPISODE_COLUMNS order."""
+    df = pd.DataFrame(rows, columns=EPISODE_COLUMNS)
+    return df.astype({"episode": np.int64, "start": np.int64, "end": np.int64, "duration": np.int64,
+                      "reason": str, "sim_hours": np.float64, "wall_s": np.float64})
+
+
+def write_parquet_atomic(df: pd.DataFrame, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    df.to_parquet(tmp, index=False)
+    os.replace(tmp, path)
