@@ -7,12 +7,13 @@ Conventions of every function here:
   the players and, in row P, of the ball (all 0 in `full` perception, §7.8).
 * ``st`` a noise-free prediction state (x, y, vx, vy, body) of one player.
 * A command is (type, a, b) as in physics.py; (CMD_NONE, 0, 0) also means "no command".
-* ``memo`` (P, 31, 2) caches cycles_to_point(q, ball_after(t)) for one set of beliefs:
-  [q, t, 0] for a player judged by someone else (§8.7 approximation), [q, t, 1] for q itself.
+* ``memo`` (P, 31, 2) caches cycles_to_point(q, ball_after(t)) for one set of beliefs in
+  [q, t, 0], for a player judged by someone else (§8.7 approximation); [:, :, 1] is unused.
 """
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .geom import DEG, clip, direction, normalize
@@ -48,6 +49,10 @@ BALL_USABLE_AGE = 10  # §7.4: confidence >= 0.90
 PLAYER_USABLE_AGE = 12  # §7.4: confidence >= 0.88
 MEMO_EMPTY = -(10**6)
 NO_CMD = (CMD_NONE, 0.0, 0.0)
+# powers of the decays, looked up in the hot loops instead of computed (index = exponent)
+_POW_N = 128
+PLAYER_DECAY_POW = np.array([PLAYER_DECAY**k for k in range(_POW_N)])
+BALL_DECAY_POW = np.array([BALL_DECAY**k for k in range(_POW_N)])
 
 
 # ----------------------------------------------------------------------------------------------
@@ -76,7 +81,7 @@ def speed_of(st):
 @njit(cache=True)
 def coast(st, k):
     """Position after k cycles with no command: pos + vel (1 - 0.4^k) / 0.6 (§2.2)."""
-    f = (1.0 - PLAYER_DECAY**k) / (1.0 - PLAYER_DECAY)
+    f = (1.0 - PLAYER_DECAY_POW[k]) / (1.0 - PLAYER_DECAY)
     return st[0] + st[2] * f, st[1] + st[3] * f
 
 
@@ -88,7 +93,7 @@ def final_pos(st):
 @njit(cache=True)
 def ball_after(bl, t):
     """Ball position after t cycles without kicks (§2.2)."""
-    f = (1.0 - BALL_DECAY**t) / (1.0 - BALL_DECAY)
+    f = (1.0 - (BALL_DECAY_POW[t] if t < _POW_N else BALL_DECAY**t)) / (1.0 - BALL_DECAY)
     return bl[0] + bl[2] * f, bl[1] + bl[3] * f
 
 
@@ -200,7 +205,9 @@ def turn_body_to_point(st, px, py, k):
 def dash_power_for(prm, relx, rely, st, n):
     ux, uy = math.cos(st[4] * DEG), math.sin(st[4] * DEG)
     d_fwd = relx * ux + rely * uy
-    v = min(first_speed(d_fwd, max(n, 1), PLAYER_DECAY), prm[PLAYER_SPEED_MAX])
+    n = max(n, 1)
+    p_n = PLAYER_DECAY_POW[n] if n < _POW_N else PLAYER_DECAY**n
+    v = min(d_fwd * (1.0 - PLAYER_DECAY) / (1.0 - p_n), prm[PLAYER_SPEED_MAX])  # first_speed(d_fwd, n, 0.4)
     v -= st[2] * ux + st[3] * uy
     return clip(v / (DASH_POWER_RATE * EFFORT), -POWER_MAX, POWER_MAX)
 
@@ -427,8 +434,12 @@ def cycles_for_distance(prm, d, s):
 
 
 @njit(cache=True)
-def cycles_to_point(prm, pl, age, me, o, px, py):
-    """Cycles player o needs to reach (px, py), as judged by player me (§8.7)."""
+def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
+    """Cycles player o needs to reach (px, py), as judged by player me (§8.7).
+
+    For o == me the simulation stops at ``cap`` cycles (upstream: 100); callers that only need
+    to know whether the answer is below some bound pass a smaller cap (the result is exact below it).
+    """
     x, y = pl[o, 0], pl[o, 1]
     if math.hypot(px - x, py - y) < KICKABLE_R:
         return 0
@@ -457,7 +468,7 @@ def cycles_to_point(prm, pl, age, me, o, px, py):
     if o != me:
         a = st[4] * DEG
         return c + cycles_for_distance(prm, math.hypot(px - st[0], py - st[1]), st[2] * math.cos(a) + st[3] * math.sin(a))
-    while math.hypot(px - st[0], py - st[1]) > KICKABLE_R and c < 100:
+    while math.hypot(px - st[0], py - st[1]) > KICKABLE_R and c < cap:
         st = predict(prm, st, move_command(prm, st, px, py, 1))
         c += 1
     return c
@@ -465,13 +476,12 @@ def cycles_to_point(prm, pl, age, me, o, px, py):
 
 @njit(cache=True)
 def cycles_to_ball_after(prm, pl, bl, age, me, q, t, memo):
-    """cycles_to_point(q, ball_after(t)) through the memo."""
-    k = 1 if q == me else 0
-    v = memo[q, t, k]
+    """cycles_to_point(q, ball_after(t)) for q != me, through the memo."""
+    v = memo[q, t, 0]
     if v == MEMO_EMPTY:
         bx, by = ball_after(bl, t)
         v = cycles_to_point(prm, pl, age, me, q, bx, by)
-        memo[q, t, k] = v
+        memo[q, t, 0] = v
     return v
 
 
@@ -510,7 +520,10 @@ def fastest(prm, pl, bl, age, me, keepers, memo):
             if not usable(age, q):
                 continue
             if math.hypot(pl[q, 0] - bx, pl[q, 1] - by) / smax < t + 1:
-                c = cycles_to_ball_after(prm, pl, bl, age, me, q, t, memo)
+                if q == me:  # only "c <= t" matters before the horizon: stop simulating after t + 1
+                    c = cycles_to_point(prm, pl, age, me, q, bx, by, t + 1 if t < INTERCEPT_HORIZON else 100)
+                else:
+                    c = cycles_to_ball_after(prm, pl, bl, age, me, q, t, memo)
                 if c < c_best:
                     best = q
                     c_best = c
@@ -623,6 +636,8 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
     t_old = -1
     d_int = 10.0
     best_old = 100.0
+    s_k = min(smax, math.hypot(st[2], st[3]) + POWER_MAX * DASH_POWER_RATE)  # speed bound of cycle k
+    reach = 0.0  # bound on the distance moved in t cycles
     t = 0
     while t <= INTERCEPT_HORIZON and (t_first < 0 or t <= t_first + 20):
         bx, by = ball_after(bl, t)
@@ -633,8 +648,17 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
             vbx, vby = bx - qx, by - qy
         if abs(bx) > PITCH_HALF_LENGTH or abs(by) > PITCH_HALF_WIDTH:
             break
+        if t == 1:
+            reach = s_k
+        elif t > 1:
+            s_k = min(smax, PLAYER_DECAY * s_k + POWER_MAX * DASH_POWER_RATE)
+            reach += s_k
         cx, cy = coast(st, min(t, 4))
         if math.hypot(cx - bx, cy - by) / smax > t + KICKABLE_R:
+            t += 1
+            continue
+        # no command sequence gets within 1.085 of B in t cycles: the reach error is >= 1.085
+        if math.hypot(st[0] - bx, st[1] - by) - reach >= KICKABLE_R + 1e-9:
             t += 1
             continue
         d_old = math.hypot(bx - pox, by - poy)
@@ -655,6 +679,8 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
                     d_int = e
                     if t_old == t_min - 1:
                         t_old = t_min
+        if t_first >= 0 and t_old < 0 and (not has_old or math.hypot(vbx, vby) <= 0.6):
+            break  # the ball only slows down: no old point can be taken, so t_first is the answer
         t += 1
     if t_old >= 0 and t_min <= t_old + 2:
         t_star = t_old
