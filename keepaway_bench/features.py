@@ -16,7 +16,7 @@ from .sim.geom import angle_between
 from .sim.skills import usable
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sort_by_distance(pl, k, first, count, exclude, out):
     """Indices of [first, first+count) minus exclude into out, by distance from player k (stable)."""
     c = 0
@@ -37,7 +37,7 @@ def sort_by_distance(pl, k, first, count, exclude, out):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def state_vector(pl, age, k, n, m, out, order):
     """Fill out (4n+2m-3,) with keeper k's state variables; False if a player is not usable (§10).
 

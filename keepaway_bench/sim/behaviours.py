@@ -28,19 +28,19 @@ from .skills import (
 from .world import LAST_EXEC_ACTION, LAST_EXEC_CYCLE, PASS_TARGET
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ball_kickable(pl, bl, p):
     """The player believes the ball kickable: distance < 1.085 (§9)."""
     return math.hypot(bl[0] - pl[p, 0], bl[1] - pl[p, 1]) < KICKABLE_R
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def follows_through(kb, k, t):
     """Keeper k passed last cycle and repeats the pass without a new decision (§8.5, §9.2)."""
     return kb[k, LAST_EXEC_ACTION] > 0 and kb[k, LAST_EXEC_CYCLE] == t - 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def keeper_command(prm, pl, bl, age, mem, kb, k, t, decided, action, memo, order):
     """keeper_cycle of §9.1 with keeper_with_ball of §9.2. kb: (n, 3) bookkeeping of this field."""
     P = pl.shape[0]
@@ -72,7 +72,7 @@ def keeper_command(prm, pl, bl, age, mem, kb, k, t, decided, action, memo, order
     return get_open(prm, pl, bl, age, k, f, memo)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def taker_command(prm, pl, bl, age, mem, x, t, memo):
     """taker_cycle of §9.3."""
     n = int(prm[N_KEEPERS])

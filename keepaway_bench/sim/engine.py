@@ -45,7 +45,7 @@ from .world import (
 NATIVE_POLICIES = (POLICY_RANDOM, POLICY_ALWAYS_HOLD, POLICY_HANDCODED)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _native_action(prm, policy, rng, b, s, n, m):
     if policy == POLICY_RANDOM:
         return randint(rng, b, RNG_POLICY, n)
@@ -54,7 +54,7 @@ def _native_action(prm, policy, rng, b, s, n, m):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl):
     """Which ball player q acts on in `full` perception: 0 the true ball, 1 the ball stopped.
 
@@ -69,9 +69,9 @@ def ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl):
     return 1 if opp_ctrl else 0
 
 
-@njit(cache=True)
-def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy):
-    """Run field b until its next event (see the module docstring)."""
+@njit(cache=True, error_model="numpy")
+def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until):
+    """Run field b until its next event (module docstring), or EV_NONE at global cycle ``until`` (> 0)."""
     n = int(prm[N_KEEPERS])
     m = int(prm[N_TAKERS])
     P = n + m
@@ -87,6 +87,9 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
     mb = mem[b]
     while True:
         t = fi[b, CYCLE]
+        if until > 0 and t >= until and fi[b, PENDING] == 0:
+            fi[b, EVENT] = EV_NONE
+            return
         if fi[b, PENDING] == 0:
             waiting = False
             for k in range(n):
@@ -140,16 +143,16 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
             return
 
 
-def _advance_impl(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy):
+def _advance_impl(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until):
     for b in prange(players.shape[0]):
-        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy)
+        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until)
 
 
-_advance_serial = njit(cache=True)(_advance_impl)
-_advance_parallel = njit(cache=True, parallel=True)(_advance_impl)
+_advance_serial = njit(cache=True, error_model="numpy")(_advance_impl)
+_advance_parallel = njit(cache=True, parallel=True, error_model="numpy")(_advance_impl)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _reset_all(prm, players, ball, fi, ff, kbook, mem, rng):
     for b in range(players.shape[0]):
         fi[b, :] = 0
@@ -186,10 +189,14 @@ def set_actions(world: World, actions: np.ndarray) -> None:
     world.actions[pending] = a[pending]
 
 
-def advance(world: World, policy: int = POLICY_EXTERNAL, parallel: bool = False) -> None:
-    """Run every field to its next event (module docstring). ``parallel`` spreads fields over cores."""
+def advance(world: World, policy: int = POLICY_EXTERNAL, parallel: bool = False, until: int = 0) -> None:
+    """Run every field to its next event (module docstring). ``parallel`` spreads fields over cores.
+
+    ``until`` > 0 also stops a field (event EV_NONE) when its global cycle reaches ``until``, for
+    cycle-by-cycle inspection; a field waiting for actions is not stopped by it.
+    """
     if policy != POLICY_EXTERNAL and policy not in NATIVE_POLICIES:
         raise ValueError(f"policy: {policy!r} is unknown; allowed: {POLICY_EXTERNAL}, {NATIVE_POLICIES}")
     w = world
     fn = _advance_parallel if parallel else _advance_serial
-    fn(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, policy)
+    fn(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, policy, int(until))

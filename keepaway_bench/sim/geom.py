@@ -7,7 +7,7 @@ from numba import njit
 DEG = math.pi / 180.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def normalize(a):
     """Angle mapped to (-180, 180] (§2.2)."""
     if -180.0 < a <= 180.0:
@@ -18,33 +18,33 @@ def normalize(a):
     return a
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def direction(x, y):
     """dir(v) = atan2(v_y, v_x) in degrees."""
     return math.atan2(y, x) / DEG
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def polar_x(r, a):
     return r * math.cos(a * DEG)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def polar_y(r, a):
     return r * math.sin(a * DEG)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dist(ax, ay, bx, by):
     return math.hypot(ax - bx, ay - by)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def clip(v, lo, hi):
     return lo if v < lo else (hi if v > hi else v)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def angle_between(ax, ay, ox, oy, bx, by):
     """Angle at o between the rays to a and to b, in degrees, in [0, 180]."""
     return abs(normalize(direction(ax - ox, ay - oy) - direction(bx - ox, by - oy)))

@@ -41,7 +41,7 @@ from .world import BVX, BVY, BX, BY, PBODY, PVX, PVY, PX, PY, RNG_PHYSICS, unifo
 CMD_NONE, CMD_KICK, CMD_DASH, CMD_TURN = 0, 1, 2, 3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kick_accel(px, py, body, bx, by, power, kdir):
     """Noise-free kick acceleration (§5.3); (0, 0, False) if the ball is not kickable."""
     power = clip(power, -POWER_MAX, POWER_MAX)
@@ -57,7 +57,7 @@ def kick_accel(px, py, body, bx, by, power, kdir):
     return eff * math.cos(a), eff * math.sin(a), True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kick_noise(rng, b, prm, px, py, body, bx, by, bvx, bvy, power):
     """Kick noise added to the acceleration (§5.3): polar in `modern`, square in `classic`."""
     power = abs(clip(power, -POWER_MAX, POWER_MAX))
@@ -78,13 +78,13 @@ def kick_noise(rng, b, prm, px, py, body, bx, by, bvx, bvy, power):
     return uniform(rng, b, RNG_PHYSICS, -r, r), uniform(rng, b, RNG_PHYSICS, -r, r)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def clip_dash_power(prm, power):
     """Dash power range per profile (§4.1): [-100, 100] classic, [0, 100] modern."""
     return clip(power, prm[DASH_POWER_MIN], POWER_MAX)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def turn_result(rng, b, prm, body, speed, moment):
     """New body angle after a turn with noise (§5.5)."""
     m = clip(moment, -MOMENT_MAX, MOMENT_MAX)
@@ -92,7 +92,7 @@ def turn_result(rng, b, prm, body, speed, moment):
     return normalize(body + f * m / (1.0 + INERTIA_MOMENT * speed))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def move_object(rng, b, prm, state, ax, ay, accel_max, speed_max, rand, decay):
     """MOVE of §5.6 on state = [x, y, vx, vy, ...] in place (acceleration given separately)."""
     if ax != 0.0 or ay != 0.0:
@@ -121,7 +121,7 @@ def move_object(rng, b, prm, state, ax, ay, accel_max, speed_max, rand, decay):
     state[3] *= decay
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step(rng, b, prm, players, ball, cmds, scratch):
     """Apply one cycle of commands and move everything (§5.2, kicks -> turns -> dashes -> move).
 
@@ -163,7 +163,7 @@ def step(rng, b, prm, players, ball, cmds, scratch):
     resolve_collisions(rng, b, players, ball, scratch)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _push_apart(rng, b, ax, ay, bx, by, s):
     """Target positions of two overlapping objects with radius sum s (§5.7)."""
     mx = 0.5 * (ax + bx)
@@ -189,7 +189,7 @@ def _push_apart(rng, b, ax, ay, bx, by, s):
     return pax, pay, pbx, pby
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def resolve_collisions(rng, b, players, ball, scratch):
     """Collisions after all objects moved (§5.7). Object 0 is the ball, 1..P the players.
 

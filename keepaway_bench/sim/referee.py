@@ -56,7 +56,7 @@ from .world import (
 NEVER = -(10**9)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng):
     """RESET_FIELD of §6.3 for field b: keepers rotated over three corners, takers in the fourth."""
     n = int(prm[N_KEEPERS])
@@ -106,7 +106,7 @@ def reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng):
         kbook[b, k, PASS_TARGET] = -1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ball_stuck_referee(b, ball, fi, ff):
     """BALL_STUCK_REFEREE of §6.2 (`modern` only): stop a ball that stayed within 3 m for 100 cycles."""
     if math.hypot(ball[b, BX] - ff[b, STUCK_X], ball[b, BY] - ff[b, STUCK_Y]) > BALL_STUCK_AREA:
@@ -123,7 +123,7 @@ def ball_stuck_referee(b, ball, fi, ff):
         fi[b, STUCK_COUNT] = 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def judge(b, prm, players, ball, fi):
     """KEEPAWAY_REFEREE of §6.1 on the state after the step; returns the end reason or 0.
 
@@ -156,7 +156,7 @@ def judge(b, prm, players, ball, fi):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason):
     """END_EPISODE of §6.1: record the ended episode in fi's LAST_* columns and reset the field."""
     t = fi[b, CYCLE]
@@ -169,6 +169,6 @@ def end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason):
     reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ball_stuck_enabled(prm):
     return prm[BALL_STUCK] > 0.5

@@ -58,7 +58,7 @@ BALL_DECAY_POW = np.array([BALL_DECAY**k for k in range(_POW_N)])
 # ----------------------------------------------------------------------------------------------
 # prediction primitives (§8.1)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rint(x):
     """Round half to even, as C rint (§2.2)."""
     r = math.floor(x)
@@ -68,47 +68,47 @@ def rint(x):
     return r
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def state_of(pl, p):
     return (pl[p, 0], pl[p, 1], pl[p, 2], pl[p, 3], pl[p, 4])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def speed_of(st):
     return math.hypot(st[2], st[3])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def coast(st, k):
     """Position after k cycles with no command: pos + vel (1 - 0.4^k) / 0.6 (§2.2)."""
     f = (1.0 - PLAYER_DECAY_POW[k]) / (1.0 - PLAYER_DECAY)
     return st[0] + st[2] * f, st[1] + st[3] * f
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def final_pos(st):
     return st[0] + st[2] / (1.0 - PLAYER_DECAY), st[1] + st[3] / (1.0 - PLAYER_DECAY)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ball_after(bl, t):
     """Ball position after t cycles without kicks (§2.2)."""
     f = (1.0 - (BALL_DECAY_POW[t] if t < _POW_N else BALL_DECAY**t)) / (1.0 - BALL_DECAY)
     return bl[0] + bl[2] * f, bl[1] + bl[3] * f
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def moment_for(angle, speed):
     return clip(angle * (1.0 + INERTIA_MOMENT * speed), -MOMENT_MAX, MOMENT_MAX)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def first_speed(d, n, decay):
     """First term of a geometric series of n terms with ratio decay summing to d (§8.1)."""
     return d * (1.0 - decay) / (1.0 - decay**n)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def predict(prm, st, cmd):
     """Noise-free state of a player one cycle after cmd (§8.1), with the profile's dash clip (Q17)."""
     x, y, vx, vy, body = st
@@ -127,7 +127,7 @@ def predict(prm, st, cmd):
     return (x + vx, y + vy, vx * PLAYER_DECAY, vy * PLAYER_DECAY, body)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ball_after_kick(prm, st, bl, cmd):
     """Noise-free ball (x, y, vx, vy) one cycle after cmd by the player in st (§8.1)."""
     vx, vy = bl[2], bl[3]
@@ -148,7 +148,7 @@ def ball_after_kick(prm, st, bl, cmd):
     return bl[0] + vx, bl[1] + vy, vx * BALL_DECAY, vy * BALL_DECAY
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def k_eff(st, bl):
     """Kick power rate for the ball's current place relative to the player (§8.1)."""
     rx, ry = bl[0] - st[0], bl[1] - st[1]
@@ -160,24 +160,24 @@ def k_eff(st, bl):
 # ----------------------------------------------------------------------------------------------
 # beliefs: usability, teams, closest (§7.4, §8)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def usable(age, q):
     return age[q, 0] <= PLAYER_USABLE_AGE
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def team_range(prm, keepers):
     """(first, count) of the keepers (True) or the takers (False)."""
     n = int(prm[N_KEEPERS])
     return (0, n) if keepers else (n, int(prm[N_TAKERS]))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def is_keeper(prm, p):
     return p < int(prm[N_KEEPERS])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def closest_to(pl, age, first, count, x, y, exclude):
     """Usable member of [first, first+count) closest to (x, y), ties to the higher number; (-1, inf) if none."""
     best = -1
@@ -195,13 +195,13 @@ def closest_to(pl, age, first, count, x, y, exclude):
 # ----------------------------------------------------------------------------------------------
 # movement and orientation (§8.2)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def turn_body_to_point(st, px, py, k):
     qx, qy = coast(st, k)
     return (CMD_TURN, moment_for(normalize(direction(px - qx, py - qy) - st[4]), speed_of(st)), 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dash_power_for(prm, relx, rely, st, n):
     ux, uy = math.cos(st[4] * DEG), math.sin(st[4] * DEG)
     d_fwd = relx * ux + rely * uy
@@ -212,12 +212,12 @@ def dash_power_for(prm, relx, rely, st, n):
     return clip(v / (DASH_POWER_RATE * EFFORT), -POWER_MAX, POWER_MAX)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dash_to_point(prm, st, px, py, n):
     return (CMD_DASH, dash_power_for(prm, px - st[0], py - st[1], st, n), 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def direct_towards(prm, st, px, py, thr):
     fx, fy = final_pos(st)
     a_to = direction(px - fx, py - fy)
@@ -233,7 +233,7 @@ def direct_towards(prm, st, px, py, thr):
     return dash_to_point(prm, st, st[0], st[1], 1)  # a braking dash first
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def move_to_pos(prm, st, px, py, thr, back_dist):
     fx, fy = final_pos(st)
     a = normalize(direction(px - fx, py - fy) - st[4])
@@ -242,7 +242,7 @@ def move_to_pos(prm, st, px, py, thr, back_dist):
     return direct_towards(prm, st, px, py, thr)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def search_ball(st, bl, mem, me, t):
     """Turn in 60-degree steps toward the side where the ball was (§8.2)."""
     if t - mem[me, M_SEARCH_CYCLE] > 3:
@@ -256,14 +256,14 @@ def search_ball(st, bl, mem, me, t):
 # ----------------------------------------------------------------------------------------------
 # kick skills (§8.3)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _perp_component(bl, a_v):
     """Component of the ball velocity perpendicular to direction a_v (degrees)."""
     r = a_v * DEG
     return -math.sin(r) * bl[2] + math.cos(r) * bl[3]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def accelerate_ball_to_velocity(st, bl, vdx, vdy):
     ke = k_eff(st, bl)
     dx, dy = vdx - bl[2], vdy - bl[3]
@@ -276,7 +276,7 @@ def accelerate_ball_to_velocity(st, bl, vdx, vdy):
     return (CMD_KICK, POWER_MAX, normalize(a_v - math.asin(clip(y_perp / s, -1.0, 1.0)) / DEG - st[4]))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def freeze_ball(prm, st, bl):
     m1x, m1y = coast(st, 1)
     ke = k_eff(st, bl)
@@ -290,7 +290,7 @@ def freeze_ball(prm, st, bl):
     return accelerate_ball_to_velocity(st, bl, tx - bl[0], ty - bl[1])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kick_ball_close_to_body(prm, st, bl, rel, ratio):
     m1x, m1y = coast(st, 1)
     a = (st[4] + rel) * DEG
@@ -303,7 +303,7 @@ def kick_ball_close_to_body(prm, st, bl, rel, ratio):
     return (CMD_KICK, min(power, POWER_MAX), normalize(direction(dx, dy) - st[4]))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hold_ball(prm, pl, bl, age, me, ratio):
     """Keep the ball close, away from the nearest opponent (§8.4, with the Q1 fix)."""
     st = state_of(pl, me)
@@ -331,14 +331,14 @@ def hold_ball(prm, pl, bl, age, me, ratio):
     return kick_ball_close_to_body(prm, st, bl, rel, ratio)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kick_speed_to_travel(d, e):
     """First speed of a pass over d metres that ends at about e (§8.5, Q11 reproduced)."""
     n = math.log(1.0 + d * (1.0 / BALL_DECAY - 1.0) / e) / math.log(1.0 / BALL_DECAY)
     return e * (1.0 / BALL_DECAY) ** rint(n)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kick_to(prm, pl, bl, age, me, tx, ty, e):
     """directPass: kick the ball to (tx, ty) so that it arrives at about speed e (§8.5)."""
     st = state_of(pl, me)
@@ -372,13 +372,13 @@ def kick_to(prm, pl, bl, age, me, tx, ty, e):
 # ----------------------------------------------------------------------------------------------
 # moving toward a point inside predictions (§8.6)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _perp(px, py, qx, qy, body):
     a = body * DEG
     return abs((px - qx) * math.sin(a) - (py - qy) * math.cos(a))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def turn_towards(prm, st, px, py, n, back):
     qx, qy = coast(st, min(n, 4))
     dp = math.hypot(px - st[0], py - st[1])
@@ -404,7 +404,7 @@ def turn_towards(prm, st, px, py, n, back):
     return first
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def move_command(prm, st, px, py, n):
     """predictCommandToMoveToPos with back distance 2.5 (§8.6)."""
     c = turn_towards(prm, st, px, py, n, 2.5)
@@ -416,7 +416,7 @@ def move_command(prm, st, px, py, n):
 # ----------------------------------------------------------------------------------------------
 # cycles to a point / distance / object (§8.7), fastest player (§8.8)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cycles_for_distance(prm, d, s):
     c = 0
     s_prev = -1.0
@@ -433,7 +433,7 @@ def cycles_for_distance(prm, d, s):
     return max(0, c)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
     """Cycles player o needs to reach (px, py), as judged by player me (§8.7).
 
@@ -474,7 +474,7 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cycles_to_ball_after(prm, pl, bl, age, me, q, t, memo):
     """cycles_to_point(q, ball_after(t)) for q != me, through the memo."""
     v = memo[q, t, 0]
@@ -485,7 +485,7 @@ def cycles_to_ball_after(prm, pl, bl, age, me, q, t, memo):
     return v
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cycles_to_object(prm, pl, bl, age, me, f, memo):
     """predictNrCyclesToObject: cycles player f (not me) needs to reach the ball (§8.7)."""
     if math.hypot(pl[f, 0] - bl[0], pl[f, 1] - bl[1]) > 40.0:
@@ -506,7 +506,7 @@ def cycles_to_object(prm, pl, bl, age, me, f, memo):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fastest(prm, pl, bl, age, me, keepers, memo):
     """Fastest usable member of a team to the ball, as judged by me: (player, cycles) (§8.8)."""
     first, count = team_range(prm, keepers)
@@ -539,7 +539,7 @@ def fastest(prm, pl, bl, age, me, keepers, memo):
 # ----------------------------------------------------------------------------------------------
 # intercept (§8.9)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def desired_heading(prm, st, keeper):
     """H: own-frame 0 degrees (a soccer artefact), or toward the centre without artefacts (§17, Q13)."""
     if prm[SOCCER_ARTIFACTS] > 0.5:
@@ -547,7 +547,7 @@ def desired_heading(prm, st, keeper):
     return direction(-st[0], -st[1])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def close_intercept(prm, pl, bl, age, me):
     st = state_of(pl, me)
     keeper = is_keeper(prm, me)
@@ -609,7 +609,7 @@ def close_intercept(prm, pl, bl, age, me):
     return turn_ok if turn_ok[0] != CMD_NONE else dash1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _reach_error(prm, st, bx, by, t):
     """Distance to (bx, by) after t cycles of move_command toward it (§8.9)."""
     s = st
@@ -618,7 +618,7 @@ def _reach_error(prm, st, bx, by, t):
     return math.hypot(s[0] - bx, s[1] - by)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def intercept_search(prm, pl, bl, mem, me, t_now, close):
     """predictCommandToInterceptBall, horizon 30 cycles (§8.9; Q4 kept).
 
@@ -700,7 +700,7 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
     return move_command(prm, st, px, py, t_star)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def intercept(prm, pl, bl, age, mem, me, t_now):
     """Go to the ball: close intercept, else the predicted interception point (§8.9)."""
     close = close_intercept(prm, pl, bl, age, me)
@@ -715,7 +715,7 @@ def intercept(prm, pl, bl, age, mem, me, t_now):
 # ----------------------------------------------------------------------------------------------
 # get open (§8.10) and marking (§8.11)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def in_cone(ox, oy, ax, ay, bx, by, w):
     """getNrInSetInCone's test: o inside the cone from a toward b with half-slope w (§8.10)."""
     abx, aby = bx - ax, by - ay
@@ -728,7 +728,7 @@ def in_cone(ox, oy, ax, ay, bx, by, w):
             and 0.0 <= u <= 1.0 and math.hypot(ox - ax, oy - ay) < math.sqrt(l2))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def get_open_point(prm, pl, bl, age, me, f, memo):
     """Least congested grid point open for a pass from where f will receive the ball (§8.10)."""
     c = cycles_to_object(prm, pl, bl, age, me, f, memo)
@@ -766,7 +766,7 @@ def get_open_point(prm, pl, bl, age, me, f, memo):
     return best_x, best_y
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def get_open(prm, pl, bl, age, me, f, memo):
     st = state_of(pl, me)
     gx, gy = get_open_point(prm, pl, bl, age, me, f, memo)
@@ -775,7 +775,7 @@ def get_open(prm, pl, bl, age, me, f, memo):
     return move_to_pos(prm, st, gx, gy, WHEN_TO_TURN_ANGLE, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mark_most_open(prm, pl, bl, age, me, w):
     """Block the pass to the most open keeper other than w (§8.11, Q5 fixed)."""
     st = state_of(pl, me)

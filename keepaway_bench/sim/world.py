@@ -62,7 +62,7 @@ _S11 = np.uint64(11)
 _INV53 = 1.0 / 9007199254740992.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def next_u64(rng, b, s):
     """splitmix64: advance stream s of field b and return 64 random bits."""
     x = rng[b, s] + _GOLDEN
@@ -72,13 +72,13 @@ def next_u64(rng, b, s):
     return z ^ (z >> _S31)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def uniform(rng, b, s, lo, hi):
     """U(lo, hi) from stream s of field b (53-bit resolution)."""
     return lo + (hi - lo) * (float(next_u64(rng, b, s) >> _S11) * _INV53)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def randint(rng, b, s, n):
     """Uniform integer in {0, ..., n-1}."""
     k = int(uniform(rng, b, s, 0.0, 1.0) * n)

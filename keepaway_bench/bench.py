@@ -1,0 +1,86 @@
+"""Speed report: simulated cycles per second (spec §14.2 throughput; DESIGN.md §6).
+
+3v2 20x20, `full` perception, hand-coded keepers (native policy path):
+  * B = 1 field on one core;
+  * a batch of B fields spread over all cores (numba prange);
+  * the first-call compile time, measured in a fresh process with an empty numba cache.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+import numba
+import numpy as np
+
+from .algorithms.baselines import POLICY_HANDCODED
+from .sim import engine
+from .sim.world import CYCLE, World, field_seeds
+from .task import ConfigError, TaskSpec
+
+_COMPILE_SNIPPET = (
+    "import time; t0 = time.time();"
+    "from keepaway_bench.task import TaskSpec; from keepaway_bench.sim import engine;"
+    "from keepaway_bench.sim.world import World, field_seeds;"
+    "from keepaway_bench.algorithms.baselines import POLICY_HANDCODED;"
+    "w = World(TaskSpec(), field_seeds(0, 1)); engine.reset(w); engine.advance(w, POLICY_HANDCODED);"
+    "print(time.time() - t0)"
+)
+
+
+def compile_seconds() -> float:
+    """Import + first advance in a new process whose numba cache is empty."""
+    with tempfile.TemporaryDirectory() as d:
+        env = dict(os.environ, NUMBA_CACHE_DIR=d)
+        out = subprocess.run([sys.executable, "-c", _COMPILE_SNIPPET], env=env, capture_output=True, text=True,
+                             check=True)
+        return float(out.stdout.strip().splitlines()[-1])
+
+
+def cycles_per_second(task: TaskSpec, batch: int, cycles: int, parallel: bool, seed: int = 0) -> float:
+    """Run fields until together they simulated at least ``cycles``; return cycles per wall second."""
+    w = World(task, field_seeds(seed, batch))
+    engine.reset(w)
+    engine.advance(w, POLICY_HANDCODED, parallel=parallel)  # compile / load outside the timing
+    start = int(w.fi[:, CYCLE].sum())
+    t0 = time.perf_counter()
+    while int(w.fi[:, CYCLE].sum()) - start < cycles:
+        engine.advance(w, POLICY_HANDCODED, parallel=parallel)
+    return (int(w.fi[:, CYCLE].sum()) - start) / (time.perf_counter() - t0)
+
+
+def _parse(args: list[str]) -> dict[str, str]:
+    allowed = {"cycles": "300000", "batch": "64", "compile": "true"}
+    out = dict(allowed)
+    for a in args:
+        k, sep, v = a.partition("=")
+        if not sep or k not in allowed:
+            raise ConfigError(f"bench: {a!r} is not allowed; allowed: {', '.join(f'{k}=' for k in allowed)}")
+        out[k] = v
+    return out
+
+
+def main(args: list[str]) -> int:
+    opts = _parse(args)
+    try:
+        cycles, batch = int(opts["cycles"]), int(opts["batch"])
+    except ValueError:
+        raise ConfigError("bench: cycles and batch must be integers") from None
+    if cycles < 1 or batch < 1:
+        raise ConfigError("bench: cycles and batch must be >= 1")
+    task = TaskSpec()
+    print(f"keepaway-bench speed report: {task.name}, hand-coded keepers")
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"numba {numba.__version__} ({numba.config.NUMBA_NUM_THREADS} threads), numpy {np.__version__}")
+    if opts["compile"].lower() in ("1", "true", "yes"):
+        print(f"first call (import + compile, empty cache): {compile_seconds():.1f} s")
+    one = cycles_per_second(task, 1, cycles, parallel=False)
+    print(f"B=1, one core:        {one:12,.0f} cycles/s")
+    many = cycles_per_second(task, batch, cycles * 2, parallel=True)
+    print(f"B={batch}, {numba.config.NUMBA_NUM_THREADS} threads:    {many:12,.0f} cycles/s")
+    return 0
