@@ -1,0 +1,191 @@
+"""Engine determinism, batch vs single field, the Python agent path, .kwy output and the CLI (spec §14.1, §18.17-18)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from keepaway_bench.algorithms.baselines import (
+    POLICY_ALWAYS_HOLD,
+    POLICY_EXTERNAL,
+    POLICY_HANDCODED,
+    AlwaysHoldAgent,
+    HandCodedAgent,
+)
+from keepaway_bench.cli import main
+from keepaway_bench.experiment.records import read_kwy
+from keepaway_bench.game import Game
+from keepaway_bench.sim import engine
+from keepaway_bench.sim.world import EV_DECISION, EVENT, PENDING, World, field_seeds
+from keepaway_bench.task import TaskSpec
+
+KWY_HEADER = (
+    "# Keepers: 3\n# Takers:  2\n# Region:  20 x 20\n#\n# Description of Fields:\n# 1) Episode number\n"
+    "# 2) Start time in simulator steps (100ms)\n# 3) End time in simulator steps (100ms)\n"
+    "# 4) Duration in simulator steps (100ms)\n# 5) (o)ut of bounds / (t)aken away\n#\n"
+)
+
+
+def episodes(task, seed, n_eps, policy=POLICY_HANDCODED, agents=None, batch=1, first_field=0):
+    game = Game(task, seed, batch=batch, first_field=first_field)
+    out = {b: [] for b in range(batch)}
+
+    def on_episode(ep):
+        if len(out[ep.field]) < n_eps:
+            out[ep.field].append((ep.number, ep.start, ep.end, ep.reason))
+        return any(len(v) < n_eps for v in out.values())
+
+    game.run(agents, policy, on_episode)
+    return out
+
+
+def test_same_seed_same_episodes_different_seed_differs():
+    task = TaskSpec()
+    a = episodes(task, 7, 30)[0]
+    b = episodes(task, 7, 30)[0]
+    c = episodes(task, 8, 30)[0]
+    assert a == b
+    assert a != c
+
+
+def test_batch_field_equals_field_run_alone():
+    task = TaskSpec()
+    batch = episodes(task, 3, 4, batch=64)
+    for i in (0, 17, 63):
+        alone = episodes(task, 3, 4, batch=1, first_field=i)[0]
+        assert batch[i] == alone
+
+
+def test_parallel_batch_equals_serial_batch():
+    task = TaskSpec()
+    w1 = World(task, field_seeds(5, 8))
+    w2 = World(task, field_seeds(5, 8))
+    engine.reset(w1)
+    engine.reset(w2)
+    for _ in range(5):
+        engine.advance(w1, POLICY_HANDCODED, parallel=False)
+        engine.advance(w2, POLICY_HANDCODED, parallel=True)
+    np.testing.assert_array_equal(w1.players, w2.players)
+    np.testing.assert_array_equal(w1.fi, w2.fi)
+
+
+@pytest.mark.parametrize("cls,policy", [(HandCodedAgent, POLICY_HANDCODED), (AlwaysHoldAgent, POLICY_ALWAYS_HOLD)])
+def test_python_agents_match_native_policy(cls, policy):
+    task = TaskSpec()
+    agents = [[cls(3, 2) for _ in range(3)]]
+    assert episodes(task, 11, 25, POLICY_EXTERNAL, agents)[0] == episodes(task, 11, 25, policy)[0]
+
+
+class Recorder:
+    """Agent that records its calls and holds."""
+
+    def __init__(self, log, k):
+        self.log, self.k = log, k
+
+    def start_episode(self, obs):
+        self.log.append(("start", self.k, None, obs.shape))
+        return 0
+
+    def step(self, reward, obs):
+        self.log.append(("step", self.k, reward, obs.shape))
+        return 0
+
+    def end_episode(self, reward):
+        self.log.append(("end", self.k, reward, None))
+
+
+def test_agent_protocol_rewards_are_cycles_since_own_decision():
+    task = TaskSpec()
+    log = []
+    agents = [[Recorder(log, k) for k in range(3)]]
+    game = Game(task, 2)
+    eps = []
+    game.run(agents, POLICY_EXTERNAL, lambda ep: (eps.append(ep), len(eps) < 3)[1])
+    assert all(e[3] == (13,) for e in log if e[0] != "end")
+    # every keeper that started an episode ends it exactly once per episode; rewards are positive cycles
+    for k in range(3):
+        seq = [e[0] for e in log if e[1] == k]
+        starts, ends = seq.count("start"), seq.count("end")
+        assert starts == ends
+        assert all(e[2] >= 1 for e in log if e[1] == k and e[0] in ("step", "end"))
+    # the sum of one keeper's rewards in an episode = end cycle - its first decision cycle <= duration
+    total = {}
+    for e in log:
+        if e[0] in ("step", "end"):
+            total[e[1]] = total.get(e[1], 0) + e[2]
+    assert sum(ep.duration for ep in eps) >= max(total.values())
+
+
+def test_set_actions_rejects_bad_actions_and_changes_nothing():
+    task = TaskSpec()
+    w = World(task, field_seeds(0, 2))
+    engine.reset(w)
+    engine.advance(w, POLICY_EXTERNAL)
+    assert (w.fi[:, EVENT] == EV_DECISION).all() and (w.fi[:, PENDING] == 1).all()
+    before = w.actions.copy()
+    bad = np.zeros((2, 3), dtype=np.int64)
+    b, k = np.argwhere(w.decide == 1)[0]
+    bad[b, k] = 3
+    with pytest.raises(ValueError, match="out of range; allowed: 0..2"):
+        engine.set_actions(w, bad)
+    with pytest.raises(ValueError, match="shape"):
+        engine.set_actions(w, np.zeros((3,), dtype=np.int64))
+    with pytest.raises(ValueError, match="dtype"):
+        engine.set_actions(w, np.zeros((2, 3)))
+    np.testing.assert_array_equal(w.actions, before)
+
+
+def test_cli_eval_writes_run_folder_and_is_deterministic(tmp_path, capsys):
+    out1, out2 = tmp_path / "a", tmp_path / "b"
+    for out in (out1, out2):
+        rc = main(["eval", "task=3v2", "algorithm=handcoded", "episodes=40", "seed=4", f"out={out}", "progress=false"])
+        assert rc == 0
+    assert (out1 / "episodes.kwy").read_bytes() == (out2 / "episodes.kwy").read_bytes()
+    text = (out1 / "episodes.kwy").read_text()
+    assert text.startswith(KWY_HEADER)
+    log = read_kwy(out1 / "episodes.kwy")
+    assert len(log.episodes) == 40 and (log.keepers, log.takers, log.region) == (3, 2, (20.0, 20.0))
+    assert log.episodes["duration"].sum() == log.episodes["end"].iloc[-1]
+    assert (log.episodes["start"].iloc[1:].to_numpy() == log.episodes["end"].iloc[:-1].to_numpy()).all()
+    df = pd.read_parquet(out1 / "episodes.parquet")
+    assert df["duration"].tolist() == log.episodes["duration"].tolist()
+    run = json.loads((out1 / "run.json").read_text())
+    assert run["status"] == "complete" and run["task"] == "3v2-20x20/classic/full"
+    assert run["summary"]["episodes"] == 40
+    mean = df["duration"].mean() / 10
+    assert abs(run["summary"]["mean_s"] - mean) < 1e-9
+    assert f"mean {mean:.2f} s" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "override,message",
+    [
+        ("task.keepers=2", "task.keepers: 2 is out of range"),
+        ("task.length=-5", "task.length: -5.0 is not allowed"),
+        ("task.profile=ancient", "task.profile: 'ancient' is unknown; allowed: classic, modern"),
+        ("algorithm=nosuch", "config:"),
+        ("episodes=0", "episodes: 0 is not allowed"),
+        ("task.keepers=abc", "config:"),
+        ("nosuchkey=1", "config:"),
+    ],
+)
+def test_cli_bad_input_one_line_error_no_run_folder(tmp_path, override, message):
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "keepaway_bench.cli", "eval", override, f"out={out}",
+                           "episodes=5" if not override.startswith("episodes") else "seed=0"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    err = proc.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and message in err[0], proc.stderr
+    assert not out.exists()
+
+
+def test_unknown_algorithm_name_lists_registered():
+    from keepaway_bench.algorithms.base import get
+
+    with pytest.raises(KeyError, match="registered: always_hold, handcoded, random"):
+        get("nosuch")
