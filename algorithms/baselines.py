@@ -20,7 +20,7 @@ POLICY_ALWAYS_HOLD = 2
 POLICY_HANDCODED = 3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def handcoded_action(s, n, m, hold_distance, dist_weight, hold_score):
     """HandCodedAgent::handCoded (§11): hold unless a teammate's lane scores above hold_score."""
     if s[n] > hold_distance:  # d(K1, T1)

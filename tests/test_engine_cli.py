@@ -189,3 +189,62 @@ def test_unknown_algorithm_name_lists_registered():
 
     with pytest.raises(KeyError, match="registered: always_hold, handcoded, random"):
         get("nosuch")
+
+
+def test_until_steps_cycle_by_cycle_to_the_same_episode_end():
+    task = TaskSpec()
+    a = World(task, field_seeds(9, 1))
+    b = World(task, field_seeds(9, 1))
+    engine.reset(a)
+    engine.reset(b)
+    engine.advance(b, POLICY_HANDCODED)  # straight to the end of episode 1
+    assert b.fi[0, EVENT] == 2
+    t = 0
+    while True:
+        t += 1
+        engine.advance(a, POLICY_HANDCODED, until=t)
+        if a.fi[0, EVENT] == 2:
+            break
+        assert a.fi[0, EVENT] == 0 and a.fi[0, 0] == t  # stopped exactly at cycle t
+    assert t == b.fi[0, 8]  # LAST_END: the episode ended on the cycle we stepped to
+    np.testing.assert_array_equal(a.fi, b.fi)
+    np.testing.assert_array_equal(a.players, b.players)
+    np.testing.assert_array_equal(a.rng, b.rng)
+
+
+def test_ball_view_rule_full_perception():
+    """Project rule (README, Fidelity): a non-holder sees a ball an opponent controls as stopped."""
+    from keepaway_bench.sim.engine import ball_view
+
+    pl = np.zeros((5, 6))
+    pl[:, 0] = [0.0, 5.0, -5.0, 3.0, 0.5]  # keeper 0 at the origin, taker 4 next to it
+    bl = np.array([0.8, 0.0, 0.3, 0.0])
+    # keeper 0 and taker 4 have the ball kickable: both act on the true ball
+    assert ball_view(pl, bl, 0, 3, True, True) == 0
+    assert ball_view(pl, bl, 4, 3, True, True) == 0
+    # taker 3 (2.2 m away) sees a keeper-controlled ball as stopped; keepers 1, 2 see a taker-controlled one so
+    assert ball_view(pl, bl, 3, 3, True, False) == 1
+    assert ball_view(pl, bl, 1, 3, True, False) == 0
+    assert ball_view(pl, bl, 1, 3, False, True) == 1
+    assert ball_view(pl, bl, 3, 3, False, False) == 0
+
+
+@pytest.mark.parametrize("spec", [dict(profile="modern"), dict(keepers=4, takers=3, length=30, width=30),
+                                  dict(keepers=5, takers=4, length=35, width=35), dict(soccer_artifacts=False)])
+def test_other_configurations_are_deterministic_and_end(spec):
+    task = TaskSpec(**spec)
+    a = episodes(task, 1, 15)[0]
+    assert a == episodes(task, 1, 15)[0]
+    assert all(e[3] in ("o", "t") and e[2] > e[1] for e in a)
+
+
+def test_truncation_reason_x():
+    task = TaskSpec(max_episode_cycles=30)
+    eps = episodes(task, 0, 20)[0]
+    assert all(e[2] - e[1] <= 30 for e in eps)
+    assert any(e[3] == "x" and e[2] - e[1] == 30 for e in eps)
+
+
+def test_bench_rejects_unknown_option(capsys):
+    assert main(["bench", "speed=fast"]) == 2
+    assert "bench: 'speed=fast' is not allowed" in capsys.readouterr().err

@@ -751,6 +751,8 @@ def get_open_point(prm, pl, bl, age, me, f, memo):
                 d = math.hypot(pl[q, 0] - gx, pl[q, 1] - gy)
                 if d > 0.0:
                     cong += 1.0 / d
+                    if cong >= best_cong:  # terms are positive: this point cannot win any more
+                        break
             if cong < best_cong:
                 blocked = False
                 for q in range(of, of + oc):
