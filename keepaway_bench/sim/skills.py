@@ -103,26 +103,27 @@ def moment_for(angle, speed):
 
 
 @njit(cache=True, error_model="numpy")
-def first_speed(d, n, decay):
-    """First term of a geometric series of n terms with ratio decay summing to d (§8.1)."""
-    return d * (1.0 - decay) / (1.0 - decay**n)
+def after_dash(prm, st, power, ux, uy):
+    """Noise-free state one cycle after a dash along the unit body vector (ux, uy) (§8.1, Q17)."""
+    x, y, vx, vy, body = st
+    p = clip_dash_power(prm, power)
+    vx += EFFORT * DASH_POWER_RATE * p * ux
+    vy += EFFORT * DASH_POWER_RATE * p * uy
+    v = math.hypot(vx, vy)
+    smax = prm[PLAYER_SPEED_MAX]
+    if v > smax:
+        vx *= smax / v
+        vy *= smax / v
+    return (x + vx, y + vy, vx * PLAYER_DECAY, vy * PLAYER_DECAY, body)
 
 
 @njit(cache=True, error_model="numpy")
 def predict(prm, st, cmd):
     """Noise-free state of a player one cycle after cmd (§8.1), with the profile's dash clip (Q17)."""
-    x, y, vx, vy, body = st
     if cmd[0] == CMD_DASH:
-        p = clip_dash_power(prm, cmd[1])
-        a = body * DEG
-        vx += EFFORT * DASH_POWER_RATE * p * math.cos(a)
-        vy += EFFORT * DASH_POWER_RATE * p * math.sin(a)
-        v = math.hypot(vx, vy)
-        smax = prm[PLAYER_SPEED_MAX]
-        if v > smax:
-            vx *= smax / v
-            vy *= smax / v
-    elif cmd[0] == CMD_TURN:
+        return after_dash(prm, st, cmd[1], math.cos(st[4] * DEG), math.sin(st[4] * DEG))
+    x, y, vx, vy, body = st
+    if cmd[0] == CMD_TURN:
         body = normalize(body + clip(cmd[1], -MOMENT_MAX, MOMENT_MAX) / (1.0 + INERTIA_MOMENT * math.hypot(vx, vy)))
     return (x + vx, y + vy, vx * PLAYER_DECAY, vy * PLAYER_DECAY, body)
 
@@ -202,14 +203,19 @@ def turn_body_to_point(st, px, py, k):
 
 
 @njit(cache=True, error_model="numpy")
-def dash_power_for(prm, relx, rely, st, n):
-    ux, uy = math.cos(st[4] * DEG), math.sin(st[4] * DEG)
+def dash_power_along(prm, relx, rely, vx, vy, ux, uy, n):
+    """getPowerForDash (§8.2) with the unit body vector (ux, uy) given."""
     d_fwd = relx * ux + rely * uy
     n = max(n, 1)
     p_n = PLAYER_DECAY_POW[n] if n < _POW_N else PLAYER_DECAY**n
     v = min(d_fwd * (1.0 - PLAYER_DECAY) / (1.0 - p_n), prm[PLAYER_SPEED_MAX])  # first_speed(d_fwd, n, 0.4)
-    v -= st[2] * ux + st[3] * uy
+    v -= vx * ux + vy * uy
     return clip(v / (DASH_POWER_RATE * EFFORT), -POWER_MAX, POWER_MAX)
+
+
+@njit(cache=True, error_model="numpy")
+def dash_power_for(prm, relx, rely, st, n):
+    return dash_power_along(prm, relx, rely, st[2], st[3], math.cos(st[4] * DEG), math.sin(st[4] * DEG), n)
 
 
 @njit(cache=True, error_model="numpy")
@@ -413,6 +419,16 @@ def move_command(prm, st, px, py, n):
     return dash_to_point(prm, st, px, py, n)
 
 
+@njit(cache=True, error_model="numpy")
+def move_step(prm, st, px, py, n):
+    """predict(st, move_command(st, P, n)), sharing the body direction between dash and prediction."""
+    c = turn_towards(prm, st, px, py, n, 2.5)
+    if c[0] != CMD_NONE:
+        return predict(prm, st, c)
+    ux, uy = math.cos(st[4] * DEG), math.sin(st[4] * DEG)
+    return after_dash(prm, st, dash_power_along(prm, px - st[0], py - st[1], st[2], st[3], ux, uy, n), ux, uy)
+
+
 # ----------------------------------------------------------------------------------------------
 # cycles to a point / distance / object (§8.7), fastest player (§8.8)
 # ----------------------------------------------------------------------------------------------
@@ -469,7 +485,7 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
         a = st[4] * DEG
         return c + cycles_for_distance(prm, math.hypot(px - st[0], py - st[1]), st[2] * math.cos(a) + st[3] * math.sin(a))
     while math.hypot(px - st[0], py - st[1]) > KICKABLE_R and c < cap:
-        st = predict(prm, st, move_command(prm, st, px, py, 1))
+        st = move_step(prm, st, px, py, 1)
         c += 1
     return c
 
@@ -614,7 +630,7 @@ def _reach_error(prm, st, bx, by, t):
     """Distance to (bx, by) after t cycles of move_command toward it (§8.9)."""
     s = st
     for i in range(t):
-        s = predict(prm, s, move_command(prm, s, bx, by, t - i))
+        s = move_step(prm, s, bx, by, t - i)
     return math.hypot(s[0] - bx, s[1] - by)
 
 
