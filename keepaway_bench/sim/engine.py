@@ -143,13 +143,18 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
             return
 
 
-def _advance_impl(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until):
-    for b in prange(players.shape[0]):
+@njit(cache=True, error_model="numpy")
+def _advance_serial(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until):
+    for b in range(players.shape[0]):
         run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until)
 
 
-_advance_serial = njit(cache=True, error_model="numpy")(_advance_impl)
-_advance_parallel = njit(cache=True, parallel=True, error_model="numpy")(_advance_impl)
+# A separate function, not a second dispatcher of the same one: numba's on-disk cache is keyed by the
+# function, so a parallel and a serial compilation of one function would overwrite each other.
+@njit(cache=True, parallel=True, error_model="numpy")
+def _advance_parallel(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until):
+    for b in prange(players.shape[0]):
+        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until)
 
 
 @njit(cache=True, error_model="numpy")
