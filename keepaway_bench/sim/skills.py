@@ -51,6 +51,7 @@ MEMO_EMPTY = -(10**6)
 NO_CMD = (CMD_NONE, 0.0, 0.0)
 # powers of the decays, looked up in the hot loops instead of computed (index = exponent)
 _POW_N = 128
+COS_TURN_ANGLE = math.cos(math.radians(WHEN_TO_TURN_ANGLE))
 PLAYER_DECAY_POW = np.array([PLAYER_DECAY**k for k in range(_POW_N)])
 BALL_DECAY_POW = np.array([BALL_DECAY**k for k in range(_POW_N)])
 
@@ -385,12 +386,19 @@ def _perp(px, py, qx, qy, body):
 
 
 @njit(cache=True, error_model="numpy")
-def turn_towards(prm, st, px, py, n, back):
+def turn_towards(prm, st, px, py, n, back, ux, uy):
+    """predictCommandTurnTowards; (ux, uy) is the unit vector of st's body direction."""
     qx, qy = coast(st, min(n, 4))
     dp = math.hypot(px - st[0], py - st[1])
     ratio = 0.9 if dp <= 10.0 else (2.0 if dp <= 20.0 else (3.0 if dp <= 30.0 else 4.0))  # Q3 fixed
-    dqp = math.hypot(qx - px, qy - py)
-    a_to = direction(px - qx, py - qy)
+    rx, ry = px - qx, py - qy
+    dqp = math.hypot(rx, ry)
+    # the loop's first test without trigonometry: perp distance, |a| > 90 <=> dot < 0, |a| > 7 <=> dot < |r| cos 7
+    dot = rx * ux + ry * uy
+    if not ((abs(rx * uy - ry * ux) > ratio * KICKABLE_R or (dqp > back and dot < 0.0))
+            and dot < dqp * COS_TURN_ANGLE):
+        return NO_CMD
+    a_to = direction(rx, ry)
     sim = st
     first = NO_CMD
     k = 0
@@ -413,19 +421,20 @@ def turn_towards(prm, st, px, py, n, back):
 @njit(cache=True, error_model="numpy")
 def move_command(prm, st, px, py, n):
     """predictCommandToMoveToPos with back distance 2.5 (§8.6)."""
-    c = turn_towards(prm, st, px, py, n, 2.5)
+    ux, uy = math.cos(st[4] * DEG), math.sin(st[4] * DEG)
+    c = turn_towards(prm, st, px, py, n, 2.5, ux, uy)
     if c[0] != CMD_NONE:
         return c
-    return dash_to_point(prm, st, px, py, n)
+    return (CMD_DASH, dash_power_along(prm, px - st[0], py - st[1], st[2], st[3], ux, uy, n), 0.0)
 
 
 @njit(cache=True, error_model="numpy")
 def move_step(prm, st, px, py, n):
     """predict(st, move_command(st, P, n)), sharing the body direction between dash and prediction."""
-    c = turn_towards(prm, st, px, py, n, 2.5)
+    ux, uy = math.cos(st[4] * DEG), math.sin(st[4] * DEG)
+    c = turn_towards(prm, st, px, py, n, 2.5, ux, uy)
     if c[0] != CMD_NONE:
         return predict(prm, st, c)
-    ux, uy = math.cos(st[4] * DEG), math.sin(st[4] * DEG)
     return after_dash(prm, st, dash_power_along(prm, px - st[0], py - st[1], st[2], st[3], ux, uy, n), ux, uy)
 
 
@@ -635,6 +644,19 @@ def _reach_error(prm, st, bx, by, t):
 
 
 @njit(cache=True, error_model="numpy")
+def _old_point_ahead(bl, pox, poy, t0, t1):
+    """Some t in (t0, t1] has the ball within 1 m of the old point and faster than 0.6 (§8.9)."""
+    for t in range(t0 + 1, t1 + 1):
+        bx, by = ball_after(bl, t)
+        qx, qy = ball_after(bl, t - 1)
+        if math.hypot(bx - qx, by - qy) <= 0.6:
+            return False  # the ball only slows down from here
+        if math.hypot(bx - pox, by - poy) < 1.0:
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy")
 def intercept_search(prm, pl, bl, mem, me, t_now, close):
     """predictCommandToInterceptBall, horizon 30 cycles (§8.9; Q4 kept).
 
@@ -695,8 +717,10 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
                     d_int = e
                     if t_old == t_min - 1:
                         t_old = t_min
+        if t_first == t and has_old:  # can a later cycle still take the old point (its first condition)?
+            has_old = _old_point_ahead(bl, pox, poy, t, min(INTERCEPT_HORIZON, t_first + 20))
         if t_first >= 0 and t_old < 0 and (not has_old or math.hypot(vbx, vby) <= 0.6):
-            break  # the ball only slows down: no old point can be taken, so t_first is the answer
+            break  # no old point can be taken any more, so t_first is the answer
         t += 1
     if t_old >= 0 and t_min <= t_old + 2:
         t_star = t_old
