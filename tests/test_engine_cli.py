@@ -167,10 +167,12 @@ def test_cli_eval_writes_run_folder_and_is_deterministic(tmp_path, capsys):
         ("task.keepers=2", "task.keepers: 2 is out of range"),
         ("task.length=-5", "task.length: -5.0 is not allowed"),
         ("task.profile=ancient", "task.profile: 'ancient' is unknown; allowed: classic, modern"),
-        ("algorithm=nosuch", "config:"),
+        ("algorithm=nosuch", "Could not find 'algorithm/nosuch'; allowed: always_hold, handcoded, random"),
+        ("task=9v9", "allowed: 3v2, 4v3, 5v4"),
+        ("algorithm.hold_margin=3", "Key 'hold_margin' is not in struct"),
         ("episodes=0", "episodes: 0 is not allowed"),
-        ("task.keepers=abc", "config:"),
-        ("nosuchkey=1", "config:"),
+        ("task.keepers=abc", "'abc' of type 'str' could not be converted to Integer"),
+        ("nosuchkey=1", "Key 'nosuchkey' not in 'EvalConfig'"),
     ],
 )
 def test_cli_bad_input_one_line_error_no_run_folder(tmp_path, override, message):

@@ -5,8 +5,8 @@ A wrong key or a wrong type in an override is refused by OmegaConf before anythi
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Optional
+from dataclasses import dataclass, field, fields, make_dataclass
+from typing import Any, Optional, get_type_hints
 
 from hydra import compose, initialize_config_module
 from hydra.core.config_store import ConfigStore
@@ -14,23 +14,14 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from ..task import ConfigError
+from ..task import ConfigError, TaskSpec
 
 
-@dataclass
-class TaskConfig:
-    """TaskSpec fields (keepaway_bench.task.TaskSpec)."""
-
-    keepers: int = 3
-    takers: int = 2
-    length: float = 20.0
-    width: float = 20.0
-    profile: str = "classic"
-    perception: str = "full"
-    turnover_cycles: int = 4
-    possession_radius: float = 1.085
-    max_episode_cycles: int = 0
-    soccer_artifacts: bool = True
+# The schema of the task group is derived from TaskSpec, so the field list lives in one place.
+TaskConfig = make_dataclass(
+    "TaskConfig",
+    [(f.name, get_type_hints(TaskSpec)[f.name], field(default=f.default)) for f in fields(TaskSpec)],
+)
 
 
 @dataclass
@@ -59,8 +50,26 @@ def compose_config(config_name: str, overrides: list[str]) -> DictConfig:
         with initialize_config_module(config_module="keepaway_bench.configs", version_base="1.3"):
             cfg = compose(config_name=config_name, overrides=overrides)
     except (HydraException, OmegaConfBaseException) as e:
-        msg = " ".join(str(e).split())
-        raise ConfigError(f"config: {msg}") from None
+        parts = []
+        cause: BaseException | None = e
+        while cause is not None:  # Hydra wraps OmegaConf's message (the useful part) as the cause
+            text = " ".join(str(cause).split("\n")[0].split())
+            if text and text not in parts:
+                parts.append(text)
+            cause = cause.__cause__
+        msg = f"config: {': '.join(parts)}"
+        lines = str(e).split("\n")
+        for i, line in enumerate(lines):  # Hydra lists a group's options on the following lines
+            if line.startswith("Available options in"):
+                opts = []
+                for o in lines[i + 1:]:
+                    if not o.startswith("\t"):
+                        break
+                    if not o.strip().endswith("_schema"):
+                        opts.append(o.strip())
+                msg += f"; allowed: {', '.join(opts)}"
+                break
+        raise ConfigError(msg) from None
     return cfg
 
 
