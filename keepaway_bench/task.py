@@ -35,6 +35,8 @@ class TaskSpec:
     turnover_cycles, possession_radius: the keepaway referee (§6.1, §6.4).
     max_episode_cycles: optional truncation, 0 = off (§3.2).
     soccer_artifacts: reproduce the UvA soccer heuristics (§17, Q13).
+    controlled_ball_stops: project rule for `full` perception (README, Fidelity): a player without
+        the ball acts on a ball that an opponent has within kickable distance as stopped.
     """
 
     keepers: int = 3
@@ -47,6 +49,7 @@ class TaskSpec:
     possession_radius: float = 1.085
     max_episode_cycles: int = 0
     soccer_artifacts: bool = True
+    controlled_ball_stops: bool = True
 
     def __post_init__(self) -> None:
         _check_int("task.keepers", self.keepers, 3, 11)
@@ -73,8 +76,9 @@ class TaskSpec:
             raise ConfigError(f"task.possession_radius: {r!r} is not allowed; allowed: a number in (0, 10] metres")
         object.__setattr__(self, "possession_radius", float(r))
         _check_int("task.max_episode_cycles", self.max_episode_cycles, 0, 10**9)
-        if not isinstance(self.soccer_artifacts, bool):
-            raise ConfigError(f"task.soccer_artifacts: {self.soccer_artifacts!r} is not allowed; allowed: true, false")
+        for name in ("soccer_artifacts", "controlled_ball_stops"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"task.{name}: {getattr(self, name)!r} is not allowed; allowed: true, false")
 
     @property
     def n_players(self) -> int:

@@ -250,3 +250,15 @@ def test_truncation_reason_x():
 def test_bench_rejects_unknown_option(capsys):
     assert main(["bench", "speed=fast"]) == 2
     assert "bench: 'speed=fast' is not allowed" in capsys.readouterr().err
+
+
+def test_controlled_ball_stops_switch_changes_the_takers_and_is_validated():
+    on = episodes(TaskSpec(), 0, 10, POLICY_ALWAYS_HOLD)[0]
+    off = episodes(TaskSpec(controlled_ball_stops=False, max_episode_cycles=600), 0, 10, POLICY_ALWAYS_HOLD)[0]
+    # with the rule the takers win the ball within seconds; without it the always-hold episodes stall
+    assert max(e[2] - e[1] for e in on) < 100
+    assert sum(e[3] == "x" for e in off) >= 5
+    from keepaway_bench.task import ConfigError
+
+    with pytest.raises(ConfigError, match="task.controlled_ball_stops: 'yes' is not allowed; allowed: true, false"):
+        TaskSpec(controlled_ball_stops="yes")

@@ -13,3 +13,4 @@ turnover_cycles: 4
 possession_radius: 1.085
 max_episode_cycles: 0  # 0 = no truncation (§3.2)
 soccer_artifacts: true
+controlled_ball_stops: true  # project rule for full perception, README "Fidelity"

@@ -35,6 +35,7 @@ class Summary:
     sd_s: float
     frac_out: float
     frac_taken: float
+    frac_truncated: float
     sim_hours: float
 
     @classmethod
@@ -43,14 +44,15 @@ class Summary:
         n = len(d)
         sd = float(d.std(ddof=1)) if n > 1 else 0.0
         return cls(n, float(d.mean()), 1.96 * sd / math.sqrt(n) if n > 1 else math.nan, float(np.median(d)), sd,
-                   float(np.mean(reasons == "o")), float(np.mean(reasons == "t")),
+                   float(np.mean(reasons == "o")), float(np.mean(reasons == "t")), float(np.mean(reasons == "x")),
                    float(np.sum(durations_cycles)) / CYCLES_PER_HOUR)
 
     def line(self) -> str:
         return (f"{self.episodes} episodes: mean {self.mean_s:.2f} s (95% CI ±{self.ci95_s:.2f}), "
                 f"median {self.median_s:.2f} s, sd {self.sd_s:.2f} s, "
-                f"out {100 * self.frac_out:.1f}% / taken {100 * self.frac_taken:.1f}%, "
-                f"{self.sim_hours:.2f} simulated h")
+                f"out {100 * self.frac_out:.1f}% / taken {100 * self.frac_taken:.1f}%"
+                + (f" / truncated {100 * self.frac_truncated:.1f}%" if self.frac_truncated > 0 else "")
+                + f", {self.sim_hours:.2f} simulated h")
 
 
 def make_agent_config(entry: base.AlgorithmEntry, cfg: dict[str, Any]) -> Any:

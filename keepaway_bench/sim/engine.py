@@ -26,7 +26,7 @@ from ..algorithms.baselines import (
 from ..features import state_vector
 from . import physics, referee
 from .behaviours import ball_kickable, follows_through, keeper_command, taker_command
-from .params import HC_DIST_WEIGHT, HC_HOLD_DISTANCE, HC_HOLD_SCORE, INTERCEPT_HORIZON, N_KEEPERS, N_TAKERS
+from .params import CONTROLLED_BALL_STOPS, HC_DIST_WEIGHT, HC_HOLD_DISTANCE, HC_HOLD_SCORE, INTERCEPT_HORIZON, N_KEEPERS, N_TAKERS
 from .skills import MEMO_EMPTY
 from .world import (
     CYCLE,
@@ -58,7 +58,8 @@ def _native_action(prm, policy, rng, b, s, n, m):
 def ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl):
     """Which ball player q acts on in `full` perception: 0 the true ball, 1 the ball stopped.
 
-    Project rule (departure, see README "Fidelity"): a player that does not have the ball
+    Project rule (departure, see README "Fidelity"; TaskSpec.controlled_ball_stops, on by default):
+    a player that does not have the ball
     kickable itself predicts a ball that an opponent has within kickable distance as stopping,
     as the world model of §7.5 does between sees. Without it, exact beliefs lock the hold skill
     (§8.4) and the takers' intercept (§8.9) into a cycle in which the takers never close in.
@@ -114,12 +115,13 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
         views[1, 3] = 0.0
         keeper_ctrl = False
         taker_ctrl = False
-        for q in range(P):
-            if ball_kickable(pl, bl, q):
-                if q < n:
-                    keeper_ctrl = True
-                else:
-                    taker_ctrl = True
+        if prm[CONTROLLED_BALL_STOPS] > 0.5:
+            for q in range(P):
+                if ball_kickable(pl, bl, q):
+                    if q < n:
+                        keeper_ctrl = True
+                    else:
+                        taker_ctrl = True
         memo[:] = MEMO_EMPTY  # beliefs are shared in `full` mode: one memo per ball view serves all
         for q in range(P):
             v = ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl)

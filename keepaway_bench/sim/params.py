@@ -29,7 +29,8 @@ HC_HOLD_DISTANCE = 14  # hand-coded policy parameters (§11), used by the native
 HC_DIST_WEIGHT = 15
 HC_HOLD_SCORE = 16
 NOISE = 17  # 1.0; 0.0 switches all physics noise off (the §18 checks)
-N_PARAMS = 18
+CONTROLLED_BALL_STOPS = 18
+N_PARAMS = 19
 
 # --- constants shared by both profiles (§4.1) -------------------------------------------------
 BALL_SIZE = 0.085
@@ -100,4 +101,5 @@ def build(
     prm[HC_DIST_WEIGHT] = dist_weight
     prm[HC_HOLD_SCORE] = hold_score
     prm[NOISE] = 1.0 if noise else 0.0
+    prm[CONTROLLED_BALL_STOPS] = 1.0 if task.controlled_ball_stops else 0.0
     return prm
