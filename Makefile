@@ -30,5 +30,5 @@ fidelity: $(STAMP)
 	$(BIN)/python -m keepaway_bench.experiment.fidelity episodes=2000 seed=0 out=results/fidelity
 
 clean:
-	rm -rf $(VENV) outputs build *.egg-info
+	rm -rf $(VENV) outputs build *.egg-info $${XDG_CACHE_HOME:-$$HOME/.cache}/keepaway-bench
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -26,7 +26,7 @@ def cmd_eval(args: list[str]) -> int:
 
     cfg = to_container(compose_config("eval", args))
     out, summary = run_eval(cfg)
-    print(f"{cfg['algorithm']['name']} on {out}:")
+    print(f"{cfg['algorithm']['name']} on {summary.task}:")
     print(summary.line())
     print(f"run folder: {out}")
     return 0

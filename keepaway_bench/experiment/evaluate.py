@@ -28,6 +28,7 @@ CYCLES_PER_HOUR = 36000  # §3.2
 class Summary:
     """Episode-duration statistics in seconds (§14.2): mean with a 95% normal-approximation CI."""
 
+    task: str  # configuration name (§3.1)
     episodes: int
     mean_s: float
     ci95_s: float
@@ -39,11 +40,11 @@ class Summary:
     sim_hours: float
 
     @classmethod
-    def of(cls, durations_cycles: np.ndarray, reasons: np.ndarray) -> "Summary":
+    def of(cls, task: str, durations_cycles: np.ndarray, reasons: np.ndarray) -> "Summary":
         d = np.asarray(durations_cycles, dtype=np.float64) / 10.0
         n = len(d)
         sd = float(d.std(ddof=1)) if n > 1 else 0.0
-        return cls(n, float(d.mean()), 1.96 * sd / math.sqrt(n) if n > 1 else math.nan, float(np.median(d)), sd,
+        return cls(task, n, float(d.mean()), 1.96 * sd / math.sqrt(n) if n > 1 else math.nan, float(np.median(d)), sd,
                    float(np.mean(reasons == "o")), float(np.mean(reasons == "t")), float(np.mean(reasons == "x")),
                    float(np.sum(durations_cycles)) / CYCLES_PER_HOUR)
 
@@ -129,7 +130,7 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     kwy.close()
     df = episodes_frame(rows)
     write_parquet_atomic(df, out / "episodes.parquet")
-    s = Summary.of(df["duration"].to_numpy(), df["reason"].to_numpy())
+    s = Summary.of(task.name, df["duration"].to_numpy(), df["reason"].to_numpy())
     wall = time.time() - t0
     run.finish("complete", summary=dataclasses.asdict(s), cycles=int(cycles), sim_hours=s.sim_hours,
                cycles_per_s=round(cycles / max(wall, 1e-9), 1))
