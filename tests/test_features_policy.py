@@ -318,7 +318,7 @@ def test_get_open_grid(L, W, grid_x, grid_y):
         pl[:, 1] = rng.uniform(-W / 2, W / 2, P)
         pl[:, 4] = rng.uniform(-180, 180, P)
         bl = np.array([pl[0, 0] + 0.5, pl[0, 1], 0.0, 0.0])  # a stopped ball next to keeper 1: From = ball
-        memo = np.full((P, params.INTERCEPT_HORIZON + 1, 2), skills.MEMO_EMPTY, dtype=np.int64)
+        memo = np.full((P, params.INTERCEPT_HORIZON + 1), skills.MEMO_EMPTY, dtype=np.int64)
         me = 1
         gx, gy = skills.get_open_point(prm, pl, bl, age, me, 0, memo)
         ex, ey = ref_get_open(L, W, pl[:, :2], me, range(n, P), bl[:2])
@@ -342,7 +342,7 @@ def test_get_open_blocked_lane_moves_to_next_point():
     pl[4, :2] = (7.0, 6.0)
     bl = np.array([0.5, 0.0, 0.0, 0.0])
     age = np.zeros((P + 1, 2), dtype=np.int64)
-    memo = np.full((P, params.INTERCEPT_HORIZON + 1, 2), skills.MEMO_EMPTY, dtype=np.int64)
+    memo = np.full((P, params.INTERCEPT_HORIZON + 1), skills.MEMO_EMPTY, dtype=np.int64)
     got = skills.get_open_point(prm, pl, bl, age, 1, 0, memo)
     assert got == pytest.approx(ref_get_open(20.0, 20.0, pl[:, :2], 1, range(3, 5), bl[:2]), abs=1e-9)
     assert got == pytest.approx((-7.0, -7.0), abs=1e-9)  # the far corner of the grid

@@ -78,7 +78,7 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
     P = n + m
     cmds = np.zeros((P, 3))
     scratch = np.zeros((P + 1, 5))
-    memo = np.empty((2, P, INTERCEPT_HORIZON + 1, 2), dtype=np.int64)
+    memo = np.empty((2, P, INTERCEPT_HORIZON + 1), dtype=np.int64)
     views = np.zeros((2, 4))
     age = np.zeros((P + 1, 2), dtype=np.int64)  # `full` perception: every belief is fresh (§7.8)
     order = np.zeros(P, dtype=np.int64)

@@ -7,8 +7,8 @@ Conventions of every function here:
   the players and, in row P, of the ball (all 0 in `full` perception, §7.8).
 * ``st`` a noise-free prediction state (x, y, vx, vy, body) of one player.
 * A command is (type, a, b) as in physics.py; (CMD_NONE, 0, 0) also means "no command".
-* ``memo`` (P, 31, 2) caches cycles_to_point(q, ball_after(t)) for one set of beliefs in
-  [q, t, 0], for a player judged by someone else (§8.7 approximation); [:, :, 1] is unused.
+* ``memo`` (P, 31) caches cycles_to_point(q, ball_after(t)) for one set of beliefs, for a player q
+  judged by someone else (the §8.7 approximation, the same for every observer in `full` mode).
 """
 
 import math
@@ -502,11 +502,11 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
 @njit(cache=True, error_model="numpy")
 def cycles_to_ball_after(prm, pl, bl, age, me, q, t, memo):
     """cycles_to_point(q, ball_after(t)) for q != me, through the memo."""
-    v = memo[q, t, 0]
+    v = memo[q, t]
     if v == MEMO_EMPTY:
         bx, by = ball_after(bl, t)
         v = cycles_to_point(prm, pl, age, me, q, bx, by)
-        memo[q, t, 0] = v
+        memo[q, t] = v
     return v
 
 
