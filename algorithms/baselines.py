@@ -53,6 +53,11 @@ class HandCodedAgent:
         self.n, self.m = n_keepers, n_takers
         self.config = config or HandCodedConfig()
 
+    def native_params(self) -> dict[str, float]:
+        """The parameters the native runner needs (keepaway_bench.sim.params.build)."""
+        c = self.config
+        return {"hold_distance": c.hold_distance, "dist_weight": c.dist_weight, "hold_score": c.hold_score}
+
     def act(self, obs: np.ndarray) -> int:
         c = self.config
         return int(handcoded_action(np.asarray(obs, dtype=np.float64), self.n, self.m,

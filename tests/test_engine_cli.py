@@ -262,3 +262,14 @@ def test_controlled_ball_stops_switch_changes_the_takers_and_is_validated():
 
     with pytest.raises(ConfigError, match="task.controlled_ball_stops: 'yes' is not allowed; allowed: true, false"):
         TaskSpec(controlled_ball_stops="yes")
+
+
+def test_custom_handcoded_parameters_reach_the_native_path(tmp_path):
+    base = ["eval", "episodes=30", "seed=2", "progress=false"]
+    custom = ["algorithm.hold_distance=7", "algorithm.hold_score=60"]
+    assert main(base + custom + [f"out={tmp_path / 'native'}"]) == 0
+    assert main(base + custom + ["native=false", f"out={tmp_path / 'python'}"]) == 0
+    assert main(base + [f"out={tmp_path / 'default'}"]) == 0
+    kwy = {k: (tmp_path / k / "episodes.kwy").read_bytes() for k in ("native", "python", "default")}
+    assert kwy["native"] == kwy["python"]
+    assert kwy["native"] != kwy["default"]

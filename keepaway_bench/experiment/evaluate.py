@@ -93,11 +93,11 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     out = Path(cfg["out"]) if cfg.get("out") else default_out(task, entry.name)
     seed = int(cfg["seed"])
     n_eps = int(cfg["episodes"])
-    hc = dataclasses.asdict(agent_cfg) if entry.name == "handcoded" else {}
-    prm = prm_mod.build(task, **hc)
     agents = [entry.agent_cls(task.keepers, task.takers, agent_cfg, seed=seed * 1000 + k) for k in range(task.keepers)]
     native = getattr(entry.agent_cls, "native_policy", POLICY_EXTERNAL)
     policy = native if (cfg.get("native", True) and native != POLICY_EXTERNAL) else POLICY_EXTERNAL
+    native_params = agents[0].native_params() if hasattr(agents[0], "native_params") else {}
+    prm = prm_mod.build(task, **native_params)
     run = RunFolder(out, {"command": "eval", "config": cfg, "task": task.name, "task_id": task.task_id,
                           "algorithm": entry.name, "seed": seed, "path": "native" if policy else "python"})
     kwy = KwyWriter(out / "episodes.kwy", task)
