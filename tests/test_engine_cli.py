@@ -209,7 +209,9 @@ def test_until_steps_cycle_by_cycle_to_the_same_episode_end():
             break
         assert a.fi[0, EVENT] == 0 and a.fi[0, 0] == t  # stopped exactly at cycle t
     assert t == b.fi[0, 8]  # LAST_END: the episode ended on the cycle we stepped to
-    np.testing.assert_array_equal(a.fi, b.fi)
+    from keepaway_bench.sim.world import ELAPSED
+
+    np.testing.assert_array_equal(np.delete(a.fi, ELAPSED, axis=1), np.delete(b.fi, ELAPSED, axis=1))
     np.testing.assert_array_equal(a.players, b.players)
     np.testing.assert_array_equal(a.rng, b.rng)
 
@@ -273,3 +275,18 @@ def test_custom_handcoded_parameters_reach_the_native_path(tmp_path):
     kwy = {k: (tmp_path / k / "episodes.kwy").read_bytes() for k in ("native", "python", "default")}
     assert kwy["native"] == kwy["python"]
     assert kwy["native"] != kwy["default"]
+
+
+def test_elapsed_cycles_per_call_add_up_to_the_clock():
+    from keepaway_bench.sim.world import CYCLE, ELAPSED
+
+    w = World(TaskSpec(), field_seeds(1, 4))
+    engine.reset(w)
+    total = np.zeros(4, dtype=np.int64)
+    acts = np.zeros((4, 3), dtype=np.int64)
+    for _ in range(200):
+        engine.advance(w, POLICY_EXTERNAL)
+        total += w.fi[:, ELAPSED]
+        engine.set_actions(w, acts)
+    np.testing.assert_array_equal(total, w.fi[:, CYCLE])
+    assert (total > 0).all()

@@ -7,6 +7,8 @@ it stops with an event (``world.fi[b, EVENT]``):
   vectors are in ``world.obs[b]``. Write their actions with :func:`set_actions` before the next call.
 * ``EV_END``: the episode ended (the ``LAST_*`` columns of ``world.fi[b]``) and the field was reset.
 
+``world.fi[b, ELAPSED]`` holds the cycles field b advanced in the call.
+
 With a native policy (POLICY_RANDOM, POLICY_ALWAYS_HOLD, POLICY_HANDCODED) the keepers' decisions
 are taken inside the compiled loop and fields stop only at episode ends.
 """
@@ -30,6 +32,7 @@ from .params import CONTROLLED_BALL_STOPS, HC_DIST_WEIGHT, HC_HOLD_DISTANCE, HC_
 from .skills import MEMO_EMPTY
 from .world import (
     CYCLE,
+    ELAPSED,
     EP_NUMBER,
     EP_START,
     EV_DECISION,
@@ -86,8 +89,10 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
     bl = ball[b]
     kb = kbook[b]
     mb = mem[b]
+    t_start = fi[b, CYCLE]
     while True:
         t = fi[b, CYCLE]
+        fi[b, ELAPSED] = t - t_start
         if until > 0 and t >= until and fi[b, PENDING] == 0:
             fi[b, EVENT] = EV_NONE
             return
@@ -142,6 +147,7 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
         if reason != 0:
             referee.end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason)
             fi[b, EVENT] = EV_END
+            fi[b, ELAPSED] = fi[b, CYCLE] - t_start
             return
 
 

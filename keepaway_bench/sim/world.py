@@ -31,8 +31,9 @@ BX, BY, BVX, BVY = range(4)
     LAST_END,
     LAST_REASON,
     LAST_NUMBER,
-) = range(11)
-N_FI = 11
+    ELAPSED,  # cycles the field advanced in the last advance call
+) = range(12)
+N_FI = 12
 # field floats ff[b, :]
 STUCK_X, STUCK_Y = range(2)
 N_FF = 2
