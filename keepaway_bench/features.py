@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .sim.geom import angle_between
+from .sim.geom import angle_between, norm
 from .sim.skills import usable
 
 
@@ -23,11 +23,11 @@ def sort_by_distance(pl, k, first, count, exclude, out):
     for q in range(first, first + count):
         if q == exclude:
             continue
-        d = math.hypot(pl[q, 0] - pl[k, 0], pl[q, 1] - pl[k, 1])
+        d = norm(pl[q, 0] - pl[k, 0], pl[q, 1] - pl[k, 1])
         i = c
         while i > 0:
             p = out[i - 1]
-            if math.hypot(pl[p, 0] - pl[k, 0], pl[p, 1] - pl[k, 1]) > d:
+            if norm(pl[p, 0] - pl[k, 0], pl[p, 1] - pl[k, 1]) > d:
                 out[i] = p
                 i -= 1
             else:
@@ -51,22 +51,22 @@ def state_vector(pl, age, k, n, m, out, order):
     sort_by_distance(pl, k, 0, n, k, order[1:n])
     sort_by_distance(pl, k, n, m, -1, order[n:n + m])
     x1, y1 = pl[k, 0], pl[k, 1]
-    out[0] = math.hypot(x1, y1)
+    out[0] = norm(x1, y1)
     for i in range(1, n):
         q = order[i]
-        out[i] = math.hypot(pl[q, 0] - x1, pl[q, 1] - y1)
-        out[n + m + i - 1] = math.hypot(pl[q, 0], pl[q, 1])
+        out[i] = norm(pl[q, 0] - x1, pl[q, 1] - y1)
+        out[n + m + i - 1] = norm(pl[q, 0], pl[q, 1])
     for j in range(m):
         q = order[n + j]
-        out[n + j] = math.hypot(pl[q, 0] - x1, pl[q, 1] - y1)
-        out[2 * n + m - 1 + j] = math.hypot(pl[q, 0], pl[q, 1])
+        out[n + j] = norm(pl[q, 0] - x1, pl[q, 1] - y1)
+        out[2 * n + m - 1 + j] = norm(pl[q, 0], pl[q, 1])
     for i in range(1, n):
         q = order[i]
         dmin = math.inf
         amin = math.inf
         for j in range(m):
             t = order[n + j]
-            d = math.hypot(pl[q, 0] - pl[t, 0], pl[q, 1] - pl[t, 1])
+            d = norm(pl[q, 0] - pl[t, 0], pl[q, 1] - pl[t, 1])
             if d < dmin:
                 dmin = d
             a = angle_between(pl[q, 0], pl[q, 1], x1, y1, pl[t, 0], pl[t, 1])

@@ -4,11 +4,10 @@ Neck commands (§7.7) only matter for `narrow` perception and are not issued yet
 stays at 0 relative to the body.
 """
 
-import math
-
 from numba import njit
 
 from ..features import sort_by_distance
+from .geom import norm
 from .params import HOLD_RATIO_KEEPER, HOLD_RATIO_TAKER, KICKABLE_R, N_KEEPERS, N_TAKERS, PASS_END_SPEED
 from .skills import (
     BALL_USABLE_AGE,
@@ -31,7 +30,7 @@ from .world import LAST_EXEC_ACTION, LAST_EXEC_CYCLE, PASS_TARGET
 @njit(cache=True, error_model="numpy")
 def ball_kickable(pl, bl, p):
     """The player believes the ball kickable: distance < 1.085 (§9)."""
-    return math.hypot(bl[0] - pl[p, 0], bl[1] - pl[p, 1]) < KICKABLE_R
+    return norm(bl[0] - pl[p, 0], bl[1] - pl[p, 1]) < KICKABLE_R
 
 
 @njit(cache=True, error_model="numpy")
@@ -81,11 +80,11 @@ def taker_command(prm, pl, bl, age, mem, x, t, memo):
     st = state_of(pl, x)
     if age[P, 0] > BALL_USABLE_AGE:
         return search_ball(st, bl, mem, x, t)
-    dx = math.hypot(bl[0] - st[0], bl[1] - st[1])
+    dx = norm(bl[0] - st[0], bl[1] - st[1])
     rank = 0  # position of x among the takers sorted by distance to the ball (stable)
     for q in range(n, n + m):
         if q != x and usable(age, q):
-            dq = math.hypot(bl[0] - pl[q, 0], bl[1] - pl[q, 1])
+            dq = norm(bl[0] - pl[q, 0], bl[1] - pl[q, 1])
             if dq < dx or (dq == dx and q < x):
                 rank += 1
     if dx < KICKABLE_R and rank == 0:

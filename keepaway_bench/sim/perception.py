@@ -10,7 +10,7 @@ import math
 
 from numba import njit
 
-from .geom import DEG, clip, direction, normalize
+from .geom import DEG, clip, direction, norm, normalize
 from .skills import rint
 
 QUANTIZE_STEP = 0.1  # §4.1: quantize_step for moving objects
@@ -49,7 +49,7 @@ def observe_position(ox, oy, head, x, y):
     """Observer at (ox, oy) with head angle ``head`` sees an object at (x, y): the estimated position
     ox + polar(d_q, head + a_q) from the quantised distance and the whole-degree direction (§7.3, §7.5c).
     Also returns d_q and a_q."""
-    d = math.hypot(x - ox, y - oy)
+    d = norm(x - ox, y - oy)
     dq = quantize_distance(d)
     aq = rint(normalize(direction(x - ox, y - oy) - head))
     a = (head + aq) * DEG
@@ -63,7 +63,7 @@ def observe_velocity(ox, oy, ovx, ovy, head, x, y, vx, vy, dq, aq):
     (x, y, vx, vy) is the true object, (ovx, ovy) the observer's velocity; dq and aq come from
     observe_position.
     """
-    d = math.hypot(x - ox, y - oy)
+    d = norm(x - ox, y - oy)
     ex, ey = (x - ox) / d, (y - oy) / d
     wx, wy = vx - ovx, vy - ovy
     dist_chg = dq * quantize((wx * ex + wy * ey) / d, DIST_CHG_STEP)

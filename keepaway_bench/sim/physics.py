@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .geom import DEG, clip, direction, normalize
+from .geom import DEG, clip, direction, norm, normalize
 from .params import (
     BALL_ACCEL_MAX,
     BALL_DECAY,
@@ -47,7 +47,7 @@ def kick_accel(px, py, body, bx, by, power, kdir):
     power = clip(power, -POWER_MAX, POWER_MAX)
     kdir = clip(kdir, -180.0, 180.0)
     rx, ry = bx - px, by - py
-    d = math.hypot(rx, ry)
+    d = norm(rx, ry)
     if d > KICKABLE_R:
         return 0.0, 0.0, False
     dir_diff = abs(normalize(direction(rx, ry) - body))
@@ -63,11 +63,11 @@ def kick_noise(rng, b, prm, px, py, body, bx, by, bvx, bvy, power):
     power = abs(clip(power, -POWER_MAX, POWER_MAX))
     if prm[MODERN] > 0.5:
         rx, ry = bx - px, by - py
-        d = math.hypot(rx, ry)
+        d = norm(rx, ry)
         dir_diff = abs(normalize(direction(rx, ry) - body))
         dist_ball = d - PLAYER_SIZE - BALL_SIZE
         pos_rate = 0.5 + 0.25 * (dir_diff / 180.0 + dist_ball / 0.7)
-        speed_rate = 0.5 + 0.5 * math.hypot(bvx, bvy) / (prm[BALL_SPEED_MAX] * BALL_DECAY)
+        speed_rate = 0.5 + 0.5 * norm(bvx, bvy) / (prm[BALL_SPEED_MAX] * BALL_DECAY)
         max_rand = prm[NOISE] * prm[KICK_RAND] * (power / 100.0) * (pos_rate + speed_rate)
         r = uniform(rng, b, RNG_PHYSICS, 0.0, max_rand)
         a = uniform(rng, b, RNG_PHYSICS, -180.0, 180.0) * DEG
@@ -96,17 +96,17 @@ def turn_result(rng, b, prm, body, speed, moment):
 def move_object(rng, b, prm, state, ax, ay, accel_max, speed_max, rand, decay):
     """MOVE of §5.6 on state = [x, y, vx, vy, ...] in place (acceleration given separately)."""
     if ax != 0.0 or ay != 0.0:
-        a = math.hypot(ax, ay)
+        a = norm(ax, ay)
         if a > accel_max:
             ax *= accel_max / a
             ay *= accel_max / a
         state[2] += ax
         state[3] += ay
-        v = math.hypot(state[2], state[3])
+        v = norm(state[2], state[3])
         if v > speed_max:
             state[2] *= speed_max / v
             state[3] *= speed_max / v
-    r = prm[NOISE] * rand * math.hypot(state[2], state[3])
+    r = prm[NOISE] * rand * norm(state[2], state[3])
     if prm[MODERN] > 0.5:
         nr = uniform(rng, b, RNG_PHYSICS, 0.0, r)
         na = uniform(rng, b, RNG_PHYSICS, -180.0, 180.0) * DEG
@@ -147,7 +147,7 @@ def step(rng, b, prm, players, ball, cmds, scratch):
         if cmds[p, 0] == CMD_TURN:
             scratch[p, 0] = 1.0
             scratch[p, 1] = turn_result(rng, b, prm, players[p, PBODY],
-                                        math.hypot(players[p, PVX], players[p, PVY]), cmds[p, 1])
+                                        norm(players[p, PVX], players[p, PVY]), cmds[p, 1])
     for p in range(P):
         if cmds[p, 0] == CMD_DASH:
             power = clip_dash_power(prm, cmds[p, 1])
@@ -169,7 +169,7 @@ def _push_apart(rng, b, ax, ay, bx, by, s):
     mx = 0.5 * (ax + bx)
     my = 0.5 * (ay + by)
     ux, uy = ax - mx, ay - my
-    d = math.hypot(ux, uy)
+    d = norm(ux, uy)
     if d == 0.0:
         t = uniform(rng, b, RNG_PHYSICS, -180.0, 180.0) * DEG
         ux, uy = math.cos(t), math.sin(t)
@@ -180,7 +180,7 @@ def _push_apart(rng, b, ax, ay, bx, by, s):
     pax, pay = mx + ux * h, my + uy * h
     pbx, pby = mx - ux * h, my - uy * h
     k = 0
-    while k < 10 and math.hypot(pax - pbx, pay - pby) < s:
+    while k < 10 and norm(pax - pbx, pay - pby) < s:
         pax = mx + (pax - mx) * 1.0001
         pay = my + (pay - my) * 1.0001
         pbx = mx + (pbx - mx) * 1.0001
@@ -205,7 +205,7 @@ def resolve_collisions(rng, b, players, ball, scratch):
             scratch[o, 2] = 0.0
         overlap = False
         for p in range(P):  # ball pairs first
-            if math.hypot(ball[BX] - players[p, PX], ball[BY] - players[p, PY]) < COLLISION_BALL:
+            if norm(ball[BX] - players[p, PX], ball[BY] - players[p, PY]) < COLLISION_BALL:
                 overlap = True
                 pax, pay, pbx, pby = _push_apart(rng, b, ball[BX], ball[BY], players[p, PX], players[p, PY],
                                                  COLLISION_BALL)
@@ -217,7 +217,7 @@ def resolve_collisions(rng, b, players, ball, scratch):
                 scratch[p + 1, 2] += 1.0
         for i in range(P):
             for j in range(i + 1, P):
-                if math.hypot(players[i, PX] - players[j, PX], players[i, PY] - players[j, PY]) < COLLISION_PLAYER:
+                if norm(players[i, PX] - players[j, PX], players[i, PY] - players[j, PY]) < COLLISION_PLAYER:
                     overlap = True
                     pax, pay, pbx, pby = _push_apart(rng, b, players[i, PX], players[i, PY], players[j, PX],
                                                      players[j, PY], COLLISION_PLAYER)

@@ -1,9 +1,8 @@
 """The keepaway referee: reset layout, out-of-bounds and taker-possession ends (spec §6)."""
 
-import math
-
 from numba import njit
 
+from .geom import norm
 from .params import (
     BALL_STUCK,
     BALL_STUCK_AREA,
@@ -109,7 +108,7 @@ def reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng):
 @njit(cache=True, error_model="numpy")
 def ball_stuck_referee(b, ball, fi, ff):
     """BALL_STUCK_REFEREE of §6.2 (`modern` only): stop a ball that stayed within 3 m for 100 cycles."""
-    if math.hypot(ball[b, BX] - ff[b, STUCK_X], ball[b, BY] - ff[b, STUCK_Y]) > BALL_STUCK_AREA:
+    if norm(ball[b, BX] - ff[b, STUCK_X], ball[b, BY] - ff[b, STUCK_Y]) > BALL_STUCK_AREA:
         ff[b, STUCK_X] = ball[b, BX]
         ff[b, STUCK_Y] = ball[b, BY]
         fi[b, STUCK_COUNT] = 0
@@ -140,11 +139,11 @@ def judge(b, prm, players, ball, fi):
     r = prm[POSSESSION_RADIUS]
     taker_near = False
     for j in range(m):
-        if math.hypot(players[b, n + j, PX] - bx, players[b, n + j, PY] - by) < r:
+        if norm(players[b, n + j, PX] - bx, players[b, n + j, PY] - by) < r:
             taker_near = True
     keeper_near = False
     for k in range(n):
-        if math.hypot(players[b, k, PX] - bx, players[b, k, PY] - by) < r:
+        if norm(players[b, k, PX] - bx, players[b, k, PY] - by) < r:
             keeper_near = True
     if taker_near:
         fi[b, TAKE_COUNT] += 1

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .geom import DEG, clip, direction, normalize
+from .geom import DEG, clip, direction, norm, normalize
 from .params import (
     BALL_ACCEL_MAX,
     BALL_DECAY,
@@ -76,7 +76,7 @@ def state_of(pl, p):
 
 @njit(cache=True, error_model="numpy")
 def speed_of(st):
-    return math.hypot(st[2], st[3])
+    return norm(st[2], st[3])
 
 
 @njit(cache=True, error_model="numpy")
@@ -110,7 +110,7 @@ def after_dash(prm, st, power, ux, uy):
     p = clip_dash_power(prm, power)
     vx += EFFORT * DASH_POWER_RATE * p * ux
     vy += EFFORT * DASH_POWER_RATE * p * uy
-    v = math.hypot(vx, vy)
+    v = norm(vx, vy)
     smax = prm[PLAYER_SPEED_MAX]
     if v > smax:
         vx *= smax / v
@@ -125,7 +125,7 @@ def predict(prm, st, cmd):
         return after_dash(prm, st, cmd[1], math.cos(st[4] * DEG), math.sin(st[4] * DEG))
     x, y, vx, vy, body = st
     if cmd[0] == CMD_TURN:
-        body = normalize(body + clip(cmd[1], -MOMENT_MAX, MOMENT_MAX) / (1.0 + INERTIA_MOMENT * math.hypot(vx, vy)))
+        body = normalize(body + clip(cmd[1], -MOMENT_MAX, MOMENT_MAX) / (1.0 + INERTIA_MOMENT * norm(vx, vy)))
     return (x + vx, y + vy, vx * PLAYER_DECAY, vy * PLAYER_DECAY, body)
 
 
@@ -136,13 +136,13 @@ def ball_after_kick(prm, st, bl, cmd):
     if cmd[0] == CMD_KICK:
         ax, ay, ok = kick_accel(st[0], st[1], st[4], bl[0], bl[1], cmd[1], cmd[2])
         if ok:
-            a = math.hypot(ax, ay)
+            a = norm(ax, ay)
             if a > BALL_ACCEL_MAX:
                 ax *= BALL_ACCEL_MAX / a
                 ay *= BALL_ACCEL_MAX / a
             vx += ax
             vy += ay
-            v = math.hypot(vx, vy)
+            v = norm(vx, vy)
             smax = prm[BALL_SPEED_MAX]
             if v > smax:
                 vx *= smax / v
@@ -155,7 +155,7 @@ def k_eff(st, bl):
     """Kick power rate for the ball's current place relative to the player (§8.1)."""
     rx, ry = bl[0] - st[0], bl[1] - st[1]
     ang = abs(normalize(direction(rx, ry) - st[4]))
-    d = math.hypot(rx, ry)
+    d = norm(rx, ry)
     return max(1e-9, KICK_POWER_RATE * (1.0 - 0.25 * ang / 180.0 - 0.25 * (d - 0.385) / 0.7))
 
 
@@ -187,7 +187,7 @@ def closest_to(pl, age, first, count, x, y, exclude):
     for q in range(first + count - 1, first - 1, -1):
         if q == exclude or not usable(age, q):
             continue
-        d = math.hypot(pl[q, 0] - x, pl[q, 1] - y)
+        d = norm(pl[q, 0] - x, pl[q, 1] - y)
         if d < bd:
             best = q
             bd = d
@@ -244,7 +244,7 @@ def direct_towards(prm, st, px, py, thr):
 def move_to_pos(prm, st, px, py, thr, back_dist):
     fx, fy = final_pos(st)
     a = normalize(direction(px - fx, py - fy) - st[4])
-    if abs(a) < thr or (abs(normalize(a + 180.0)) < thr and math.hypot(px - st[0], py - st[1]) < back_dist):
+    if abs(a) < thr or (abs(normalize(a + 180.0)) < thr and norm(px - st[0], py - st[1]) < back_dist):
         return dash_to_point(prm, st, px, py, 1)
     return direct_towards(prm, st, px, py, thr)
 
@@ -274,7 +274,7 @@ def _perp_component(bl, a_v):
 def accelerate_ball_to_velocity(st, bl, vdx, vdy):
     ke = k_eff(st, bl)
     dx, dy = vdx - bl[2], vdy - bl[3]
-    d = math.hypot(dx, dy)
+    d = norm(dx, dy)
     if d < BALL_ACCEL_MAX and d / ke <= POWER_MAX:
         return (CMD_KICK, d / ke, normalize(direction(dx, dy) - st[4]))
     s = POWER_MAX * ke
@@ -287,11 +287,11 @@ def accelerate_ball_to_velocity(st, bl, vdx, vdy):
 def freeze_ball(prm, st, bl):
     m1x, m1y = coast(st, 1)
     ke = k_eff(st, bl)
-    c = (CMD_KICK, min(POWER_MAX, math.hypot(bl[2], bl[3]) / ke), normalize(direction(bl[2], bl[3]) + 180.0 - st[4]))
+    c = (CMD_KICK, min(POWER_MAX, norm(bl[2], bl[3]) / ke), normalize(direction(bl[2], bl[3]) + 180.0 - st[4]))
     nb = ball_after_kick(prm, st, bl, c)
-    if math.hypot(nb[0] - m1x, nb[1] - m1y) < 0.8 * KICKABLE_R:
+    if norm(nb[0] - m1x, nb[1] - m1y) < 0.8 * KICKABLE_R:
         return c
-    r = min(0.7 * KICKABLE_R, math.hypot(bl[0] - m1x, bl[1] - m1y) - 0.1)
+    r = min(0.7 * KICKABLE_R, norm(bl[0] - m1x, bl[1] - m1y) - 0.1)
     a = direction(bl[0] - m1x, bl[1] - m1y) * DEG
     tx, ty = m1x + r * math.cos(a), m1y + r * math.sin(a)
     return accelerate_ball_to_velocity(st, bl, tx - bl[0], ty - bl[1])
@@ -304,8 +304,8 @@ def kick_ball_close_to_body(prm, st, bl, rel, ratio):
     r = 0.3 + 0.085 + 0.7 * ratio
     dx = (m1x + r * math.cos(a) - bl[0]) - bl[2]
     dy = (m1y + r * math.sin(a) - bl[1]) - bl[3]
-    power = math.hypot(dx, dy) / k_eff(st, bl)
-    if power > POWER_MAX and math.hypot(bl[2], bl[3]) > 0.1:
+    power = norm(dx, dy) / k_eff(st, bl)
+    if power > POWER_MAX and norm(bl[2], bl[3]) > 0.1:
         return freeze_ball(prm, st, bl)
     return (CMD_KICK, min(power, POWER_MAX), normalize(direction(dx, dy) - st[4]))
 
@@ -325,7 +325,7 @@ def hold_ball(prm, pl, bl, age, me, ratio):
     r = 0.3 + 0.085 + 0.7 * ratio
     ha = (st[4] + rel) * DEG
     hx, hy = st[0] + r * math.cos(ha), st[1] + r * math.sin(ha)
-    if math.hypot(bl[0] - hx, bl[1] - hy) < 0.3:
+    if norm(bl[0] - hx, bl[1] - hy) < 0.3:
         if prm[SOCCER_ARTIFACTS] > 0.5:
             gx = PITCH_HALF_LENGTH if keeper else -PITCH_HALF_LENGTH
         else:
@@ -333,7 +333,7 @@ def hold_ball(prm, pl, bl, age, me, ratio):
         c = turn_body_to_point(st, gx, 0.0, 1)
         s1 = predict(prm, st, c)
         b1x, b1y = ball_after(bl, 1)
-        if math.hypot(b1x - s1[0], b1y - s1[1]) < 0.85 * KICKABLE_R:
+        if norm(b1x - s1[0], b1y - s1[1]) < 0.85 * KICKABLE_R:
             return c
     return kick_ball_close_to_body(prm, st, bl, rel, ratio)
 
@@ -349,28 +349,28 @@ def kick_speed_to_travel(d, e):
 def kick_to(prm, pl, bl, age, me, tx, ty, e):
     """directPass: kick the ball to (tx, ty) so that it arrives at about speed e (§8.5)."""
     st = state_of(pl, me)
-    v0 = kick_speed_to_travel(math.hypot(tx - bl[0], ty - bl[1]), e)
+    v0 = kick_speed_to_travel(norm(tx - bl[0], ty - bl[1]), e)
     a_v = direction(tx - bl[0], ty - bl[1])
     ux, uy = math.cos(a_v * DEG), math.sin(a_v * DEG)
     vdx, vdy = v0 * ux, v0 * uy
     m1x, m1y = coast(st, 1)
-    if math.hypot(m1x - (bl[0] + vdx), m1y - (bl[1] + vdy)) < 0.385:  # the kicked ball would hit me
+    if norm(m1x - (bl[0] + vdx), m1y - (bl[1] + vdy)) < 0.385:  # the kicked ball would hit me
         dp = abs((st[0] - bl[0]) * ux + (st[1] - bl[1]) * uy)
         sp = dp - 0.385 if v0 < dp else dp + 0.385
         vdx, vdy = sp * ux, sp * uy
     of, oc = team_range(prm, not is_keeper(prm, me))
     _, opp_d = closest_to(pl, age, of, oc, bl[0], bl[1], -1)
-    if math.hypot(vdx, vdy) > prm[BALL_SPEED_MAX]:  # target out of reach
+    if norm(vdx, vdy) > prm[BALL_SPEED_MAX]:  # target out of reach
         ke = k_eff(st, bl)
         s = POWER_MAX * ke
         a_k = (a_v - math.asin(clip(_perp_component(bl, a_v) / s, -1.0, 1.0)) / DEG) * DEG
-        s_pred = math.hypot(bl[2] + s * math.cos(a_k), bl[3] + s * math.sin(a_k))
+        s_pred = norm(bl[2] + s * math.cos(a_k), bl[3] + s * math.sin(a_k))
         if s_pred > WHEN_TO_KICK * BALL_ACCEL_MAX:
             return accelerate_ball_to_velocity(st, bl, vdx, vdy)
         if ke > WHEN_TO_KICK * KICK_POWER_RATE:
             return freeze_ball(prm, st, bl)
         return kick_ball_close_to_body(prm, st, bl, 0.0, REPOSITION_RATIO)
-    power = math.hypot(vdx - bl[2], vdy - bl[3]) / k_eff(st, bl)
+    power = norm(vdx - bl[2], vdy - bl[3]) / k_eff(st, bl)
     if power <= 105.0 or (opp_d < 2.0 and power <= 130.0):
         return accelerate_ball_to_velocity(st, bl, vdx, vdy)
     return kick_ball_close_to_body(prm, st, bl, 0.0, REPOSITION_RATIO)  # reposition; pass next cycle
@@ -389,10 +389,10 @@ def _perp(px, py, qx, qy, body):
 def turn_towards(prm, st, px, py, n, back, ux, uy):
     """predictCommandTurnTowards; (ux, uy) is the unit vector of st's body direction."""
     qx, qy = coast(st, min(n, 4))
-    dp = math.hypot(px - st[0], py - st[1])
+    dp = norm(px - st[0], py - st[1])
     ratio = 0.9 if dp <= 10.0 else (2.0 if dp <= 20.0 else (3.0 if dp <= 30.0 else 4.0))  # Q3 fixed
     rx, ry = px - qx, py - qy
-    dqp = math.hypot(rx, ry)
+    dqp = norm(rx, ry)
     # the loop's first test without trigonometry: perp distance, |a| > 90 <=> dot < 0, |a| > 7 <=> dot < |r| cos 7
     dot = rx * ux + ry * uy
     if not ((abs(rx * uy - ry * ux) > ratio * KICKABLE_R or (dqp > back and dot < 0.0))
@@ -466,7 +466,7 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
     to know whether the answer is below some bound pass a smaller cap (the result is exact below it).
     """
     x, y = pl[o, 0], pl[o, 1]
-    if math.hypot(px - x, py - y) < KICKABLE_R:
+    if norm(px - x, py - y) < KICKABLE_R:
         return 0
     a_p = direction(px - x, py - y)
     if o == me:
@@ -487,13 +487,13 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
         c += 1
         it += 1
         st = predict(prm, st, cmd)
-        if math.hypot(px - st[0], py - st[1]) < KICKABLE_R:
+        if norm(px - st[0], py - st[1]) < KICKABLE_R:
             return c
         cmd = move_command(prm, st, px, py, 1)
     if o != me:
         a = st[4] * DEG
-        return c + cycles_for_distance(prm, math.hypot(px - st[0], py - st[1]), st[2] * math.cos(a) + st[3] * math.sin(a))
-    while math.hypot(px - st[0], py - st[1]) > KICKABLE_R and c < cap:
+        return c + cycles_for_distance(prm, norm(px - st[0], py - st[1]), st[2] * math.cos(a) + st[3] * math.sin(a))
+    while norm(px - st[0], py - st[1]) > KICKABLE_R and c < cap:
         st = move_step(prm, st, px, py, 1)
         c += 1
     return c
@@ -513,20 +513,20 @@ def cycles_to_ball_after(prm, pl, bl, age, me, q, t, memo):
 @njit(cache=True, error_model="numpy")
 def cycles_to_object(prm, pl, bl, age, me, f, memo):
     """predictNrCyclesToObject: cycles player f (not me) needs to reach the ball (§8.7)."""
-    if math.hypot(pl[f, 0] - bl[0], pl[f, 1] - bl[1]) > 40.0:
+    if norm(pl[f, 0] - bl[0], pl[f, 1] - bl[1]) > 40.0:
         return 101
-    if math.hypot(bl[2], bl[3]) < 0.01:
+    if norm(bl[2], bl[3]) < 0.01:
         return cycles_to_ball_after(prm, pl, bl, age, me, f, 0, memo)
     t = 0
     c = 100
     px, py = math.nan, math.nan
     bx, by = math.nan, math.nan
     smax = prm[PLAYER_SPEED_MAX]
-    while t <= c and t < INTERCEPT_HORIZON and (t <= 1 or math.hypot(bx - px, by - py) > 1e-4):
+    while t <= c and t < INTERCEPT_HORIZON and (t <= 1 or norm(bx - px, by - py) > 1e-4):
         t += 1
         px, py = bx, by
         bx, by = ball_after(bl, t)
-        if math.hypot(pl[f, 0] - bx, pl[f, 1] - by) / smax < t + 1:
+        if norm(pl[f, 0] - bx, pl[f, 1] - by) / smax < t + 1:
             c = cycles_to_ball_after(prm, pl, bl, age, me, f, t, memo)
     return c
 
@@ -544,7 +544,7 @@ def fastest(prm, pl, bl, age, me, keepers, memo):
         for q in range(first + count - 1, first - 1, -1):
             if not usable(age, q):
                 continue
-            if math.hypot(pl[q, 0] - bx, pl[q, 1] - by) / smax < t + 1:
+            if norm(pl[q, 0] - bx, pl[q, 1] - by) / smax < t + 1:
                 if q == me:  # only "c <= t" matters before the horizon: stop simulating after t + 1
                     c = cycles_to_point(prm, pl, age, me, q, bx, by, t + 1 if t < INTERCEPT_HORIZON else 100)
                 else:
@@ -576,7 +576,7 @@ def desired_heading(prm, st, keeper):
 def close_intercept(prm, pl, bl, age, me):
     st = state_of(pl, me)
     keeper = is_keeper(prm, me)
-    if (math.hypot(bl[0] - st[0], bl[1] - st[1])
+    if (norm(bl[0] - st[0], bl[1] - st[1])
             > 3.0 * prm[PLAYER_SPEED_MAX] + (1.0 + BALL_DECAY) * prm[BALL_SPEED_MAX] + KICKABLE_R):
         return NO_CMD
     p1x, p1y = coast(st, 1)
@@ -603,13 +603,13 @@ def close_intercept(prm, pl, bl, age, me):
         for s in (s_a, s_b):
             c = (CMD_DASH, dash_power_for(prm, p1x + s * ux - st[0], p1y + s * uy - st[1], st, 1), 0.0)
             n1 = predict(prm, st, c)
-            if math.hypot(n1[0] - b1x, n1[1] - b1y) < 0.95 * KICKABLE_R:
+            if norm(n1[0] - b1x, n1[1] - b1y) < 0.95 * KICKABLE_R:
                 dash1 = c
                 break
     if dash1[0] == CMD_NONE:
         c = dash_to_point(prm, st, b1x, b1y, 1)
         n1 = predict(prm, st, c)
-        if math.hypot(n1[0] - b1x, n1[1] - b1y) < 0.95 * KICKABLE_R:
+        if norm(n1[0] - b1x, n1[1] - b1y) < 0.95 * KICKABLE_R:
             dash1 = c
     if opp_close and dash1[0] != CMD_NONE:
         return dash1
@@ -617,19 +617,19 @@ def close_intercept(prm, pl, bl, age, me):
     turn_ok = NO_CMD
     c = turn_body_to_point(st, p1x + math.cos(h * DEG), p1y + math.sin(h * DEG), 1)
     s1 = predict(prm, st, c)
-    if math.hypot(s1[0] - b1x, s1[1] - b1y) < 0.8 * KICKABLE_R:
+    if norm(s1[0] - b1x, s1[1] - b1y) < 0.8 * KICKABLE_R:
         turn_ok = c
         if abs(normalize(h - s1[4])) < 25.0:
             return c
     s2 = predict(prm, s1, (CMD_TURN, moment_for(normalize(h - s1[4]), speed_of(s1)), 0.0))
-    if math.hypot(s2[0] - b2x, s2[1] - b2y) < 0.8 * KICKABLE_R:
+    if norm(s2[0] - b2x, s2[1] - b2y) < 0.8 * KICKABLE_R:
         turn_ok = c
         if abs(normalize(h - s2[4])) < 25.0:
             return c
     if abs(normalize(h - st[4])) > 25.0:
         c = dash_to_point(prm, st, st[0], st[1], 1)  # braking dash
         n1 = predict(prm, st, c)
-        if math.hypot(n1[0] - b2x, n1[1] - b2y) < 0.8 * KICKABLE_R:
+        if norm(n1[0] - b2x, n1[1] - b2y) < 0.8 * KICKABLE_R:
             return c
     return turn_ok if turn_ok[0] != CMD_NONE else dash1
 
@@ -640,7 +640,7 @@ def _reach_error(prm, st, bx, by, t):
     s = st
     for i in range(t):
         s = move_step(prm, s, bx, by, t - i)
-    return math.hypot(s[0] - bx, s[1] - by)
+    return norm(s[0] - bx, s[1] - by)
 
 
 @njit(cache=True, error_model="numpy")
@@ -649,9 +649,9 @@ def _old_point_ahead(bl, pox, poy, t0, t1):
     for t in range(t0 + 1, t1 + 1):
         bx, by = ball_after(bl, t)
         qx, qy = ball_after(bl, t - 1)
-        if math.hypot(bx - qx, by - qy) <= 0.6:
+        if norm(bx - qx, by - qy) <= 0.6:
             return False  # the ball only slows down from here
-        if math.hypot(bx - pox, by - poy) < 1.0:
+        if norm(bx - pox, by - poy) < 1.0:
             return True
     return False
 
@@ -674,7 +674,7 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
     t_old = -1
     d_int = 10.0
     best_old = 100.0
-    s_k = min(smax, math.hypot(st[2], st[3]) + POWER_MAX * DASH_POWER_RATE)  # speed bound of cycle k
+    s_k = min(smax, norm(st[2], st[3]) + POWER_MAX * DASH_POWER_RATE)  # speed bound of cycle k
     reach = 0.0  # bound on the distance moved in t cycles
     t = 0
     while t <= INTERCEPT_HORIZON and (t_first < 0 or t <= t_first + 20):
@@ -692,15 +692,15 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
             s_k = min(smax, PLAYER_DECAY * s_k + POWER_MAX * DASH_POWER_RATE)
             reach += s_k
         cx, cy = coast(st, min(t, 4))
-        if math.hypot(cx - bx, cy - by) / smax > t + KICKABLE_R:
+        if norm(cx - bx, cy - by) / smax > t + KICKABLE_R:
             t += 1
             continue
         # no command sequence gets within 1.085 of B in t cycles: the reach error is >= 1.085
-        if math.hypot(st[0] - bx, st[1] - by) - reach >= KICKABLE_R + 1e-9:
+        if norm(st[0] - bx, st[1] - by) - reach >= KICKABLE_R + 1e-9:
             t += 1
             continue
-        d_old = math.hypot(bx - pox, by - poy)
-        cond_old = has_old and d_old < min(1.0, best_old) and math.hypot(vbx, vby) > 0.6
+        d_old = norm(bx - pox, by - poy)
+        cond_old = has_old and d_old < min(1.0, best_old) and norm(vbx, vby) > 0.6
         cond_safe = d_int > 0.5 * KICKABLE_R and (t <= t_min + 3 or (t_old >= 0 and t <= t_old + 3))
         if t_first < 0 or cond_old or cond_safe:
             e = _reach_error(prm, st, bx, by, t)
@@ -719,7 +719,7 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
                         t_old = t_min
         if t_first == t and has_old:  # can a later cycle still take the old point (its first condition)?
             has_old = _old_point_ahead(bl, pox, poy, t, min(INTERCEPT_HORIZON, t_first + 20))
-        if t_first >= 0 and t_old < 0 and (not has_old or math.hypot(vbx, vby) <= 0.6):
+        if t_first >= 0 and t_old < 0 and (not has_old or norm(vbx, vby) <= 0.6):
             break  # no old point can be taken any more, so t_first is the answer
         t += 1
     if t_old >= 0 and t_min <= t_old + 2:
@@ -735,7 +735,7 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
     if t_star < 3 and close[0] != CMD_NONE:
         return close
     cx, cy = coast(st, min(t_star, 4))
-    if math.hypot(cx - px, cy - py) < 0.5:
+    if norm(cx - px, cy - py) < 0.5:
         return NO_CMD
     return move_command(prm, st, px, py, t_star)
 
@@ -764,8 +764,8 @@ def in_cone(ox, oy, ax, ay, bx, by, w):
         return False
     u = ((ox - ax) * abx + (oy - ay) * aby) / l2
     fx, fy = ax + u * abx, ay + u * aby
-    return (math.hypot(ox - fx, oy - fy) < w * math.hypot(fx - ax, fy - ay)
-            and 0.0 <= u <= 1.0 and math.hypot(ox - ax, oy - ay) < math.sqrt(l2))
+    return (norm(ox - fx, oy - fy) < w * norm(fx - ax, fy - ay)
+            and 0.0 <= u <= 1.0 and norm(ox - ax, oy - ay) < math.sqrt(l2))
 
 
 @njit(cache=True, error_model="numpy")
@@ -788,7 +788,7 @@ def get_open_point(prm, pl, bl, age, me, f, memo):
             for q in range(P):
                 if q == me or not usable(age, q):
                     continue
-                d = math.hypot(pl[q, 0] - gx, pl[q, 1] - gy)
+                d = norm(pl[q, 0] - gx, pl[q, 1] - gy)
                 if d > 0.0:
                     cong += 1.0 / d
                     if cong >= best_cong:  # terms are positive: this point cannot win any more
@@ -812,7 +812,7 @@ def get_open_point(prm, pl, bl, age, me, f, memo):
 def get_open(prm, pl, bl, age, me, f, memo):
     st = state_of(pl, me)
     gx, gy = get_open_point(prm, pl, bl, age, me, f, memo)
-    if math.hypot(st[0] - gx, st[1] - gy) < 1.5:
+    if norm(st[0] - gx, st[1] - gy) < 1.5:
         return turn_body_to_point(st, bl[0], bl[1], 1)  # stand still, face the ball
     return move_to_pos(prm, st, gx, gy, WHEN_TO_TURN_ANGLE, 0.0)
 
@@ -841,7 +841,7 @@ def mark_most_open(prm, pl, bl, age, me, w):
     a = direction(bl[0] - px, bl[1] - py) * DEG
     mx = clip(px + 4.0 * math.cos(a), -50.5, 50.5)
     my = py + 4.0 * math.sin(a)
-    if math.hypot(st[0] - mx, st[1] - my) < 2.0:
+    if norm(st[0] - mx, st[1] - my) < 2.0:
         a2 = direction(pl[best, 0] - st[0], pl[best, 1] - st[1])
         if normalize(direction(bl[0] - st[0], bl[1] - st[1]) - a2) >= 0.0:
             a2 += 80.0
