@@ -66,6 +66,8 @@ class Game:
         """Advance until ``on_episode`` returns False for an ended episode."""
         w = self.world
         n = self.task.keepers
+        if policy == POLICY_EXTERNAL and (agents is None or len(agents) != w.B or any(len(a) != n for a in agents)):
+            raise ValueError(f"agents: expected {w.B} sequence(s) of {n} agents (one per keeper) with POLICY_EXTERNAL")
         actions = np.zeros((w.B, n), dtype=np.int64)
         keep_going = True
         while keep_going:

@@ -290,3 +290,20 @@ def test_elapsed_cycles_per_call_add_up_to_the_clock():
         engine.set_actions(w, acts)
     np.testing.assert_array_equal(total, w.fi[:, CYCLE])
     assert (total > 0).all()
+
+
+def test_game_refuses_missing_or_wrong_number_of_agents():
+    game = Game(TaskSpec(), 0)
+    with pytest.raises(ValueError, match="agents: expected 1 sequence"):
+        game.run(None, POLICY_EXTERNAL, lambda ep: False)
+    with pytest.raises(ValueError, match="of 3 agents"):
+        game.run([[HandCodedAgent(3, 2)] * 2], POLICY_EXTERNAL, lambda ep: False)
+
+
+def test_agent_returning_a_bad_action_is_named():
+    class Bad(HandCodedAgent):
+        def start_episode(self, obs):
+            return 7
+
+    with pytest.raises(ValueError, match="action: 7 from the agent of keeper"):
+        Game(TaskSpec(), 0).run([[Bad(3, 2) for _ in range(3)]], POLICY_EXTERNAL, lambda ep: True)
