@@ -307,3 +307,20 @@ def test_agent_returning_a_bad_action_is_named():
 
     with pytest.raises(ValueError, match="action: 7 from the agent of keeper"):
         Game(TaskSpec(), 0).run([[Bad(3, 2) for _ in range(3)]], POLICY_EXTERNAL, lambda ep: True)
+
+
+def test_bench_prints_single_and_batch_figures(capsys):
+    assert main(["bench", "cycles=3000", "batch=4", "compile=false"]) == 0
+    out = capsys.readouterr().out
+    assert "3v2-20x20/classic/full" in out
+    figures = [line for line in out.splitlines() if line.endswith("cycles/s")]
+    assert len(figures) == 2 and figures[0].startswith("B=1, one core") and figures[1].startswith("B=4")
+    assert all(float(f.split()[-2].replace(",", "")) > 0 for f in figures)
+
+
+def test_pass_times_are_counted_per_receiver_rank():
+    from keepaway_bench.experiment.fidelity import pass_times
+
+    near, n_near, far, n_far = pass_times(TaskSpec(), 30, 0)
+    assert n_near > 0 and n_far > 0
+    assert 1 <= near < 40 and 1 <= far < 40
