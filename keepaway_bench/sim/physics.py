@@ -6,7 +6,6 @@ CMD_DASH (power, unused), CMD_TURN (moment, unused), CMD_NONE.
 
 import math
 
-import numpy as np
 from numba import njit
 
 from .geom import DEG, clip, direction, norm, normalize
