@@ -62,9 +62,8 @@ def ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl):
     """Which ball player q acts on in `full` perception: 0 the true ball, 1 the ball stopped.
 
     Project rule (departure, see README "Fidelity"; TaskSpec.controlled_ball_stops, on by default):
-    a player that does not have the ball
-    kickable itself predicts a ball that an opponent has within kickable distance as stopping,
-    as the world model of §7.5 does between sees. Without it, exact beliefs lock the hold skill
+    a player that does not have the ball kickable itself predicts a ball that an opponent has within
+    kickable distance as stopping, as the world model of §7.5 does between sees. Without it, exact beliefs lock the hold skill
     (§8.4) and the takers' intercept (§8.9) into a cycle in which the takers never close in.
     """
     if ball_kickable(pl, bl, q):
@@ -113,7 +112,7 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
                     if decide[b, k] == 1:
                         actions[b, k] = _native_action(prm, policy, rng, b, obs[b, k], n, m)
         fi[b, PENDING] = 0
-        # Ball views (§17 project rule, see ball_view): 0 the true ball, 1 stopped.
+        # ball views (project rule, see ball_view): 0 the true ball, 1 the ball stopped
         views[0, :] = bl
         views[1, :] = bl
         views[1, 2] = 0.0
