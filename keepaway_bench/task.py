@@ -107,10 +107,9 @@ class TaskSpec:
         """Build from a dict or OmegaConf node; unknown keys are refused."""
         data = dict(cfg)
         allowed = {f.name for f in fields(cls)}
-        extra = sorted(set(data) - allowed - {"id"})
+        extra = sorted(set(data) - allowed)
         if extra:
             raise ConfigError(f"task.{extra[0]}: unknown field; allowed: {', '.join(sorted(allowed))}")
-        data.pop("id", None)
         return cls(**data)
 
 

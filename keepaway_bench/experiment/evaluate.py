@@ -10,7 +10,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 from tqdm import tqdm
 
 from ..algorithms import base
@@ -135,7 +134,3 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     run.finish("complete", summary=dataclasses.asdict(s), cycles=int(cycles), sim_hours=s.sim_hours,
                cycles_per_s=round(cycles / max(wall, 1e-9), 1))
     return out, s
-
-
-def load_episodes(run_dir: Path) -> pd.DataFrame:
-    return pd.read_parquet(run_dir / "episodes.parquet")

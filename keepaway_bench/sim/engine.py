@@ -28,7 +28,15 @@ from ..algorithms.baselines import (
 from ..features import state_vector
 from . import physics, referee
 from .behaviours import ball_kickable, follows_through, keeper_command, taker_command
-from .params import CONTROLLED_BALL_STOPS, HC_DIST_WEIGHT, HC_HOLD_DISTANCE, HC_HOLD_SCORE, INTERCEPT_HORIZON, N_KEEPERS, N_TAKERS
+from .params import (
+    CONTROLLED_BALL_STOPS,
+    HC_DIST_WEIGHT,
+    HC_HOLD_DISTANCE,
+    HC_HOLD_SCORE,
+    INTERCEPT_HORIZON,
+    N_KEEPERS,
+    N_TAKERS,
+)
 from .skills import MEMO_EMPTY
 from .world import (
     CYCLE,
@@ -63,8 +71,9 @@ def ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl):
 
     Project rule (departure, see README "Fidelity"; TaskSpec.controlled_ball_stops, on by default):
     a player that does not have the ball kickable itself predicts a ball that an opponent has within
-    kickable distance as stopping, as the world model of §7.5 does between sees. Without it, exact beliefs lock the hold skill
-    (§8.4) and the takers' intercept (§8.9) into a cycle in which the takers never close in.
+    kickable distance as stopping, as the world model of §7.5 does between sees. Without it, exact
+    beliefs lock the hold skill (§8.4) and the takers' intercept (§8.9) into a cycle in which the
+    takers never close in.
     """
     if ball_kickable(pl, bl, q):
         return 0

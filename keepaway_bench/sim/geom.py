@@ -25,25 +25,10 @@ def direction(x, y):
 
 
 @njit(cache=True, error_model="numpy")
-def polar_x(r, a):
-    return r * math.cos(a * DEG)
-
-
-@njit(cache=True, error_model="numpy")
-def polar_y(r, a):
-    return r * math.sin(a * DEG)
-
-
-@njit(cache=True, error_model="numpy")
 def norm(x, y):
     """|(x, y)|. sqrt(x*x + y*y) rather than math.hypot, whose overflow-safe libm version was the
     single largest cost in the simulator profile; values here are far from overflow."""
     return math.sqrt(x * x + y * y)
-
-
-@njit(cache=True, error_model="numpy")
-def dist(ax, ay, bx, by):
-    return norm(ax - bx, ay - by)
 
 
 @njit(cache=True, error_model="numpy")
