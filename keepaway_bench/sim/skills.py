@@ -657,6 +657,12 @@ def _old_point_ahead(bl, pox, poy, t0, t1):
 
 
 @njit(cache=True, error_model="numpy")
+def _safer_candidate(t, t_min, t_old, d_int):
+    """Cycle t may still become the "safer" interception cycle of §8.9."""
+    return d_int > 0.5 * KICKABLE_R and (t <= t_min + 3 or (t_old >= 0 and t <= t_old + 3))
+
+
+@njit(cache=True, error_model="numpy")
 def intercept_search(prm, pl, bl, mem, me, t_now, close):
     """predictCommandToInterceptBall, horizon 30 cycles (§8.9; Q4 kept).
 
@@ -692,17 +698,14 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
             s_k = min(smax, PLAYER_DECAY * s_k + POWER_MAX * DASH_POWER_RATE)
             reach += s_k
         cx, cy = coast(st, min(t, 4))
-        if norm(cx - bx, cy - by) / smax > t + KICKABLE_R:
-            t += 1
-            continue
-        # no command sequence gets within 1.085 of B in t cycles: the reach error is >= 1.085
-        if norm(st[0] - bx, st[1] - by) - reach >= KICKABLE_R + 1e-9:
+        # upstream's "too far" test, then: no command sequence gets within 1.085 of B in t cycles
+        if (norm(cx - bx, cy - by) / smax > t + KICKABLE_R
+                or norm(st[0] - bx, st[1] - by) - reach >= KICKABLE_R + 1e-9):
             t += 1
             continue
         d_old = norm(bx - pox, by - poy)
         cond_old = has_old and d_old < min(1.0, best_old) and norm(vbx, vby) > 0.6
-        cond_safe = d_int > 0.5 * KICKABLE_R and (t <= t_min + 3 or (t_old >= 0 and t <= t_old + 3))
-        if t_first < 0 or cond_old or cond_safe:
+        if t_first < 0 or cond_old or _safer_candidate(t, t_min, t_old, d_int):
             e = _reach_error(prm, st, bx, by, t)
             if e < KICKABLE_R:
                 if t_first < 0:
@@ -712,7 +715,7 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
                     t_old = t
                     d_int = e
                     best_old = d_old
-                elif e < d_int and d_int > 0.5 * KICKABLE_R and (t <= t_min + 3 or (t_old >= 0 and t <= t_old + 3)):
+                elif e < d_int and _safer_candidate(t, t_min, t_old, d_int):
                     t_min = t
                     d_int = e
                     if t_old == t_min - 1:
