@@ -94,11 +94,12 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     n_eps = int(cfg["episodes"])
     agents = [entry.agent_cls(task.keepers, task.takers, agent_cfg, seed=seed * 1000 + k) for k in range(task.keepers)]
     native = getattr(entry.agent_cls, "native_policy", POLICY_EXTERNAL)
-    policy = native if (cfg.get("native", True) and native != POLICY_EXTERNAL) else POLICY_EXTERNAL
+    policy = native if cfg.get("native", True) else POLICY_EXTERNAL
     native_params = agents[0].native_params() if hasattr(agents[0], "native_params") else {}
     prm = prm_mod.build(task, **native_params)
     run = RunFolder(out, {"command": "eval", "config": cfg, "task": task.name, "task_id": task.task_id,
-                          "algorithm": entry.name, "seed": seed, "path": "native" if policy else "python"})
+                          "algorithm": entry.name, "seed": seed,
+                          "path": "python" if policy == POLICY_EXTERNAL else "native"})
     kwy = KwyWriter(out / "episodes.kwy", task)
     rows: list[tuple] = []
     t0 = time.time()
@@ -119,14 +120,13 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
 
     try:
         game = Game(task, seed, batch=1, prm=prm)
-        game.run(None if policy else [agents], policy, on_episode)
+        game.run([agents] if policy == POLICY_EXTERNAL else None, policy, on_episode)
     except BaseException as e:
-        bar.close()
-        kwy.close()
         run.finish("failed", error=f"{type(e).__name__}: {e}")
         raise
-    bar.close()
-    kwy.close()
+    finally:
+        bar.close()
+        kwy.close()
     df = episodes_frame(rows)
     write_parquet_atomic(df, out / "episodes.parquet")
     s = Summary.of(task.name, df["duration"].to_numpy(), df["reason"].to_numpy())
