@@ -1,8 +1,9 @@
 """Speed report: simulated cycles per second (spec §14.2 throughput; DESIGN.md §6).
 
-3v2 20x20, `full` perception, hand-coded keepers (native policy path):
+3v2 20x20, classic physics, hand-coded keepers (native policy path), for each perception mode (§7.1):
   * B = 1 field on one core;
   * a batch of B fields spread over all cores (numba prange);
+  * the cost of one cycle relative to `full` perception (B = 1);
   * the first-call compile time, measured in a fresh process with an empty numba cache.
 """
 
@@ -21,14 +22,14 @@ import numpy as np
 from .algorithms.baselines import POLICY_HANDCODED
 from .sim import engine
 from .sim.world import CYCLE, World, field_seeds
-from .task import ConfigError, TaskSpec
+from .task import PERCEPTIONS, ConfigError, TaskSpec
 
 _COMPILE_SNIPPET = (
     "import time; t0 = time.time();"
     "from keepaway_bench.task import TaskSpec; from keepaway_bench.sim import engine;"
     "from keepaway_bench.sim.world import World, field_seeds;"
     "from keepaway_bench.algorithms.baselines import POLICY_HANDCODED;"
-    "w = World(TaskSpec(), field_seeds(0, 1)); engine.reset(w); engine.advance(w, POLICY_HANDCODED);"
+    "w = World(TaskSpec(perception='full'), field_seeds(0, 1)); engine.reset(w); engine.advance(w, POLICY_HANDCODED);"
     "print(time.time() - t0)"
 )
 
@@ -55,7 +56,7 @@ def cycles_per_second(task: TaskSpec, batch: int, cycles: int, parallel: bool, s
 
 
 def _parse(args: list[str]) -> dict[str, str]:
-    allowed = {"cycles": "300000", "batch": "64", "compile": "true"}
+    allowed = {"cycles": "300000", "batch": "64", "compile": "true", "perception": ",".join(PERCEPTIONS)}
     out = dict(allowed)
     for a in args:
         k, sep, v = a.partition("=")
@@ -73,14 +74,25 @@ def main(args: list[str]) -> int:
         raise ConfigError("bench: cycles and batch must be integers") from None
     if cycles < 1 or batch < 1:
         raise ConfigError("bench: cycles and batch must be >= 1")
-    task = TaskSpec()
-    print(f"keepaway-bench speed report: {task.name}, hand-coded keepers")
+    modes = opts["perception"].split(",")
+    for mode in modes:
+        if mode not in PERCEPTIONS:
+            raise ConfigError(f"bench: perception={mode!r} is unknown; allowed: {', '.join(PERCEPTIONS)} "
+                              "(comma-separated)")
+    base = TaskSpec()
+    threads = numba.config.NUMBA_NUM_THREADS
+    print(f"keepaway-bench speed report: {base.task_id}/{base.profile}, hand-coded keepers")
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"numba {numba.__version__} ({numba.config.NUMBA_NUM_THREADS} threads), numpy {np.__version__}")
+          f"numba {numba.__version__} ({threads} threads), numpy {np.__version__}")
     if opts["compile"].lower() in ("1", "true", "yes"):
         print(f"first call (import + compile, empty cache): {compile_seconds():.1f} s")
-    one = cycles_per_second(task, 1, cycles, parallel=False)
-    print(f"B=1, one core:        {one:12,.0f} cycles/s")
-    many = cycles_per_second(task, batch, cycles * 2, parallel=True)
-    print(f"B={batch}, {numba.config.NUMBA_NUM_THREADS} threads:    {many:12,.0f} cycles/s")
+    one: dict[str, float] = {}
+    for mode in modes:
+        task = TaskSpec(perception=mode)
+        one[mode] = cycles_per_second(task, 1, cycles, parallel=False)
+        many = cycles_per_second(task, batch, cycles * 2, parallel=True)
+        line = f"{task.name}: B=1, one core {one[mode]:,.0f} cycles/s; B={batch}, {threads} threads {many:,.0f} cycles/s"
+        if "full" in one and mode != "full":
+            line += f"; {one['full'] / one[mode]:.2f}x the cost of a full-perception cycle"
+        print(line)
     return 0

@@ -15,7 +15,7 @@ USAGE = """usage: keepaway-bench <command> [key=value ...]
 commands:
   eval    run a benchmark policy for N episodes; writes a run folder (run.json, episodes.kwy, episodes.parquet)
           e.g. keepaway-bench eval task=3v2 algorithm=handcoded episodes=1000 seed=0
-  bench   print simulated cycles per second (3v2, full perception, hand-coded keepers)
+  bench   print simulated cycles per second per perception mode (3v2, hand-coded keepers)
           e.g. keepaway-bench bench cycles=300000 batch=64
 """
 

@@ -11,9 +11,8 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 PROFILES = ("classic", "modern")
-PERCEPTIONS_SPEC = ("full", "unrestricted", "narrow")
-# Only `full` is implemented so far; the noisy modes of spec §7 come with the perception work.
-PERCEPTIONS_AVAILABLE = ("full",)
+PERCEPTIONS = ("full", "unrestricted", "narrow")
+SEE_PHASES = ("random", "aligned")
 
 
 class ConfigError(ValueError):
@@ -31,12 +30,16 @@ class TaskSpec:
 
     keepers, takers: n >= 3, m >= 2 (§3.1). length, width: region in metres, > 8 (§3.1).
     profile: physics profile `classic` (default) or `modern` (§4.1).
-    perception: `full` (the noisy modes of §7 are not implemented yet).
+    perception: `unrestricted` (default: 360-degree noisy vision), `narrow` (90-degree cone with
+        close sensing and neck control) or `full` (exact state every cycle) (§7.1).
+    communication: players say and hear one message per cycle in the noisy modes (§7.6).
+    see_phase: `random` (each player's see phase drawn at reset) or `aligned` (all 0) (§7.2).
     turnover_cycles, possession_radius: the keepaway referee (§6.1, §6.4).
     max_episode_cycles: optional truncation, 0 = off (§3.2).
     soccer_artifacts: reproduce the UvA soccer heuristics (§17, Q13).
     controlled_ball_stops: project rule for `full` perception (README, Fidelity): a player without
-        the ball acts on a ball that an opponent has within kickable distance as stopped.
+        the ball acts on a ball that an opponent has within kickable distance as stopped. The noisy
+        modes have the same rule in their world model (§7.5), so the switch only acts in `full`.
     """
 
     keepers: int = 3
@@ -44,12 +47,14 @@ class TaskSpec:
     length: float = 20.0
     width: float = 20.0
     profile: str = "classic"
-    perception: str = "full"
+    perception: str = "unrestricted"
     turnover_cycles: int = 4
     possession_radius: float = 1.085
     max_episode_cycles: int = 0
     soccer_artifacts: bool = True
     controlled_ball_stops: bool = True
+    communication: bool = True
+    see_phase: str = "random"
 
     def __post_init__(self) -> None:
         _check_int("task.keepers", self.keepers, 3, 11)
@@ -61,22 +66,17 @@ class TaskSpec:
             object.__setattr__(self, name, float(v))
         if self.profile not in PROFILES:
             raise ConfigError(f"task.profile: {self.profile!r} is unknown; allowed: {', '.join(PROFILES)}")
-        if self.perception not in PERCEPTIONS_AVAILABLE:
-            if self.perception in PERCEPTIONS_SPEC:
-                raise ConfigError(
-                    f"task.perception: {self.perception!r} is not implemented yet; allowed: "
-                    f"{', '.join(PERCEPTIONS_AVAILABLE)}"
-                )
-            raise ConfigError(
-                f"task.perception: {self.perception!r} is unknown; allowed: {', '.join(PERCEPTIONS_AVAILABLE)}"
-            )
+        if self.perception not in PERCEPTIONS:
+            raise ConfigError(f"task.perception: {self.perception!r} is unknown; allowed: {', '.join(PERCEPTIONS)}")
+        if self.see_phase not in SEE_PHASES:
+            raise ConfigError(f"task.see_phase: {self.see_phase!r} is unknown; allowed: {', '.join(SEE_PHASES)}")
         _check_int("task.turnover_cycles", self.turnover_cycles, 1, 1000)
         r = self.possession_radius
         if isinstance(r, bool) or not isinstance(r, (int, float)) or not (0 < r <= 10):
             raise ConfigError(f"task.possession_radius: {r!r} is not allowed; allowed: a number in (0, 10] metres")
         object.__setattr__(self, "possession_radius", float(r))
         _check_int("task.max_episode_cycles", self.max_episode_cycles, 0, 10**9)
-        for name in ("soccer_artifacts", "controlled_ball_stops"):
+        for name in ("soccer_artifacts", "controlled_ball_stops", "communication"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"task.{name}: {getattr(self, name)!r} is not allowed; allowed: true, false")
 
@@ -96,7 +96,7 @@ class TaskSpec:
 
     @property
     def name(self) -> str:
-        """Full configuration name of §3.1, e.g. `3v2-20x20/classic/full`."""
+        """Full configuration name of §3.1, e.g. `3v2-20x20/classic/unrestricted`."""
         return f"{self.task_id}/{self.profile}/{self.perception}"
 
     def to_dict(self) -> dict[str, Any]:

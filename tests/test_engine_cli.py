@@ -1,6 +1,7 @@
 """Engine determinism, batch vs single field, the Python agent path, .kwy output and the CLI (spec §14.1, §18.17-18)."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -153,7 +154,7 @@ def test_cli_eval_writes_run_folder_and_is_deterministic(tmp_path, capsys):
     df = pd.read_parquet(out1 / "episodes.parquet")
     assert df["duration"].tolist() == log.episodes["duration"].tolist()
     run = json.loads((out1 / "run.json").read_text())
-    assert run["status"] == "complete" and run["task"] == "3v2-20x20/classic/full"
+    assert run["status"] == "complete" and run["task"] == "3v2-20x20/classic/unrestricted"
     assert run["summary"]["episodes"] == 40
     mean = df["duration"].mean() / 10
     assert abs(run["summary"]["mean_s"] - mean) < 1e-9
@@ -254,8 +255,9 @@ def test_bench_rejects_unknown_option(capsys):
 
 
 def test_controlled_ball_stops_switch_changes_the_takers_and_is_validated():
-    on = episodes(TaskSpec(), 0, 10, POLICY_ALWAYS_HOLD)[0]
-    off = episodes(TaskSpec(controlled_ball_stops=False, max_episode_cycles=600), 0, 10, POLICY_ALWAYS_HOLD)[0]
+    on = episodes(TaskSpec(perception="full"), 0, 10, POLICY_ALWAYS_HOLD)[0]
+    off = episodes(TaskSpec(perception="full", controlled_ball_stops=False, max_episode_cycles=600), 0, 10,
+                   POLICY_ALWAYS_HOLD)[0]
     # with the rule the takers win the ball within seconds; without it the always-hold episodes stall
     assert max(e[2] - e[1] for e in on) < 100
     assert sum(e[3] == "x" for e in off) >= 5
@@ -308,13 +310,17 @@ def test_agent_returning_a_bad_action_is_named():
         Game(TaskSpec(), 0).run([[Bad(3, 2) for _ in range(3)]], POLICY_EXTERNAL, lambda ep: True)
 
 
-def test_bench_prints_single_and_batch_figures(capsys):
+def test_bench_prints_single_and_batch_figures_per_perception_mode(capsys):
     assert main(["bench", "cycles=3000", "batch=4", "compile=false"]) == 0
     out = capsys.readouterr().out
-    assert "3v2-20x20/classic/full" in out
-    figures = [line for line in out.splitlines() if line.endswith("cycles/s")]
-    assert len(figures) == 2 and figures[0].startswith("B=1, one core") and figures[1].startswith("B=4")
-    assert all(float(f.split()[-2].replace(",", "")) > 0 for f in figures)
+    lines = [line for line in out.splitlines() if "cycles/s" in line]
+    assert [line.split(":")[0] for line in lines] == [f"3v2-20x20/classic/{m}" for m in ("full", "unrestricted", "narrow")]
+    for line in lines:
+        figures = re.findall(r"([\d,]+) cycles/s", line)
+        assert len(figures) == 2 and all(float(f.replace(",", "")) > 0 for f in figures)
+    assert "the cost of a full-perception cycle" in lines[1] and "the cost" in lines[2]
+    assert main(["bench", "perception=blurry"]) == 2
+    assert "perception='blurry' is unknown" in capsys.readouterr().err
 
 
 def test_pass_times_are_counted_per_receiver_rank():

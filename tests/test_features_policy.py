@@ -236,7 +236,7 @@ def _to_decision(task, seed=5, B=2):
 
 
 def test_observation_is_deciders_state_vector():
-    task = TaskSpec()
+    task = TaskSpec(perception="full")
     w = _to_decision(task)
     checked = 0
     for b in range(w.B):
@@ -246,7 +246,9 @@ def test_observation_is_deciders_state_vector():
             if w.decide[b, k] == 1:
                 K = w.players[b, :task.keepers, :2]
                 T = w.players[b, task.keepers:, :2]
-                np.testing.assert_allclose(w.obs[b, k], ref_state(K, T, k), atol=1e-9)
+                # stored at float32 precision (the interfaces' observation dtype)
+                np.testing.assert_allclose(w.obs[b, k], ref_state(K, T, k), rtol=1e-7, atol=1e-6)
+                np.testing.assert_array_equal(w.obs[b, k], w.obs[b, k].astype(np.float32))
                 # the decider has the ball within kickable distance (§13)
                 assert math.hypot(*(w.ball[b, :2] - w.players[b, k, :2])) <= 1.085
                 checked += 1
@@ -369,9 +371,10 @@ def test_get_open_blocked_lane_moves_to_next_point():
     (dict(width=float("nan")), "task.width"),
     (dict(profile="vintage"), "task.profile"),
     (dict(profile="Classic"), "task.profile"),
-    (dict(perception="narrow"), "task.perception"),
-    (dict(perception="unrestricted"), "task.perception"),
     (dict(perception="telepathy"), "task.perception"),
+    (dict(perception="Full"), "task.perception"),
+    (dict(see_phase="sometimes"), "task.see_phase"),
+    (dict(communication=1), "task.communication"),
     (dict(turnover_cycles=0), "task.turnover_cycles"),
     (dict(possession_radius=0.0), "task.possession_radius"),
     (dict(possession_radius=-1.0), "task.possession_radius"),
@@ -385,9 +388,12 @@ def test_taskspec_validation(kwargs, field):
     assert "\n" not in msg
 
 
-def test_taskspec_narrow_says_not_implemented():
-    with pytest.raises(ConfigError, match="not implemented"):
-        TaskSpec(perception="narrow")
+def test_taskspec_perception_modes_and_default():
+    assert TaskSpec().perception == "unrestricted"  # the spec's default (§7.1)
+    for mode in ("full", "unrestricted", "narrow"):
+        assert TaskSpec(perception=mode).name == f"3v2-20x20/classic/{mode}"
+    with pytest.raises(ConfigError, match=r"task.perception: 'telepathy' is unknown; allowed: full, unrestricted, narrow"):
+        TaskSpec(perception="telepathy")
 
 
 @pytest.mark.parametrize("kwargs", [dict(length=8.5), dict(width=8.01), dict(keepers=3, takers=2),
@@ -398,11 +404,12 @@ def test_taskspec_valid(kwargs):
 
 
 @pytest.mark.parametrize("kwargs,task_id,name", [
-    (dict(), "3v2-20x20", "3v2-20x20/classic/full"),
-    (dict(keepers=4, takers=3, length=30.0, width=30.0, profile="modern"), "4v3-30x30", "4v3-30x30/modern/full"),
-    (dict(length=25, width=25), "3v2-25x25", "3v2-25x25/classic/full"),
-    (dict(length=22.5, width=20.0), "3v2-22.5x20", "3v2-22.5x20/classic/full"),
-    (dict(keepers=5, takers=4, length=35.0, width=17.25), "5v4-35x17.25", "5v4-35x17.25/classic/full"),
+    (dict(), "3v2-20x20", "3v2-20x20/classic/unrestricted"),
+    (dict(keepers=4, takers=3, length=30.0, width=30.0, profile="modern", perception="full"), "4v3-30x30",
+     "4v3-30x30/modern/full"),
+    (dict(length=25, width=25, perception="narrow"), "3v2-25x25", "3v2-25x25/classic/narrow"),
+    (dict(length=22.5, width=20.0), "3v2-22.5x20", "3v2-22.5x20/classic/unrestricted"),
+    (dict(keepers=5, takers=4, length=35.0, width=17.25), "5v4-35x17.25", "5v4-35x17.25/classic/unrestricted"),
 ])
 def test_task_id_and_name(kwargs, task_id, name):
     t = TaskSpec(**kwargs)

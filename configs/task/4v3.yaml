@@ -8,9 +8,11 @@ takers: 3
 length: 30
 width: 30
 profile: classic       # classic (rcssserver 9.4.5 era) | modern (19.0.0), spec §4.1
-perception: full       # full (the noisy modes of §7 are not implemented yet)
+perception: unrestricted  # unrestricted (360-degree noisy vision) | narrow (90-degree cone) | full (exact), spec §7.1
 turnover_cycles: 4
 possession_radius: 1.085
 max_episode_cycles: 0  # 0 = no truncation (§3.2)
 soccer_artifacts: true
 controlled_ball_stops: true  # project rule for full perception, README "Fidelity"
+communication: true    # noisy modes: one message per player per cycle (§7.6)
+see_phase: random      # random | aligned (every player sees on the same 2 of 3 cycles), §7.2

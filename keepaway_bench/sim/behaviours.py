@@ -1,14 +1,14 @@
 """Keeper and taker behaviour of one cycle (spec §9), on the acting player's beliefs.
 
-Neck commands (§7.7) only matter for `narrow` perception and are not issued yet: every neck
-stays at 0 relative to the body.
+Each behaviour returns its primary command and its turn_neck moment (§7.7; 0 = no neck command).
+The neck is simulated in every mode and only changes what a player sees in `narrow` perception.
 """
 
 from numba import njit
 
 from ..features import sort_by_distance
-from .geom import norm
-from .params import HOLD_RATIO_KEEPER, HOLD_RATIO_TAKER, KICKABLE_R, N_KEEPERS, N_TAKERS, PASS_END_SPEED
+from .geom import clip, direction, norm, normalize
+from .params import HOLD_RATIO_KEEPER, HOLD_RATIO_TAKER, KICKABLE_R, N_KEEPERS, N_TAKERS, NECK_MAX, PASS_END_SPEED
 from .skills import (
     BALL_USABLE_AGE,
     ball_after,
@@ -19,6 +19,7 @@ from .skills import (
     intercept,
     kick_to,
     mark_most_open,
+    predict,
     search_ball,
     state_of,
     turn_body_to_point,
@@ -40,12 +41,28 @@ def follows_through(kb, k, t):
 
 
 @njit(cache=True, error_model="numpy")
+def neck_to_point(prm, st, neck, cmd, px, py):
+    """turn_neck_to_point (§7.7): the moment that points the head at (px, py) after cmd (noise-free)."""
+    x, y, _, _, body = predict(prm, st, cmd)
+    return clip(normalize(direction(px - x, py - y) - body), -NECK_MAX, NECK_MAX) - neck
+
+
+@njit(cache=True, error_model="numpy")
+def neck_to_ball(prm, st, neck, cmd, bl):
+    """turn_neck toward the ball's predicted position next cycle (§7.7)."""
+    bx, by = ball_after(bl, 1)
+    return neck_to_point(prm, st, neck, cmd, bx, by)
+
+
+@njit(cache=True, error_model="numpy")
 def keeper_command(prm, pl, bl, age, mem, kb, k, t, decided, action, memo, order):
-    """keeper_cycle of §9.1 with keeper_with_ball of §9.2. kb: (n, 3) bookkeeping of this field."""
+    """keeper_cycle of §9.1 with keeper_with_ball of §9.2: (command, neck moment). kb: (n, 3) bookkeeping
+    of this field."""
     P = pl.shape[0]
     st = state_of(pl, k)
+    neck = pl[k, 5]
     if age[P, 0] > BALL_USABLE_AGE:
-        return search_ball(st, bl, mem, k, t)
+        return search_ball(st, bl, mem, k, t), -neck  # neck aligned with the body
     if ball_kickable(pl, bl, k):
         if decided:
             a = action
@@ -62,24 +79,27 @@ def keeper_command(prm, pl, bl, age, mem, kb, k, t, decided, action, memo, order
         kb[k, LAST_EXEC_CYCLE] = t
         kb[k, LAST_EXEC_ACTION] = a
         if a == 0:
-            return hold_ball(prm, pl, bl, age, k, HOLD_RATIO_KEEPER)
+            return hold_ball(prm, pl, bl, age, k, HOLD_RATIO_KEEPER), 0.0
         r = kb[k, PASS_TARGET]
-        return kick_to(prm, pl, bl, age, k, pl[r, 0], pl[r, 1], PASS_END_SPEED)
+        return kick_to(prm, pl, bl, age, k, pl[r, 0], pl[r, 1], PASS_END_SPEED), 0.0
     f, _ = fastest(prm, pl, bl, age, k, True, memo)
     if f == k:
-        return intercept(prm, pl, bl, age, mem, k, t)
-    return get_open(prm, pl, bl, age, k, f, memo)
+        c = intercept(prm, pl, bl, age, mem, k, t)
+        return c, neck_to_ball(prm, st, neck, c, bl)
+    c = get_open(prm, pl, bl, age, k, f, memo)
+    return c, neck_to_point(prm, st, neck, c, 0.0, 0.0)  # toward the region centre C
 
 
 @njit(cache=True, error_model="numpy")
 def taker_command(prm, pl, bl, age, mem, x, t, memo):
-    """taker_cycle of §9.3."""
+    """taker_cycle of §9.3: (command, neck moment)."""
     n = int(prm[N_KEEPERS])
     m = int(prm[N_TAKERS])
     P = pl.shape[0]
     st = state_of(pl, x)
+    neck = pl[x, 5]
     if age[P, 0] > BALL_USABLE_AGE:
-        return search_ball(st, bl, mem, x, t)
+        return search_ball(st, bl, mem, x, t), -neck
     dx = norm(bl[0] - st[0], bl[1] - st[1])
     rank = 0  # position of x among the takers sorted by distance to the ball (stable)
     for q in range(n, n + m):
@@ -88,13 +108,15 @@ def taker_command(prm, pl, bl, age, mem, x, t, memo):
             if dq < dx or (dq == dx and q < x):
                 rank += 1
     if dx < KICKABLE_R and rank == 0:
-        return hold_ball(prm, pl, bl, age, x, HOLD_RATIO_TAKER)
+        return hold_ball(prm, pl, bl, age, x, HOLD_RATIO_TAKER), 0.0
     if m > 2 and rank >= 2:
         w, _ = fastest(prm, pl, bl, age, x, True, memo)
         if w >= 0:
-            return mark_most_open(prm, pl, bl, age, x, w)
+            c = mark_most_open(prm, pl, bl, age, x, w)
+            return c, neck_to_ball(prm, st, neck, c, bl)
     q, dq = closest_to(pl, age, 0, P, bl[0], bl[1], -1)
     if q >= n and q != x and dq < KICKABLE_R:  # another taker has the ball: face it
         b1x, b1y = ball_after(bl, 1)
-        return turn_body_to_point(st, b1x, b1y, 1)
-    return intercept(prm, pl, bl, age, mem, x, t)
+        return turn_body_to_point(st, b1x, b1y, 1), -neck
+    c = intercept(prm, pl, bl, age, mem, x, t)
+    return c, neck_to_ball(prm, st, neck, c, bl)

@@ -4,7 +4,7 @@ One call of :func:`advance` runs every field of a :class:`~keepaway_bench.sim.wo
 it stops with an event (``world.fi[b, EVENT]``):
 
 * ``EV_DECISION``: keepers ``world.decide[b]`` are at SMDP decision points (§13); their state
-  vectors are in ``world.obs[b]``. Write their actions with :func:`set_actions` before the next call.
+  vectors, computed from their own beliefs (§10), are in ``world.obs[b]``. Write their actions with :func:`set_actions` before the next call.
 * ``EV_END``: the episode ended (the ``LAST_*`` columns of ``world.fi[b]``) and the field was reset.
 
 ``world.fi[b, ELAPSED]`` holds the cycles field b advanced in the call.
@@ -36,7 +36,10 @@ from .params import (
     INTERCEPT_HORIZON,
     N_KEEPERS,
     N_TAKERS,
+    PERCEPTION,
+    PERCEPTION_FULL,
 )
+from .perception import N_REP, after_command, clear_beliefs, draw_phases, update_world_models
 from .skills import MEMO_EMPTY
 from .world import (
     CYCLE,
@@ -82,17 +85,25 @@ def ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl):
 
 
 @njit(cache=True, error_model="numpy")
-def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until):
-    """Run field b until its next event (module docstring), or EV_NONE at global cycle ``until`` (> 0)."""
+def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
+              bpl, bball, bage, kpred, msg, seen, phase):
+    """Run field b until its next event (module docstring), or EV_NONE at global cycle ``until`` (> 0).
+
+    In `full` perception every player acts on the true state (§7.8); in the noisy modes each acts on
+    its own world model (bpl, bball, bage), updated once per cycle before anyone decides (§5.2, §7.5).
+    """
     n = int(prm[N_KEEPERS])
     m = int(prm[N_TAKERS])
     P = n + m
-    cmds = np.zeros((P, 3))
+    noisy = prm[PERCEPTION] != PERCEPTION_FULL
+    cmds = np.zeros((P, 4))
     scratch = np.zeros((P + 1, 5))
     memo = np.empty((2, P, INTERCEPT_HORIZON + 1), dtype=np.int64)
     views = np.zeros((2, 4))
     age = np.zeros((P + 1, 2), dtype=np.int64)  # `full` perception: every belief is fresh (§7.8)
     order = np.zeros(P, dtype=np.int64)
+    rep = np.zeros((P + 1, N_REP))
+    matched = np.zeros(P, dtype=np.bool_)
     pl = players[b]
     bl = ball[b]
     kb = kbook[b]
@@ -105,13 +116,22 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
             fi[b, EVENT] = EV_NONE
             return
         if fi[b, PENDING] == 0:
+            if noisy:
+                update_world_models(b, prm, players, ball, t, rng, bpl, bball, bage, kpred, msg, seen, phase,
+                                    rep, matched, memo[0])
             waiting = False
             for k in range(n):
                 decide[b, k] = 0
-                if (ball_kickable(pl, bl, k) and not follows_through(kb, k, t)
-                        and state_vector(pl, age, k, n, m, obs[b, k], order)):
+                plk, blk, agek = (bpl[b, k], bball[b, k], bage[b, k]) if noisy else (pl, bl, age)
+                if (ball_kickable(plk, blk, k) and not follows_through(kb, k, t)
+                        and state_vector(plk, agek, k, n, m, obs[b, k], order)):
                     decide[b, k] = 1
                     waiting = True
+                    # float32 precision, the observation dtype of every interface: native and Python
+                    # policies then decide on the same numbers, also where quantised beliefs put a
+                    # variable exactly on a threshold (e.g. d(K1, T1) = 5.0 for the hand-coded policy)
+                    for i in range(obs.shape[2]):
+                        obs[b, k, i] = np.float32(obs[b, k, i])
             if waiting:
                 if policy == POLICY_EXTERNAL:
                     fi[b, PENDING] = 1
@@ -121,32 +141,48 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
                     if decide[b, k] == 1:
                         actions[b, k] = _native_action(prm, policy, rng, b, obs[b, k], n, m)
         fi[b, PENDING] = 0
-        # ball views (project rule, see ball_view): 0 the true ball, 1 the ball stopped
-        views[0, :] = bl
-        views[1, :] = bl
-        views[1, 2] = 0.0
-        views[1, 3] = 0.0
-        keeper_ctrl = False
-        taker_ctrl = False
-        if prm[CONTROLLED_BALL_STOPS] > 0.5:
+        if noisy:
             for q in range(P):
-                if ball_kickable(pl, bl, q):
-                    if q < n:
-                        keeper_ctrl = True
-                    else:
-                        taker_ctrl = True
-        memo[:] = MEMO_EMPTY  # beliefs are shared in `full` mode: one memo per ball view serves all
-        for q in range(P):
-            v = ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl)
-            if q < n:
-                c = keeper_command(prm, pl, views[v], age, mb, kb, q, t, decide[b, q] == 1, actions[b, q],
-                                   memo[v], order)
-                decide[b, q] = 0
-            else:
-                c = taker_command(prm, pl, views[v], age, mb, q, t, memo[v])
-            cmds[q, 0] = c[0]
-            cmds[q, 1] = c[1]
-            cmds[q, 2] = c[2]
+                memo[0, :, :] = MEMO_EMPTY  # every player has its own beliefs, so its own memo
+                if q < n:
+                    c, neck = keeper_command(prm, bpl[b, q], bball[b, q], bage[b, q], mb, kb, q, t,
+                                             decide[b, q] == 1, actions[b, q], memo[0], order)
+                    decide[b, q] = 0
+                else:
+                    c, neck = taker_command(prm, bpl[b, q], bball[b, q], bage[b, q], mb, q, t, memo[0])
+                after_command(b, prm, q, c, bpl, bball, bage, kpred, msg, seen)
+                cmds[q, 0] = c[0]
+                cmds[q, 1] = c[1]
+                cmds[q, 2] = c[2]
+                cmds[q, 3] = neck
+        else:
+            # ball views (project rule, see ball_view): 0 the true ball, 1 the ball stopped
+            views[0, :] = bl
+            views[1, :] = bl
+            views[1, 2] = 0.0
+            views[1, 3] = 0.0
+            keeper_ctrl = False
+            taker_ctrl = False
+            if prm[CONTROLLED_BALL_STOPS] > 0.5:
+                for q in range(P):
+                    if ball_kickable(pl, bl, q):
+                        if q < n:
+                            keeper_ctrl = True
+                        else:
+                            taker_ctrl = True
+            memo[:] = MEMO_EMPTY  # beliefs are shared in `full` mode: one memo per ball view serves all
+            for q in range(P):
+                v = ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl)
+                if q < n:
+                    c, neck = keeper_command(prm, pl, views[v], age, mb, kb, q, t, decide[b, q] == 1,
+                                             actions[b, q], memo[v], order)
+                    decide[b, q] = 0
+                else:
+                    c, neck = taker_command(prm, pl, views[v], age, mb, q, t, memo[v])
+                cmds[q, 0] = c[0]
+                cmds[q, 1] = c[1]
+                cmds[q, 2] = c[2]
+                cmds[q, 3] = neck
         physics.step(rng, b, prm, pl, bl, cmds, scratch)
         fi[b, CYCLE] = t + 1
         if referee.ball_stuck_enabled(prm):
@@ -154,28 +190,32 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
         reason = referee.judge(b, prm, players, ball, fi)
         if reason != 0:
             referee.end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason)
+            clear_beliefs(b, bpl, bball, bage, kpred, msg, seen)
             fi[b, EVENT] = EV_END
             fi[b, ELAPSED] = fi[b, CYCLE] - t_start
             return
 
 
 @njit(cache=True, error_model="numpy")
-def _advance_serial(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until):
+def _advance_serial(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until, bpl, bball, bage, kpred, msg, seen, phase):
     for b in range(players.shape[0]):
-        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until)
+        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until, bpl, bball, bage, kpred, msg, seen, phase)
 
 
 # A separate function, not a second dispatcher of the same one: numba's on-disk cache is keyed by the
 # function, so a parallel and a serial compilation of one function would overwrite each other.
 @njit(cache=True, parallel=True, error_model="numpy")
-def _advance_parallel(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until):
+def _advance_parallel(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until, bpl, bball, bage, kpred, msg, seen, phase):
     for b in prange(players.shape[0]):
-        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until)
+        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until, bpl, bball, bage, kpred, msg, seen, phase)
 
 
 @njit(cache=True, error_model="numpy")
-def _reset_all(prm, players, ball, fi, ff, kbook, mem, rng):
+def _reset_all(prm, players, ball, fi, ff, kbook, mem, rng, bpl, bball, bage, kpred, msg, seen, phase):
     for b in range(players.shape[0]):
+        if prm[PERCEPTION] != PERCEPTION_FULL:
+            draw_phases(b, prm, rng, phase)
+        clear_beliefs(b, bpl, bball, bage, kpred, msg, seen)
         fi[b, :] = 0
         fi[b, EP_NUMBER] = 1
         fi[b, EP_START] = 0
@@ -185,9 +225,10 @@ def _reset_all(prm, players, ball, fi, ff, kbook, mem, rng):
 
 
 def reset(world: World) -> None:
-    """Start every field: cycle 0, episode 1, the reset layout of §6.3."""
+    """Start every field: cycle 0, episode 1, the reset layout of §6.3; see phases drawn (§7.2)."""
     w = world
-    _reset_all(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng)
+    _reset_all(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.bpl, w.bball, w.bage, w.kpred,
+               w.msg, w.seen, w.phase)
 
 
 def set_actions(world: World, actions: np.ndarray) -> None:
@@ -220,4 +261,5 @@ def advance(world: World, policy: int = POLICY_EXTERNAL, parallel: bool = False,
         raise ValueError(f"policy: {policy!r} is unknown; allowed: {POLICY_EXTERNAL}, {NATIVE_POLICIES}")
     w = world
     fn = _advance_parallel if parallel else _advance_serial
-    fn(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, policy, int(until))
+    fn(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, policy, int(until),
+       w.bpl, w.bball, w.bage, w.kpred, w.msg, w.seen, w.phase)

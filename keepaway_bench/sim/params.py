@@ -30,7 +30,13 @@ HC_DIST_WEIGHT = 15
 HC_HOLD_SCORE = 16
 NOISE = 17  # 1.0; 0.0 switches all physics noise off (the §18 checks)
 CONTROLLED_BALL_STOPS = 18
-N_PARAMS = 19
+PERCEPTION = 19  # PERCEPTION_FULL, PERCEPTION_UNRESTRICTED or PERCEPTION_NARROW (§7.1)
+COMMUNICATION = 20  # 1.0: players say and hear messages (§7.6)
+SEE_ALIGNED = 21  # 1.0: every see phase is 0 (§7.2 option see_phase = "aligned")
+N_PARAMS = 22
+
+PERCEPTION_FULL, PERCEPTION_UNRESTRICTED, PERCEPTION_NARROW = 0, 1, 2
+PERCEPTION_CODES = {"full": PERCEPTION_FULL, "unrestricted": PERCEPTION_UNRESTRICTED, "narrow": PERCEPTION_NARROW}
 
 # --- constants shared by both profiles (§4.1) -------------------------------------------------
 BALL_SIZE = 0.085
@@ -47,7 +53,8 @@ KICKABLE_R = PLAYER_SIZE + BALL_SIZE + KICKABLE_MARGIN  # 1.085
 KICK_POWER_RATE = 0.027
 DASH_POWER_RATE = 0.006
 POWER_MAX = 100.0
-MOMENT_MAX = 180.0
+MOMENT_MAX = 180.0  # turn and turn_neck moments
+NECK_MAX = 90.0  # neck angle relative to the body, [-90, 90]
 COLLISION_BALL = PLAYER_SIZE + BALL_SIZE  # 0.385
 COLLISION_PLAYER = 2 * PLAYER_SIZE  # 0.6
 COLLISION_VEL_FACTOR = -0.1
@@ -65,6 +72,10 @@ INTERCEPT_HORIZON = 30
 HOLD_RATIO_KEEPER = 0.7
 HOLD_RATIO_TAKER = 0.3
 REPOSITION_RATIO = 0.16
+
+# --- perception (§7.3, §7.4; rcssserver defaults) ---------------------------------------------
+VISIBLE_ANGLE_NARROW = 90.0  # degrees, the server's normal view width
+VISIBLE_DISTANCE = 3.0  # "close" sensing outside the view cone (`narrow`)
 
 PROFILE_VALUES = {
     # ball_speed_max, player_speed_max, min dash power, kick_rand, ball-stuck referee
@@ -102,4 +113,7 @@ def build(
     prm[HC_HOLD_SCORE] = hold_score
     prm[NOISE] = 1.0 if noise else 0.0
     prm[CONTROLLED_BALL_STOPS] = 1.0 if task.controlled_ball_stops else 0.0
+    prm[PERCEPTION] = PERCEPTION_CODES[task.perception]
+    prm[COMMUNICATION] = 1.0 if task.communication else 0.0
+    prm[SEE_ALIGNED] = 1.0 if task.see_phase == "aligned" else 0.0
     return prm

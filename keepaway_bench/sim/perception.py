@@ -1,23 +1,71 @@
-"""The server's sensor model for the noisy perception modes (spec §7.2, §7.3).
+"""The noisy perception modes: see schedule, sensor model, world models, communication (spec §7).
 
-These kernels turn one true object into what a see message reports and back into the observer's
-estimate. They are the building blocks of the `unrestricted` and `narrow` world models; the
-world-model update of §7.5 and its wiring into the engine are not built yet, so TaskSpec still
-refuses those modes.
+In `unrestricted` and `narrow` perception every player acts on its own world model (§7.4), kept
+in the World's belief arrays: ``bpl[b, q]`` (P, 6) player q's belief of every player (its own row
+exact, §17 Q16), ``bball[b, q]`` its ball, ``bage[b, q]`` (P + 1, 2) the ages of the position and
+velocity information (row P: the ball). Each cycle :func:`update_world_models` runs §7.5 for every
+player of a field: predict from the previous cycle, hear one teammate's message of the previous
+cycle (§7.6), and, on the player's see cycles (§7.2), what the server's see reports (§7.3). After
+the player's behaviour, :func:`after_command` records the ball prediction of its own kick and the
+message it says. `full` perception does not use this module (§7.8).
 """
 
 import math
 
 from numba import njit
 
+from .behaviours import ball_kickable
 from .geom import DEG, clip, direction, norm, normalize
-from .skills import rint
+from .params import (
+    BALL_DECAY,
+    COMMUNICATION,
+    KICKABLE_R,
+    N_KEEPERS,
+    PERCEPTION,
+    PERCEPTION_NARROW,
+    PLAYER_DECAY,
+    SEE_ALIGNED,
+    SOCCER_ARTIFACTS,
+    VISIBLE_ANGLE_NARROW,
+    VISIBLE_DISTANCE,
+)
+from .physics import CMD_KICK
+from .skills import MEMO_EMPTY, ball_after_kick, fastest, predict, rint, state_of, usable
+from .world import (
+    AGE_UNKNOWN,
+    KP_VALID,
+    MSG_BALL,
+    MSG_BVX,
+    MSG_BVY,
+    MSG_BX,
+    MSG_BY,
+    MSG_OPP,
+    MSG_OX,
+    MSG_OY,
+    MSG_SAID,
+    MSG_SX,
+    MSG_SY,
+    RNG_PERCEPTION,
+    SEEN_BALL_DQ,
+    SEEN_BALL_VEL_DQ,
+    randint,
+    uniform,
+)
 
 QUANTIZE_STEP = 0.1  # §4.1: quantize_step for moving objects
 DIST_CHG_STEP = 0.02  # relative
 DIR_CHG_STEP = 0.1  # degrees
 UNUM_FAR, UNUM_TOO_FAR = 20.0, 40.0  # identity loss ramps (§7.3)
 TEAM_FAR, TEAM_TOO_FAR = 40.0, 60.0
+SAY_BALL_SEEN_DIST = 20.0  # §7.6: a ball seen with velocity nearer than this goes into the message
+PASS_MARGIN = 0.2  # §7.6: a kick sending the ball beyond kickable + this margin is announced as a pass
+OPP_SHIFT_LIMIT = 41.0  # §7.5: unseen opponents beyond |x_own| = 41 are not shifted (soccer artefact)
+
+# one see report of one object, rep[o, :] (§7.3); o = P is the ball
+REP_KIND, REP_X, REP_Y, REP_VEL, REP_VX, REP_VY, REP_BODY, REP_NECK, REP_ID, REP_DQ = range(10)
+N_REP = 10
+KIND_NONE, KIND_VIEW, KIND_CLOSE = 0, 1, 2
+ID_NONE, ID_TEAM, ID_FULL = 0, 1, 2  # what identity a player report carries
 
 
 @njit(cache=True, error_model="numpy")
@@ -71,3 +119,331 @@ def observe_velocity(ox, oy, ovx, ovy, head, x, y, vx, vy, dq, aq):
     th = (head + aq) * DEG
     return (ovx + dist_chg * math.cos(th) - dir_chg * DEG * dq * math.sin(th),
             ovy + dist_chg * math.sin(th) + dir_chg * DEG * dq * math.cos(th))
+
+
+# ----------------------------------------------------------------------------------------------
+# schedule and reset (§7.2, §7.5)
+# ----------------------------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy")
+def draw_phases(b, prm, rng, phase):
+    """Each player's see phase, uniform on {0, 1, 2} (all 0 with see_phase = aligned) (§7.2)."""
+    for p in range(phase.shape[1]):
+        phase[b, p] = 0 if prm[SEE_ALIGNED] > 0.5 else randint(rng, b, RNG_PERCEPTION, 3)
+
+
+@njit(cache=True, error_model="numpy")
+def clear_beliefs(b, bpl, bball, bage, kpred, msg, seen):
+    """Forget everything at an episode reset (§7.5: all ages infinite), pending messages included."""
+    bpl[b] = 0.0
+    bball[b] = 0.0
+    bage[b] = AGE_UNKNOWN
+    kpred[b] = 0.0
+    msg[b] = 0.0
+    seen[b] = math.inf
+
+
+# ----------------------------------------------------------------------------------------------
+# the see of one player (§7.3)
+# ----------------------------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy")
+def _report(rep, o, ox, oy, ovx, ovy, head, x, y, vx, vy, kind, with_vel):
+    """Fill rep[o] with the observed position (and velocity when ``with_vel``) of one object."""
+    ex, ey, dq, aq = observe_position(ox, oy, head, x, y)
+    rep[o, REP_KIND] = kind
+    rep[o, REP_X] = ex
+    rep[o, REP_Y] = ey
+    rep[o, REP_DQ] = dq
+    rep[o, REP_VEL] = 0.0
+    if with_vel:
+        rep[o, REP_VEL] = 1.0
+        rep[o, REP_VX], rep[o, REP_VY] = observe_velocity(ox, oy, ovx, ovy, head, x, y, vx, vy, dq, aq)
+    return dq
+
+
+@njit(cache=True, error_model="numpy")
+def see(b, prm, players, ball, p, rng, rep):
+    """What player p's see shows of the state right after the last step (§7.3), into rep (P + 1, N_REP).
+
+    Identity loss draws come from the field's perception stream, one per object and item at risk.
+    """
+    P = players.shape[0]
+    narrow = prm[PERCEPTION] == PERCEPTION_NARROW
+    ox, oy, ovx, ovy = players[p, 0], players[p, 1], players[p, 2], players[p, 3]
+    head = players[p, 4] + players[p, 5]
+    for o in range(P + 1):
+        rep[o, REP_KIND] = KIND_NONE
+        if o == p:
+            continue
+        if o < P:
+            x, y, vx, vy = players[o, 0], players[o, 1], players[o, 2], players[o, 3]
+        else:
+            x, y, vx, vy = ball[0], ball[1], ball[2], ball[3]
+        dx, dy = x - ox, y - oy
+        d = norm(dx, dy)
+        in_view = not narrow or abs(normalize(direction(dx, dy) - head)) < VISIBLE_ANGLE_NARROW / 2.0
+        if in_view:
+            kind = KIND_VIEW
+        elif d <= VISIBLE_DISTANCE:
+            kind = KIND_CLOSE
+        else:
+            continue
+        with_vel = kind == KIND_VIEW and d > 0.0
+        dq = _report(rep, o, ox, oy, ovx, ovy, head, x, y, vx, vy, kind, with_vel)
+        if o == P:  # the ball loses its velocity part with the number ramp
+            if with_vel and dq > UNUM_FAR and uniform(rng, b, RNG_PERCEPTION, 0.0, 1.0) < ramp(dq, UNUM_FAR, UNUM_TOO_FAR):
+                rep[o, REP_VEL] = 0.0
+            continue
+        if kind == KIND_CLOSE:
+            rep[o, REP_ID] = ID_NONE
+            continue
+        ident = ID_FULL
+        if dq > UNUM_FAR and uniform(rng, b, RNG_PERCEPTION, 0.0, 1.0) < ramp(dq, UNUM_FAR, UNUM_TOO_FAR):
+            ident = ID_TEAM
+            rep[o, REP_VEL] = 0.0
+            if dq > TEAM_FAR and uniform(rng, b, RNG_PERCEPTION, 0.0, 1.0) < ramp(dq, TEAM_FAR, TEAM_TOO_FAR):
+                ident = ID_NONE
+        rep[o, REP_ID] = ident
+        if rep[o, REP_VEL] > 0.5:
+            rep[o, REP_BODY] = normalize(head + rint(normalize(players[o, 4] - head)))
+            rep[o, REP_NECK] = normalize(rint(normalize(players[o, 4] + players[o, 5] - head))
+                                         - rint(normalize(players[o, 4] - head)))
+
+
+@njit(cache=True, error_model="numpy")
+def _apply_see(p, n, rep, pl, bl, age, matched):
+    """Write a see report into player p's beliefs (§7.5 (c)): numbered players and the ball first,
+    then each player without a number to the unmatched belief nearest to where it was seen."""
+    P = pl.shape[0]
+    if rep[P, REP_KIND] != KIND_NONE:
+        bl[0] = rep[P, REP_X]
+        bl[1] = rep[P, REP_Y]
+        age[P, 0] = 0
+        if rep[P, REP_VEL] > 0.5:
+            bl[2] = rep[P, REP_VX]
+            bl[3] = rep[P, REP_VY]
+            age[P, 1] = 0
+    for o in range(P):
+        matched[o] = o == p
+        if rep[o, REP_KIND] != KIND_NONE and rep[o, REP_ID] == ID_FULL:
+            matched[o] = True
+            pl[o, 0] = rep[o, REP_X]
+            pl[o, 1] = rep[o, REP_Y]
+            age[o, 0] = 0
+            if rep[o, REP_VEL] > 0.5:
+                pl[o, 2] = rep[o, REP_VX]
+                pl[o, 3] = rep[o, REP_VY]
+                pl[o, 4] = rep[o, REP_BODY]
+                pl[o, 5] = rep[o, REP_NECK]
+                age[o, 1] = 0
+    for o in range(P):
+        if rep[o, REP_KIND] == KIND_NONE or rep[o, REP_ID] == ID_FULL:
+            continue
+        lo, hi = 0, P
+        if rep[o, REP_ID] == ID_TEAM:
+            lo, hi = (0, n) if o < n else (n, P)
+        best = -1
+        bd = math.inf
+        for j in range(lo, hi):
+            if not matched[j]:
+                d = norm(pl[j, 0] - rep[o, REP_X], pl[j, 1] - rep[o, REP_Y])
+                if d < bd:
+                    best = j
+                    bd = d
+        if best >= 0:
+            matched[best] = True
+            pl[best, 0] = rep[o, REP_X]
+            pl[best, 1] = rep[o, REP_Y]
+            age[best, 0] = 0
+
+
+# ----------------------------------------------------------------------------------------------
+# the world-model update of one player (§7.5)
+# ----------------------------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy")
+def _opponent_shift(vx_own):
+    """UvA Trilearn's drift of an unseen opponent along the own-frame x axis (§7.5, §17 Q13)."""
+    if vx_own > 1.0:
+        return 0.5
+    if vx_own > 0.0:
+        return 0.25
+    if vx_own >= -1.0:
+        return -0.25
+    return -0.5
+
+
+@njit(cache=True, error_model="numpy")
+def _predict(prm, p, n, pl, bl, age, kp, need_fastest, memo):
+    """Step (a) of §7.5: carry player p's beliefs from t-1 to t (ages already advanced)."""
+    P = pl.shape[0]
+    if kp[KP_VALID] > 0.5:  # own kick last cycle: its noise-free result
+        bl[0], bl[1], bl[2], bl[3] = kp[1], kp[2], kp[3], kp[4]
+        kp[KP_VALID] = 0.0
+    else:
+        bl[0] += bl[2]
+        bl[1] += bl[3]
+        bl[2] *= BALL_DECAY
+        bl[3] *= BALL_DECAY
+    keeper = p < n
+    o_lo, o_hi = (n, P) if keeper else (0, n)
+    for j in range(o_lo, o_hi):
+        if usable(age, j) and norm(pl[j, 0] - bl[0], pl[j, 1] - bl[1]) < KICKABLE_R:
+            bl[2] = 0.0
+            bl[3] = 0.0
+            break
+    t_lo, t_hi = (0, n) if keeper else (n, P)
+    for j in range(t_lo, t_hi):  # every teammate coasts (§17, Q6)
+        if j != p:
+            pl[j, 0] += pl[j, 2]
+            pl[j, 1] += pl[j, 3]
+            pl[j, 2] *= PLAYER_DECAY
+            pl[j, 3] *= PLAYER_DECAY
+    f = -1
+    if need_fastest:
+        memo[:] = MEMO_EMPTY
+        f, _ = fastest(prm, pl, bl, age, p, not keeper, memo)
+    sign = 1.0 if keeper else -1.0
+    shift = sign * _opponent_shift(sign * bl[2])
+    for j in range(o_lo, o_hi):
+        if j == f:
+            a = direction(bl[0] - pl[j, 0], bl[1] - pl[j, 1]) * DEG
+            pl[j, 0] += 0.3 * math.cos(a)
+            pl[j, 1] += 0.3 * math.sin(a)
+        elif prm[SOCCER_ARTIFACTS] > 0.5 and abs(pl[j, 0]) <= OPP_SHIFT_LIMIT:
+            pl[j, 0] += shift
+        pl[j, 2] *= PLAYER_DECAY
+        pl[j, 3] *= PLAYER_DECAY
+
+
+@njit(cache=True, error_model="numpy")
+def _hear(b, prm, p, n, rng, msg, pl, bl, age):
+    """Step (b) of §7.5 / §7.6: one teammate's message of the previous cycle, drawn uniformly."""
+    P = pl.shape[0]
+    lo, hi = (0, n) if p < n else (n, P)
+    if hi - lo < 2:
+        return
+    s = lo + randint(rng, b, RNG_PERCEPTION, hi - lo - 1)
+    if s >= p:
+        s += 1
+    mg = msg[b, s]
+    if mg[MSG_SAID] < 0.5:
+        return
+    if mg[MSG_BALL] > 0.5 and age[P, 0] > 1:  # projected one cycle forward
+        bl[0] = mg[MSG_BX] + mg[MSG_BVX]
+        bl[1] = mg[MSG_BY] + mg[MSG_BVY]
+        bl[2] = mg[MSG_BVX] * BALL_DECAY
+        bl[3] = mg[MSG_BVY] * BALL_DECAY
+        age[P, 0] = 1
+        age[P, 1] = 1
+    j = int(mg[MSG_OPP])
+    if j >= 0 and age[j, 0] > 1:
+        pl[j, 0] = mg[MSG_OX]
+        pl[j, 1] = mg[MSG_OY]
+        age[j, 0] = 1
+    if age[s, 0] > 1:
+        pl[s, 0] = mg[MSG_SX]
+        pl[s, 1] = mg[MSG_SY]
+        age[s, 0] = 1
+
+
+@njit(cache=True, error_model="numpy")
+def update_world_models(b, prm, players, ball, t, rng, bpl, bball, bage, kpred, msg, seen, phase, rep,
+                        matched, memo):
+    """UPDATE_WORLD_MODEL(p, t) of §7.5 for every player p of field b, at the start of cycle t.
+
+    rep (P + 1, N_REP), matched (P,) bool and memo (P, horizon + 1) are work space.
+    """
+    P = players.shape[1]
+    n = int(prm[N_KEEPERS])
+    comm = prm[COMMUNICATION] > 0.5
+    for p in range(P):
+        pl = bpl[b, p]
+        bl = bball[b, p]
+        age = bage[b, p]
+        for o in range(P + 1):
+            for c in range(2):
+                if age[o, c] < AGE_UNKNOWN:
+                    age[o, c] += 1
+        pl[p, :] = players[b, p, :]  # own state exact (§17, Q16)
+        age[p, 0] = 0
+        age[p, 1] = 0
+        seen[b, p, SEEN_BALL_VEL_DQ] = math.inf
+        seen[b, p, SEEN_BALL_DQ] = math.inf
+        sees_now = sees(t, phase[b, p])
+        if sees_now:
+            see(b, prm, players[b], ball[b], p, rng, rep)
+        # the fastest opponent's predicted step matters only if some opponent is not seen by number now
+        o_lo, o_hi = (n, P) if p < n else (0, n)
+        need_fastest = not sees_now
+        if sees_now:
+            for j in range(o_lo, o_hi):
+                if rep[j, REP_KIND] == KIND_NONE or rep[j, REP_ID] != ID_FULL:
+                    need_fastest = True
+        _predict(prm, p, n, pl, bl, age, kpred[b, p], need_fastest, memo)
+        if comm:
+            _hear(b, prm, p, n, rng, msg, pl, bl, age)
+        if sees_now:
+            _apply_see(p, n, rep, pl, bl, age, matched)
+            if rep[P, REP_KIND] != KIND_NONE:
+                seen[b, p, SEEN_BALL_DQ] = rep[P, REP_DQ]
+                if rep[P, REP_VEL] > 0.5:
+                    seen[b, p, SEEN_BALL_VEL_DQ] = rep[P, REP_DQ]
+
+
+# ----------------------------------------------------------------------------------------------
+# after the behaviour: own-kick prediction and the message said (§7.5 (a), §7.6)
+# ----------------------------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy")
+def after_command(b, prm, q, cmd, bpl, bball, bage, kpred, msg, seen):
+    """Record player q's predicted ball after its own kick and the message it says this cycle."""
+    P = bpl.shape[1]
+    n = int(prm[N_KEEPERS])
+    pl = bpl[b, q]
+    bl = bball[b, q]
+    age = bage[b, q]
+    st = state_of(pl, q)
+    kickable = ball_kickable(pl, bl, q)
+    kicking = kickable and cmd[0] == CMD_KICK
+    kp = kpred[b, q]
+    kp[KP_VALID] = 0.0
+    nbx, nby = 0.0, 0.0
+    if kicking:
+        nb = ball_after_kick(prm, st, bl, cmd)
+        nbx, nby = nb[0], nb[1]
+        kp[KP_VALID] = 1.0
+        kp[1], kp[2], kp[3], kp[4] = nb[0], nb[1], nb[2], nb[3]
+    if prm[COMMUNICATION] < 0.5:
+        return
+    mg = msg[b, q]
+    mg[MSG_SAID] = 1.0
+    nx, ny, _, _, _ = predict(prm, st, cmd)
+    mg[MSG_SX] = nx
+    mg[MSG_SY] = ny
+    d_next = norm(nbx - nx, nby - ny) if kicking else 0.0
+    mg[MSG_BALL] = 0.0
+    if seen[b, q, SEEN_BALL_VEL_DQ] < SAY_BALL_SEEN_DIST or seen[b, q, SEEN_BALL_DQ] < VISIBLE_DISTANCE \
+            or d_next > KICKABLE_R:
+        mg[MSG_BALL] = 1.0
+        mg[MSG_BX] = bl[0]
+        mg[MSG_BY] = bl[1]
+        if kicking and d_next > KICKABLE_R + PASS_MARGIN:  # a pass: the velocity right after the kick
+            mg[MSG_BVX] = nbx - bl[0]
+            mg[MSG_BVY] = nby - bl[1]
+        elif kickable:
+            mg[MSG_BVX] = 0.0
+            mg[MSG_BVY] = 0.0
+        else:
+            mg[MSG_BVX] = bl[2]
+            mg[MSG_BVY] = bl[3]
+    o_lo, o_hi = (n, P) if q < n else (0, n)
+    best = -1
+    bd = VISIBLE_DISTANCE
+    for j in range(o_lo, o_hi):
+        if age[j, 0] == 0:  # seen this cycle
+            d = norm(pl[j, 0] - pl[q, 0], pl[j, 1] - pl[q, 1])
+            if d < bd:
+                best = j
+                bd = d
+    mg[MSG_OPP] = best
+    if best >= 0:
+        mg[MSG_OX] = pl[best, 0]
+        mg[MSG_OY] = pl[best, 1]

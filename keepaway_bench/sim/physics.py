@@ -1,7 +1,8 @@
 """One server step of one field: commands -> accelerations, noise, integration, collisions (spec §5).
 
-Commands are rows ``cmds[p] = (type, a, b)``: CMD_KICK (power, direction relative to the body),
-CMD_DASH (power, unused), CMD_TURN (moment, unused), CMD_NONE.
+Commands are rows ``cmds[p] = (type, a, b[, neck])``: CMD_KICK (power, direction relative to the body),
+CMD_DASH (power, unused), CMD_TURN (moment, unused), CMD_NONE; an optional fourth column is the
+player's turn_neck moment of the same cycle (0 = none).
 """
 
 import math
@@ -27,6 +28,7 @@ from .params import (
     MODERN,
     NOISE,
     MOMENT_MAX,
+    NECK_MAX,
     PLAYER_ACCEL_MAX,
     PLAYER_DECAY,
     PLAYER_RAND,
@@ -35,7 +37,7 @@ from .params import (
     PLAYER_SPEED_MAX,
     POWER_MAX,
 )
-from .world import BVX, BVY, BX, BY, PBODY, PVX, PVY, PX, PY, RNG_PHYSICS, uniform
+from .world import BVX, BVY, BX, BY, PBODY, PNECK, PVX, PVY, PX, PY, RNG_PHYSICS, uniform
 
 CMD_NONE, CMD_KICK, CMD_DASH, CMD_TURN = 0, 1, 2, 3
 
@@ -153,6 +155,10 @@ def step(rng, b, prm, players, ball, cmds, scratch):
             a = players[p, PBODY] * DEG
             scratch[p, 2] = EFFORT * power * DASH_POWER_RATE * math.cos(a)
             scratch[p, 3] = EFFORT * power * DASH_POWER_RATE * math.sin(a)
+    if cmds.shape[1] > 3:  # turn_neck moments in column 3 (§5.5): no noise, neck within [-90, 90]
+        for p in range(P):
+            players[p, PNECK] = clip(players[p, PNECK] + clip(cmds[p, 3], -MOMENT_MAX, MOMENT_MAX),
+                                     -NECK_MAX, NECK_MAX)
     move_object(rng, b, prm, ball, bax, bay, BALL_ACCEL_MAX, prm[BALL_SPEED_MAX], BALL_RAND, BALL_DECAY)
     for p in range(P):
         if scratch[p, 0] > 0.5:  # the turn is committed during the step (§5.6)

@@ -43,6 +43,19 @@ N_KB = 3
 # skill memory mem[b, p, :] (§7.4): intercept's old point (§8.9), ball search (§8.2)
 M_SEARCH_CALL, M_POLD_X, M_POLD_Y, M_POLD_VALID, M_SEARCH_CYCLE, M_SEARCH_SIDE = range(6)
 N_MEM = 6
+# per-observer beliefs of the noisy perception modes (§7.4): bpl[b, q] (P, 6) is player q's belief of
+# every player (its own row exact), bball[b, q] (4,) of the ball, bage[b, q] (P + 1, 2) the ages
+# (cycles since the last position / velocity information) of the players and, in row P, the ball.
+AGE_UNKNOWN = 10**6  # a cleared belief (§7.5: "all ages infinite")
+# the message each player said last cycle, heard next cycle (§7.6): msg[b, q, :]
+(MSG_SAID, MSG_BALL, MSG_BX, MSG_BY, MSG_BVX, MSG_BVY, MSG_OPP, MSG_OX, MSG_OY, MSG_SX, MSG_SY) = range(11)
+N_MSG = 11
+# what a player's see of this cycle told it about the ball (for its message, §7.6): seen[b, q, :]
+SEEN_BALL_VEL_DQ, SEEN_BALL_DQ = range(2)  # reported distance with velocity / with any report; inf if none
+N_SEEN = 2
+# the noise-free ball after the player's own kick of the previous cycle (§7.5 (a)): kpred[b, q, :]
+KP_VALID, KP_X, KP_Y, KP_VX, KP_VY = range(5)
+N_KPRED = 5
 # random streams rng[b, :]
 RNG_PHYSICS, RNG_REFEREE, RNG_PERCEPTION, RNG_POLICY = range(4)
 N_STREAMS = 4
@@ -134,3 +147,11 @@ class World:
         self.decide = np.zeros((B, n), dtype=np.int64)
         self.obs = np.zeros((B, n, task.n_features))
         self.actions = np.zeros((B, n), dtype=np.int64)
+        # perception state (§7.2-§7.6); unused in `full` perception
+        self.bpl = np.zeros((B, P, P, N_PCOLS))
+        self.bball = np.zeros((B, P, 4))
+        self.bage = np.full((B, P, P + 1, 2), AGE_UNKNOWN, dtype=np.int64)
+        self.kpred = np.zeros((B, P, N_KPRED))
+        self.msg = np.zeros((B, P, N_MSG))
+        self.seen = np.full((B, P, N_SEEN), np.inf)
+        self.phase = np.zeros((B, P), dtype=np.int64)  # see phase of each player, drawn at reset (§7.2)
