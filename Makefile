@@ -25,7 +25,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/keepaway-bench bench
 
-# the README fidelity table (results/fidelity/fidelity.md)
+# the README fidelity tables (results/fidelity/fidelity.md): benchmark policies under each perception mode
 fidelity: $(STAMP)
 	$(BIN)/python -m keepaway_bench.experiment.fidelity episodes=2000 seed=0 out=results/fidelity
 

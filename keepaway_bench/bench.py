@@ -91,7 +91,8 @@ def main(args: list[str]) -> int:
         task = TaskSpec(perception=mode)
         one[mode] = cycles_per_second(task, 1, cycles, parallel=False)
         many = cycles_per_second(task, batch, cycles * 2, parallel=True)
-        line = f"{task.name}: B=1, one core {one[mode]:,.0f} cycles/s; B={batch}, {threads} threads {many:,.0f} cycles/s"
+        line = (f"{task.name}: B=1, one core {one[mode]:,.0f} cycles/s; "
+                f"B={batch}, {threads} threads {many:,.0f} cycles/s")
         if "full" in one and mode != "full":
             line += f"; {one['full'] / one[mode]:.2f}x the cost of a full-perception cycle"
         print(line)

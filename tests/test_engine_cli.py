@@ -4,6 +4,7 @@ import json
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -29,6 +30,8 @@ KWY_HEADER = (
     "# 4) Duration in simulator steps (100ms)\n# 5) (o)ut of bounds / (t)aken away\n#\n"
 )
 
+ROOT = Path(__file__).resolve().parents[1]
+
 
 def episodes(task, seed, n_eps, policy=POLICY_HANDCODED, agents=None, batch=1, first_field=0):
     game = Game(task, seed, batch=batch, first_field=first_field)
@@ -43,8 +46,12 @@ def episodes(task, seed, n_eps, policy=POLICY_HANDCODED, agents=None, batch=1, f
     return out
 
 
-def test_same_seed_same_episodes_different_seed_differs():
-    task = TaskSpec()
+MODES = ("full", "unrestricted", "narrow")
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_same_seed_same_episodes_different_seed_differs(mode):
+    task = TaskSpec(perception=mode)
     a = episodes(task, 7, 30)[0]
     b = episodes(task, 7, 30)[0]
     c = episodes(task, 8, 30)[0]
@@ -52,16 +59,18 @@ def test_same_seed_same_episodes_different_seed_differs():
     assert a != c
 
 
-def test_batch_field_equals_field_run_alone():
-    task = TaskSpec()
+@pytest.mark.parametrize("mode", MODES)
+def test_batch_field_equals_field_run_alone(mode):
+    task = TaskSpec(perception=mode)
     batch = episodes(task, 3, 4, batch=64)
     for i in (0, 17, 63):
         alone = episodes(task, 3, 4, batch=1, first_field=i)[0]
         assert batch[i] == alone
 
 
-def test_parallel_batch_equals_serial_batch():
-    task = TaskSpec()
+@pytest.mark.parametrize("mode", MODES)
+def test_parallel_batch_equals_serial_batch(mode):
+    task = TaskSpec(perception=mode)
     w1 = World(task, field_seeds(5, 8))
     w2 = World(task, field_seeds(5, 8))
     engine.reset(w1)
@@ -69,15 +78,28 @@ def test_parallel_batch_equals_serial_batch():
     for _ in range(5):
         engine.advance(w1, POLICY_HANDCODED, parallel=False)
         engine.advance(w2, POLICY_HANDCODED, parallel=True)
-    np.testing.assert_array_equal(w1.players, w2.players)
-    np.testing.assert_array_equal(w1.fi, w2.fi)
+    for name in ("players", "ball", "fi", "bpl", "bball", "bage", "msg", "phase"):
+        np.testing.assert_array_equal(getattr(w1, name), getattr(w2, name), err_msg=name)
 
 
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("cls,policy", [(HandCodedAgent, POLICY_HANDCODED), (AlwaysHoldAgent, POLICY_ALWAYS_HOLD)])
-def test_python_agents_match_native_policy(cls, policy):
-    task = TaskSpec()
+def test_python_agents_match_native_policy(cls, policy, mode):
+    task = TaskSpec(perception=mode)
     agents = [[cls(3, 2) for _ in range(3)]]
     assert episodes(task, 11, 25, POLICY_EXTERNAL, agents)[0] == episodes(task, 11, 25, policy)[0]
+
+
+@pytest.mark.parametrize("policy", ["random", "always_hold", "handcoded"])
+def test_full_perception_reproduces_the_committed_fidelity_episodes(policy, tmp_path):
+    """`full` stays exact and unchanged by the noisy modes: the first 300 episodes of the committed
+    fidelity run (results/fidelity/full, seed 0) come out byte for byte."""
+    out = tmp_path / policy
+    assert main(["eval", "task.perception=full", f"algorithm={policy}", "episodes=300", "seed=0",
+                 f"out={out}", "progress=false"]) == 0
+    committed = (ROOT / "results" / "fidelity" / "full" / policy / "episodes.kwy").read_text().splitlines()
+    header = sum(1 for line in committed if line.startswith("#"))
+    assert (out / "episodes.kwy").read_text().splitlines() == committed[:header + 300]
 
 
 class Recorder:

@@ -1,9 +1,10 @@
-"""The README fidelity table: benchmark policies beside the reference numbers of spec §16.
+"""The README fidelity tables: benchmark policies beside the reference numbers of spec §16.
 
     python -m keepaway_bench.experiment.fidelity [episodes=2000] [seed=0] [out=results/fidelity]
 
-Runs `keepaway-bench eval` for random, always_hold and handcoded on 3v2-20x20/classic/full and
-writes a Markdown table (results/fidelity/fidelity.md) built from the run folders.
+Runs `keepaway-bench eval` for random, always_hold and handcoded on 3v2-20x20/classic under each
+perception mode (run folders out/<mode>/<policy>) and writes results/fidelity/fidelity.md: the
+`full` table beside R8, the table of the three modes, and the pass times of R7.
 """
 
 from __future__ import annotations
@@ -16,12 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..algorithms.baselines import POLICY_EXTERNAL, HandCodedAgent
+from ..algorithms.baselines import POLICY_EXTERNAL, POLICY_HANDCODED, HandCodedAgent
 from ..game import Game
-from ..sim.world import CYCLE
-from ..task import TaskSpec
+from ..sim import engine
+from ..sim.params import KICKABLE_R
+from ..sim.skills import BALL_USABLE_AGE, PLAYER_USABLE_AGE
+from ..sim.world import CYCLE, World, field_seeds
+from ..task import PERCEPTIONS, TaskSpec
 from .config import compose_config, to_container
-from .evaluate import run_eval
+from .evaluate import Summary, run_eval
 
 # spec §16, R8: aabayomi/keepaway FS logs (different fork, newer server; not comparable)
 REFERENCE_R8 = {"random": "6.6 / 6.4, 3% o", "always_hold": "16.7 / 12.3, 25% o", "handcoded": "32.9 / 24.8, 28% o"}
@@ -59,6 +63,36 @@ def pass_times(task: TaskSpec, episodes: int, seed: int) -> tuple[float, int, fl
     return float(np.mean(near)), len(near), float(np.mean(far)), len(far)
 
 
+def belief_stats(task: TaskSpec, cycles: int, seed: int) -> tuple[float, float]:
+    """Hand-coded keepers of one field followed cycle by cycle in a noisy mode: the share of keeper
+    cycles in which the keeper's ball is unusable (age > 10, §7.4), and the share of cycles with the
+    ball believed kickable in which some other player is unusable (age > 12), so that the keeper holds
+    without a state vector (§9.2, §10)."""
+    w = World(task, field_seeds(seed, 1))
+    engine.reset(w)
+    n, P = task.keepers, task.n_players
+    lost = with_ball = blind = 0
+    for t in range(1, cycles + 1):
+        engine.advance(w, POLICY_HANDCODED, until=t)  # beliefs of the update of cycle t - 1
+        for k in range(n):
+            pl, bl, age = w.bpl[0, k], w.bball[0, k], w.bage[0, k]
+            lost += int(age[P, 0] > BALL_USABLE_AGE)
+            if np.hypot(*(bl[:2] - pl[k, :2])) < KICKABLE_R:
+                with_ball += 1
+                blind += int(np.any(np.delete(age[:P, 0], k) > PLAYER_USABLE_AGE))
+    return lost / (cycles * n), blind / max(1, with_ball)
+
+
+def _run(root: Path, mode: str, name: str, episodes: str, seed: str) -> Summary:
+    run_dir = root / mode / name
+    if run_dir.exists():
+        shutil.rmtree(run_dir)
+    cfg = to_container(compose_config("eval", [f"task.perception={mode}", f"algorithm={name}",
+                                               f"episodes={episodes}", f"seed={seed}", f"out={run_dir}",
+                                               "progress=false"]))
+    return run_eval(cfg)[1]
+
+
 def main(args: list[str]) -> int:
     opts = {"episodes": "2000", "seed": "0", "out": "results/fidelity"}
     for a in args:
@@ -68,34 +102,45 @@ def main(args: list[str]) -> int:
             return 2
         opts[k] = v
     root = Path(opts["out"])
-    rows = []
-    for name in POLICIES:
-        run_dir = root / name
-        if run_dir.exists():
-            shutil.rmtree(run_dir)
-        cfg = to_container(compose_config("eval", [f"algorithm={name}", f"episodes={opts['episodes']}",
-                                                   f"seed={opts['seed']}", f"out={run_dir}", "progress=false"]))
-        _, s = run_eval(cfg)
-        rows.append((name, s))
-    task = json.loads((root / POLICIES[0] / "run.json").read_text())["task"]
+    runs = {(mode, name): _run(root, mode, name, opts["episodes"], opts["seed"])
+            for mode in PERCEPTIONS for name in POLICIES}
+    command = f"`python -m keepaway_bench.experiment.fidelity episodes={opts['episodes']} seed={opts['seed']}`"
+    full = runs["full", POLICIES[0]].task
     lines = [
-        f"Configuration `{task}`, {opts['episodes']} episodes per policy, seed {opts['seed']}; "
-        f"command: `python -m keepaway_bench.experiment.fidelity episodes={opts['episodes']} seed={opts['seed']}`.",
+        f"Configuration `{full}`, {opts['episodes']} episodes per policy, seed {opts['seed']}; command: {command}.",
         "",
         "| policy | mean (s) | 95% CI | median (s) | sd (s) | out / taken | reference R8 mean / median (s), out |",
         "|---|---|---|---|---|---|---|",
     ]
-    for name, s in rows:
+    for name in POLICIES:
+        s = runs["full", name]
         lines.append(f"| {name} | {s.mean_s:.2f} | ±{s.ci95_s:.2f} | {s.median_s:.2f} | {s.sd_s:.2f} | "
                      f"{100 * s.frac_out:.0f}% / {100 * s.frac_taken:.0f}% | {REFERENCE_R8[name]} |")
-    task25 = TaskSpec(length=25, width=25)
-    near, n_near, far, n_far = pass_times(task25, 500, int(opts["seed"]))
     lines += [
         "",
-        f"Pass times, hand-coded keepers, `{task25.name}`, 500 episodes: {near:.1f} cycles to the nearest "
-        f"teammate ({n_near} passes), {far:.1f} to the farthest ({n_far}); spec §16 R7 (ICML07, 25x25, "
-        "rcssserver 9.4.5 with keepaway-0.6 players): 7.4 and 9.5 cycles.",
+        f"Perception modes (§7.1), 3v2-20x20/classic, {opts['episodes']} episodes per cell, seed {opts['seed']}; "
+        f"same command. Mean episode duration in seconds ± 95% CI (median; out-of-bounds share):",
+        "",
+        "| policy | " + " | ".join(PERCEPTIONS) + " |",
+        "|---|" + "---|" * len(PERCEPTIONS),
     ]
+    for name in POLICIES:
+        cells = [f"{s.mean_s:.2f} ± {s.ci95_s:.2f} ({s.median_s:.2f}; {100 * s.frac_out:.0f}% o)"
+                 for s in (runs[mode, name] for mode in PERCEPTIONS)]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "Beliefs of the hand-coded keepers, 20,000 cycles of one field per mode, seed "
+              f"{opts['seed']}: share of keeper cycles with the ball unusable (age > 10) / share of with-ball "
+              "cycles without a state vector (another player unusable, age > 12):"]
+    for mode in ("unrestricted", "narrow"):
+        lost, blind = belief_stats(TaskSpec(perception=mode), 20000, int(opts["seed"]))
+        lines.append(f"- `{mode}`: {100 * lost:.1f}% / {100 * blind:.1f}%")
+    lines.append("")
+    for mode in ("full", "unrestricted"):
+        task25 = TaskSpec(length=25, width=25, perception=mode)
+        near, n_near, far, n_far = pass_times(task25, 500, int(opts["seed"]))
+        lines.append(f"Pass times, hand-coded keepers, `{task25.name}`, 500 episodes: {near:.1f} cycles to the "
+                     f"nearest teammate ({n_near} passes), {far:.1f} to the farthest ({n_far}).")
+    lines.append("Spec §16 R7 (ICML07, 25x25, rcssserver 9.4.5 with keepaway-0.6 players): 7.4 and 9.5 cycles.")
     text = "\n".join(lines) + "\n"
     (root / "fidelity.md").write_text(text)
     print(text)

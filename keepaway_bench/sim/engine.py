@@ -40,7 +40,7 @@ from .params import (
     PERCEPTION_FULL,
 )
 from .perception import N_REP, after_command, clear_beliefs, draw_phases, update_world_models
-from .skills import MEMO_EMPTY
+from .skills import BALL_USABLE_AGE, MEMO_EMPTY
 from .world import (
     CYCLE,
     ELAPSED,
@@ -123,8 +123,8 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
             for k in range(n):
                 decide[b, k] = 0
                 plk, blk, agek = (bpl[b, k], bball[b, k], bage[b, k]) if noisy else (pl, bl, age)
-                if (ball_kickable(plk, blk, k) and not follows_through(kb, k, t)
-                        and state_vector(plk, agek, k, n, m, obs[b, k], order)):
+                if (agek[P, 0] <= BALL_USABLE_AGE and ball_kickable(plk, blk, k) and not follows_through(kb, k, t)
+                        and state_vector(plk, agek, k, n, m, obs[b, k], order)):  # §9.1: a lost ball is searched
                     decide[b, k] = 1
                     waiting = True
                     # float32 precision, the observation dtype of every interface: native and Python
@@ -197,17 +197,21 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
 
 
 @njit(cache=True, error_model="numpy")
-def _advance_serial(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until, bpl, bball, bage, kpred, msg, seen, phase):
+def _advance_serial(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
+                   bpl, bball, bage, kpred, msg, seen, phase):
     for b in range(players.shape[0]):
-        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until, bpl, bball, bage, kpred, msg, seen, phase)
+        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
+                  bpl, bball, bage, kpred, msg, seen, phase)
 
 
 # A separate function, not a second dispatcher of the same one: numba's on-disk cache is keyed by the
 # function, so a parallel and a serial compilation of one function would overwrite each other.
 @njit(cache=True, parallel=True, error_model="numpy")
-def _advance_parallel(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until, bpl, bball, bage, kpred, msg, seen, phase):
+def _advance_parallel(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
+                     bpl, bball, bage, kpred, msg, seen, phase):
     for b in prange(players.shape[0]):
-        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until, bpl, bball, bage, kpred, msg, seen, phase)
+        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
+                  bpl, bball, bage, kpred, msg, seen, phase)
 
 
 @njit(cache=True, error_model="numpy")

@@ -190,7 +190,8 @@ def see(b, prm, players, ball, p, rng, rep):
         with_vel = kind == KIND_VIEW and d > 0.0
         dq = _report(rep, o, ox, oy, ovx, ovy, head, x, y, vx, vy, kind, with_vel)
         if o == P:  # the ball loses its velocity part with the number ramp
-            if with_vel and dq > UNUM_FAR and uniform(rng, b, RNG_PERCEPTION, 0.0, 1.0) < ramp(dq, UNUM_FAR, UNUM_TOO_FAR):
+            if with_vel and dq > UNUM_FAR and uniform(rng, b, RNG_PERCEPTION, 0.0, 1.0) < ramp(dq, UNUM_FAR,
+                                                                                               UNUM_TOO_FAR):
                 rep[o, REP_VEL] = 0.0
             continue
         if kind == KIND_CLOSE:
@@ -316,17 +317,24 @@ def _predict(prm, p, n, pl, bl, age, kp, need_fastest, memo):
 
 @njit(cache=True, error_model="numpy")
 def _hear(b, prm, p, n, rng, msg, pl, bl, age):
-    """Step (b) of §7.5 / §7.6: one teammate's message of the previous cycle, drawn uniformly."""
+    """Step (b) of §7.5 / §7.6: the message of one teammate that spoke last cycle, drawn uniformly."""
     P = pl.shape[0]
     lo, hi = (0, n) if p < n else (n, P)
-    if hi - lo < 2:
+    spoke = 0
+    for j in range(lo, hi):
+        if j != p and msg[b, j, MSG_SAID] > 0.5:
+            spoke += 1
+    if spoke == 0:
         return
-    s = lo + randint(rng, b, RNG_PERCEPTION, hi - lo - 1)
-    if s >= p:
-        s += 1
+    r = randint(rng, b, RNG_PERCEPTION, spoke)
+    s = -1
+    for j in range(lo, hi):
+        if j != p and msg[b, j, MSG_SAID] > 0.5:
+            if r == 0:
+                s = j
+                break
+            r -= 1
     mg = msg[b, s]
-    if mg[MSG_SAID] < 0.5:
-        return
     if mg[MSG_BALL] > 0.5 and age[P, 0] > 1:  # projected one cycle forward
         bl[0] = mg[MSG_BX] + mg[MSG_BVX]
         bl[1] = mg[MSG_BY] + mg[MSG_BVY]
