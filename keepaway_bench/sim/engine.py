@@ -198,20 +198,22 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
 
 @njit(cache=True, error_model="numpy")
 def _advance_serial(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
-                   bpl, bball, bage, kpred, msg, seen, phase):
+                   bpl, bball, bage, kpred, msg, seen, phase, active):
     for b in range(players.shape[0]):
-        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
-                  bpl, bball, bage, kpred, msg, seen, phase)
+        if active[b]:
+            run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
+                      bpl, bball, bage, kpred, msg, seen, phase)
 
 
 # A separate function, not a second dispatcher of the same one: numba's on-disk cache is keyed by the
 # function, so a parallel and a serial compilation of one function would overwrite each other.
 @njit(cache=True, parallel=True, error_model="numpy")
 def _advance_parallel(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
-                     bpl, bball, bage, kpred, msg, seen, phase):
+                     bpl, bball, bage, kpred, msg, seen, phase, active):
     for b in prange(players.shape[0]):
-        run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
-                  bpl, bball, bage, kpred, msg, seen, phase)
+        if active[b]:
+            run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
+                      bpl, bball, bage, kpred, msg, seen, phase)
 
 
 @njit(cache=True, error_model="numpy")
@@ -235,6 +237,25 @@ def reset(world: World) -> None:
                w.msg, w.seen, w.phase)
 
 
+@njit(cache=True, error_model="numpy")
+def _restart_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, bpl, bball, bage, kpred, msg, seen, decide):
+    fi[b, EP_NUMBER] += 1
+    fi[b, EP_START] = fi[b, CYCLE]
+    fi[b, PENDING] = 0
+    fi[b, EVENT] = EV_NONE
+    decide[b, :] = 0
+    referee.reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng)
+    clear_beliefs(b, bpl, bball, bage, kpred, msg, seen)
+
+
+def restart_episode(world: World, b: int) -> None:
+    """Abandon field b's current episode without recording it and start the next one in the reset
+    layout (§6.3), on the same global clock (§3.2). For an environment reset in mid-episode."""
+    w = world
+    _restart_episode(b, w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.bpl, w.bball, w.bage,
+                     w.kpred, w.msg, w.seen, w.decide)
+
+
 def set_actions(world: World, actions: np.ndarray) -> None:
     """Validate and store actions (B, n) for the keepers waiting at decision points.
 
@@ -255,15 +276,20 @@ def set_actions(world: World, actions: np.ndarray) -> None:
     world.actions[pending] = a[pending]
 
 
-def advance(world: World, policy: int = POLICY_EXTERNAL, parallel: bool = False, until: int = 0) -> None:
+def advance(world: World, policy: int = POLICY_EXTERNAL, parallel: bool = False, until: int = 0,
+            fields: np.ndarray | None = None) -> None:
     """Run every field to its next event (module docstring). ``parallel`` spreads fields over cores.
 
     ``until`` > 0 also stops a field (event EV_NONE) when its global cycle reaches ``until``, for
-    cycle-by-cycle inspection; a field waiting for actions is not stopped by it.
+    cycle-by-cycle inspection; a field waiting for actions is not stopped by it. ``fields`` (B,) bool
+    limits the call to some fields; the others keep their state and their last event.
     """
     if policy != POLICY_EXTERNAL and policy not in NATIVE_POLICIES:
         raise ValueError(f"policy: {policy!r} is unknown; allowed: {POLICY_EXTERNAL}, {NATIVE_POLICIES}")
     w = world
+    active = w.all_fields if fields is None else np.asarray(fields, dtype=np.bool_)
+    if active.shape != (w.B,):
+        raise ValueError(f"fields: shape {active.shape} is not allowed; expected ({w.B},)")
     fn = _advance_parallel if parallel else _advance_serial
     fn(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, policy, int(until),
-       w.bpl, w.bball, w.bage, w.kpred, w.msg, w.seen, w.phase)
+       w.bpl, w.bball, w.bage, w.kpred, w.msg, w.seen, w.phase, active)

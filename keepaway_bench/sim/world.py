@@ -155,3 +155,4 @@ class World:
         self.msg = np.zeros((B, P, N_MSG))
         self.seen = np.full((B, P, N_SEEN), np.inf)
         self.phase = np.zeros((B, P), dtype=np.int64)  # see phase of each player, drawn at reset (§7.2)
+        self.all_fields = np.ones(B, dtype=np.bool_)

@@ -1,0 +1,131 @@
+"""A batched gymnasium VectorEnv: B keepaway fields advanced together in one numba call per step."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from ..game import Game
+from ..sim.world import CYCLE, EP_NUMBER, EP_START
+from ..task import TaskSpec
+from .common import make_task, observation_space, reward_scale
+
+
+class KeepawayVectorEnv(VectorEnv):
+    """B independent fields of the `shared` :class:`~keepaway_bench.envs.gym_env.KeepawayEnv`.
+
+    Field i gives the same episodes as a single env reset with the same seed and ``first_field=i``
+    (and field 0 the same as ``KeepawayEnv.reset(seed)``). Observations, actions, team rewards and
+    info are those of the single env, batched. Autoreset is `SAME_STEP` (gymnasium 1.x): on a step
+    that ends an episode the returned observation is already the first decision of the next episode,
+    the ended one's last observation is in ``info["final_obs"]`` and its info in ``info["final_info"]``.
+    ``parallel=True`` spreads the fields over all cores (numba prange).
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.SAME_STEP}
+
+    def __init__(self, num_envs: int = 64, task: TaskSpec | None = None, reward_unit: str = "seconds",
+                 parallel: bool = True, **task_kwargs: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs: {num_envs!r} is not allowed; allowed: integers >= 1")
+        self.task = make_task(task, task_kwargs)
+        self.num_envs = num_envs
+        self._scale = reward_scale(reward_unit)
+        self.parallel = parallel
+        self.single_observation_space = observation_space(self.task)
+        self.single_action_space = spaces.Discrete(self.task.keepers)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.game: Game | None = None
+        self._keeper = np.full(num_envs, -1, dtype=np.int64)
+        self._cycle = np.zeros(num_envs, dtype=np.int64)
+        self._obs = np.zeros((num_envs, self.task.n_features), dtype=np.float32)
+        self._all = np.arange(num_envs)
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        """Start all fields. ``seed`` seeds the whole batch (field i = field i of that seed)."""
+        if isinstance(seed, (list, tuple)):
+            raise ValueError("seed: one integer seeds the whole batch (fields get independent streams, §2.3); "
+                             "a list of seeds is not supported")
+        if seed is None:
+            seed = int(np.random.default_rng().integers(2**62)) if self.game is None else None
+        if seed is not None:
+            self.game = Game(self.task, int(seed), batch=self.num_envs, parallel=self.parallel)
+        else:
+            for b in range(self.num_envs):
+                self.game.restart(b)
+        self._to_decisions(np.ones(self.num_envs, dtype=np.bool_))
+        return self._obs.copy(), self._infos(np.zeros(self.num_envs, dtype=np.int64))
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        if self.game is None:
+            raise RuntimeError("step: reset() was not called")
+        a = np.asarray(actions)
+        if a.shape != (self.num_envs,):
+            raise ValueError(f"actions: shape {a.shape} is not allowed; expected ({self.num_envs},)")
+        g = self.game
+        g.act(self._all, self._keeper, a)
+        prev_cycle = self._cycle.copy()
+        last_obs = self._obs.copy()
+        prev_keeper = self._keeper.copy()
+        rewards, ended, episodes = self._to_decisions(g.waiting())
+        elapsed = np.where(ended, 0, self._cycle - prev_cycle)
+        infos = self._infos(elapsed)
+        terminated = np.zeros(self.num_envs, dtype=np.bool_)
+        truncated = np.zeros(self.num_envs, dtype=np.bool_)
+        if ended.any():
+            final_obs = np.empty(self.num_envs, dtype=object)
+            final_info = np.empty(self.num_envs, dtype=object)
+            for b in np.flatnonzero(ended):
+                ep = episodes[b]
+                terminated[b] = ep.reason != "x"
+                truncated[b] = ep.reason == "x"
+                final_obs[b] = last_obs[b]
+                final_info[b] = {"cycle": ep.end, "episode": ep.number, "episode_cycles": ep.duration,
+                                 "keeper": int(prev_keeper[b]) + 1, "elapsed_cycles": ep.end - int(prev_cycle[b]),
+                                 "reason": ep.reason, "duration": ep.duration}
+            infos["final_obs"], infos["_final_obs"] = final_obs, ended.copy()
+            infos["final_info"], infos["_final_info"] = final_info, ended.copy()
+        return self._obs.copy(), rewards * self._scale, terminated, truncated, infos
+
+    def _to_decisions(self, need: np.ndarray) -> tuple[np.ndarray, np.ndarray, list]:
+        """Advance the fields in ``need`` until each has a keeper at a decision point; present it.
+
+        Returns the team reward in cycles of the transition that ends now, which fields ended an
+        episode on the way (their reward is the final one; an episode with no decision at all is
+        played and skipped), and those episodes.
+        """
+        g = self.game
+        B = self.num_envs
+        need = need.copy()
+        rewards = np.zeros(B)
+        ended = np.zeros(B, dtype=np.bool_)
+        episodes: list = [None] * B
+        while need.any():
+            g.advance(need)
+            first_end = g.ended & ~ended
+            for b in np.flatnonzero(first_end):
+                rewards[b] = g.final_team[b]
+                episodes[b] = g.episodes[b]
+            ended |= g.ended
+            need &= ~g.pending.any(axis=1)
+        d = g.begin(self._all)
+        rewards += np.where(ended, 0, d.team_reward)
+        self._keeper = d.keeper
+        self._cycle = d.cycle
+        self._obs = d.obs
+        return rewards, ended, episodes
+
+    def _infos(self, elapsed: np.ndarray) -> dict:
+        fi = self.game.world.fi
+        mask = np.ones(self.num_envs, dtype=np.bool_)
+        out = {"cycle": fi[:, CYCLE].copy(), "episode": fi[:, EP_NUMBER].copy(),
+               "episode_cycles": fi[:, CYCLE] - fi[:, EP_START], "keeper": self._keeper + 1,
+               "elapsed_cycles": elapsed}
+        for k in list(out):
+            out["_" + k] = mask
+        return out
