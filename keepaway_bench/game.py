@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
+from numba import njit
 
 from .algorithms.baselines import POLICY_EXTERNAL
 from .sim import engine
@@ -108,30 +109,17 @@ class Game:
     def advance(self, fields: np.ndarray | None = None) -> None:
         """Advance ``fields`` ((B,) bool; default: every field that waits for no action) to their
         next decision cycle or episode end, and book what they reached."""
-        mask = self.waiting() if fields is None else np.asarray(fields, dtype=np.bool_)
-        if (mask & ~self.waiting()).any():
-            b = int(np.flatnonzero(mask & ~self.waiting())[0])
+        waiting = self.waiting()
+        mask = waiting if fields is None else np.asarray(fields, dtype=np.bool_)
+        if fields is not None and (mask & ~waiting).any():
+            b = int(np.flatnonzero(mask & ~waiting)[0])
             raise RuntimeError(f"field {b} has keepers waiting for actions; act for them before advancing")
         w = self.world
         engine.advance(w, POLICY_EXTERNAL, parallel=self.parallel, fields=mask)
-        ev = w.fi[:, EVENT]
-        dec = mask & (ev == EV_DECISION)
-        self.pending[dec] = w.decide[dec] == 1
-        self.ended = mask & (ev == EV_END)
-        for b in np.flatnonzero(self.ended):
-            self._book_end(int(b))
-
-    def _book_end(self, b: int) -> None:
-        """Final rewards of the episode field b just ended (§9.2, §13), then clear its bookkeeping."""
-        fi = self.world.fi[b]
-        t_end = int(fi[LAST_END])
-        self.keeper_decided[b] = self.t_dec[b] >= 0
-        self.final_keeper[b] = np.where(self.keeper_decided[b], t_end - self.t_dec[b], 0)
-        self.final_team[b] = t_end - self.t_team[b] if self.t_team[b] >= 0 else 0
-        self.episodes[b] = Episode(b, int(fi[LAST_NUMBER]), int(fi[LAST_START]), t_end,
-                                   REASON_CHARS[int(fi[LAST_REASON])])
-        self.t_dec[b] = -1
-        self.t_team[b] = -1
+        if _book_advance(mask, w.fi, w.decide, self.pending, self.ended, self.t_dec, self.t_team,
+                         self.final_keeper, self.final_team, self.keeper_decided):
+            for b in np.flatnonzero(self.ended):
+                self.episodes[b] = _ended_episode(w, int(b))
 
     def current(self) -> np.ndarray:
         """(B,) the next pending keeper of each field (lowest uniform number first), -1 if none."""
@@ -142,19 +130,19 @@ class Game:
         """Present a pending keeper of each of ``fields`` (indices): by default the next one, or the given
         ``keepers``; book its decision time. Keepers of one cycle all decide from that cycle's beliefs."""
         f = np.asarray(fields, dtype=np.int64)
-        k = self.current()[f] if keepers is None else np.asarray(keepers, dtype=np.int64)
-        if (k < 0).any() or not self.pending[f, k].all():
-            i = int(np.flatnonzero((k < 0) | ~self.pending[f, np.maximum(k, 0)])[0])
-            raise RuntimeError(f"field {int(f[i])} has no such keeper at a decision point")
-        t = self.world.fi[f, CYCLE]
-        first = self.t_dec[f, k] < 0
-        keeper_reward = np.where(first, 0, t - self.t_dec[f, k])
-        team_reward = np.where(self.t_team[f] < 0, 0, t - self.t_team[f])
-        self.t_dec[f, k] = t
-        self.t_team[f] = t
-        obs = self.world.obs[f, k].astype(np.float32)
-        self.last_obs[f, k] = obs
-        return Decisions(f, k, obs, keeper_reward, team_reward, first, t)
+        k = np.full(len(f), -1, dtype=np.int64) if keepers is None else np.asarray(keepers, dtype=np.int64).copy()
+        m = len(f)
+        obs = np.empty((m, self.task.n_features), dtype=np.float32)
+        keeper_reward = np.empty(m, dtype=np.int64)
+        team_reward = np.empty(m, dtype=np.int64)
+        first = np.empty(m, dtype=np.bool_)
+        cycle = np.empty(m, dtype=np.int64)
+        w = self.world
+        bad = _book_begin(f, k, w.fi, w.obs, self.pending, self.t_dec, self.t_team, self.last_obs,
+                          obs, keeper_reward, team_reward, first, cycle)
+        if bad >= 0:
+            raise RuntimeError(f"field {int(f[bad])} has no such keeper at a decision point")
+        return Decisions(f, k, obs, keeper_reward, team_reward, first, cycle)
 
     def act(self, fields: np.ndarray, keepers: np.ndarray, actions: np.ndarray) -> None:
         """Record the actions of presented keepers. Bad input raises ValueError and changes nothing."""
@@ -164,18 +152,13 @@ class Game:
         n = self.n
         if a.shape != f.shape:
             raise ValueError(f"actions: shape {a.shape} is not allowed; expected {f.shape}")
-        if a.dtype == np.bool_ or not np.issubdtype(a.dtype, np.integer):
+        if a.dtype.kind not in "iu":
             raise ValueError(f"actions: dtype {a.dtype} is not allowed; expected integers 0..{n - 1}")
-        bad = (a < 0) | (a >= n)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
+        i, why = _book_act(f, k, a.astype(np.int64), n, self.pending, self.world.actions)
+        if why == _ACT_RANGE:
             raise ValueError(f"action: {int(a[i])} for keeper {int(k[i]) + 1} is out of range; allowed: 0..{n - 1}")
-        not_pending = ~self.pending[f, k]
-        if not_pending.any():
-            i = int(np.flatnonzero(not_pending)[0])
+        if why == _ACT_NOT_PENDING:
             raise ValueError(f"keeper {int(k[i]) + 1} of field {int(f[i])} is not at a decision point")
-        self.world.actions[f, k] = a
-        self.pending[f, k] = False
 
     def restart(self, b: int) -> None:
         """Abandon field b's current episode (no record, no rewards) and start the next one (§6.3)."""
@@ -206,8 +189,7 @@ class Game:
             if policy != POLICY_EXTERNAL:
                 engine.advance(w, policy, parallel=self.parallel)
                 for b in range(w.B):
-                    self._book_end(b)
-                    keep_going = on_episode(self.episodes[b]) and keep_going
+                    keep_going = on_episode(_ended_episode(w, b)) and keep_going
                 continue
             self.advance()
             for b in np.flatnonzero(self.ended):
@@ -222,6 +204,87 @@ class Game:
                     a = agent.start_episode(d.obs[i]) if d.first[i] else agent.step(float(d.keeper_reward[i]), d.obs[i])
                     acts[i] = _as_action(a, n, int(k))
                 self.act(d.fields, d.keeper, acts)
+
+
+def _ended_episode(world: World, b: int) -> Episode:
+    """The episode field b ended in its last advance (the engine's LAST_* record, §6.1)."""
+    fi = world.fi[b]
+    return Episode(b, int(fi[LAST_NUMBER]), int(fi[LAST_START]), int(fi[LAST_END]), REASON_CHARS[int(fi[LAST_REASON])])
+
+
+# -- bookkeeping kernels: one implementation for a single field and for batches ----------------
+_ACT_OK, _ACT_RANGE, _ACT_NOT_PENDING = 0, 1, 2
+
+
+@njit(cache=True)
+def _book_advance(mask, fi, decide, pending, ended, t_dec, t_team, final_keeper, final_team, keeper_decided):
+    """After engine.advance: the pending keepers of fields at a decision cycle; for fields that ended
+    an episode, each keeper's final reward t_end - t_dec (0 if it did not decide) and the team's
+    t_end - t_team (§9.2, §13), then cleared bookkeeping. Returns whether some field ended."""
+    any_end = False
+    for b in range(mask.shape[0]):
+        ended[b] = False
+        if not mask[b]:
+            continue
+        if fi[b, EVENT] == EV_DECISION:
+            for k in range(pending.shape[1]):
+                pending[b, k] = decide[b, k] == 1
+        elif fi[b, EVENT] == EV_END:
+            ended[b] = True
+            any_end = True
+            t_end = fi[b, LAST_END]
+            for k in range(pending.shape[1]):
+                keeper_decided[b, k] = t_dec[b, k] >= 0
+                final_keeper[b, k] = t_end - t_dec[b, k] if t_dec[b, k] >= 0 else 0
+                t_dec[b, k] = -1
+            final_team[b] = t_end - t_team[b] if t_team[b] >= 0 else 0
+            t_team[b] = -1
+    return any_end
+
+
+@njit(cache=True)
+def _book_begin(fields, keepers, fi, world_obs, pending, t_dec, t_team, last_obs, obs, keeper_reward, team_reward,
+                first, cycle):
+    """Present keepers[i] (or, if -1, the lowest pending keeper) of fields[i]: its observation, its
+    per-keeper and team rewards since the previous decisions, and its decision time booked (§13).
+    Returns the index of the first field without such a keeper (nothing changed then), else -1."""
+    for i in range(fields.shape[0]):
+        b = fields[i]
+        if keepers[i] < 0:
+            for k in range(pending.shape[1]):
+                if pending[b, k]:
+                    keepers[i] = k
+                    break
+        if keepers[i] < 0 or not pending[b, keepers[i]]:
+            return i
+    for i in range(fields.shape[0]):
+        b = fields[i]
+        k = keepers[i]
+        t = fi[b, CYCLE]
+        first[i] = t_dec[b, k] < 0
+        keeper_reward[i] = 0 if first[i] else t - t_dec[b, k]
+        team_reward[i] = 0 if t_team[b] < 0 else t - t_team[b]
+        t_dec[b, k] = t
+        t_team[b] = t
+        cycle[i] = t
+        for j in range(obs.shape[1]):
+            obs[i, j] = world_obs[b, k, j]
+            last_obs[b, k, j] = obs[i, j]
+    return -1
+
+
+@njit(cache=True)
+def _book_act(fields, keepers, actions, n, pending, world_actions):
+    """Store the actions of pending keepers; (index, reason) of the first bad entry, nothing stored then."""
+    for i in range(fields.shape[0]):
+        if actions[i] < 0 or actions[i] >= n:
+            return i, _ACT_RANGE
+        if not pending[fields[i], keepers[i]]:
+            return i, _ACT_NOT_PENDING
+    for i in range(fields.shape[0]):
+        world_actions[fields[i], keepers[i]] = actions[i]
+        pending[fields[i], keepers[i]] = False
+    return -1, _ACT_OK
 
 
 def _as_action(a: object, n: int, k: int) -> int:

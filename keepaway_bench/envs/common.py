@@ -45,6 +45,10 @@ def observation_space(task: TaskSpec) -> spaces.Box:
 
 def check_action(action: Any, n: int) -> int:
     """One keeper's action: an integer 0..n-1 (0 = hold, a = pass to the a-th closest teammate)."""
+    if type(action) is int or isinstance(action, np.integer):  # the common case, without array conversion
+        if not 0 <= action < n:
+            raise ValueError(f"action: {int(action)} is out of range; allowed: 0..{n - 1}")
+        return int(action)
     a = np.asarray(action)
     if a.shape not in ((), (1,)):
         raise ValueError(f"action: shape {a.shape} is not allowed; expected a scalar integer 0..{n - 1}")
