@@ -168,9 +168,11 @@ class Game:
         self.t_team[b] = -1
 
     def info(self, b: int) -> dict:
-        """The §13 info of field b now: global cycle, episode number, cycles into the episode."""
+        """The §13 info of field b now: global cycle, episode number, cycles into the episode. (The key is
+        ``episode_number``: SB3 reserves ``info["episode"]`` for its episode records.)"""
         fi = self.world.fi[b]
-        return {"cycle": int(fi[CYCLE]), "episode": int(fi[EP_NUMBER]), "episode_cycles": int(fi[CYCLE] - fi[EP_START])}
+        return {"cycle": int(fi[CYCLE]), "episode_number": int(fi[EP_NUMBER]),
+                "episode_cycles": int(fi[CYCLE] - fi[EP_START])}
 
     # -- agents -------------------------------------------------------------------------------
     def run(self, agents: Sequence[Sequence] | None, policy: int, on_episode: Callable[[Episode], bool]) -> None:

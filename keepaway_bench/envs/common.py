@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..algorithms import base
+from ..game import Episode
 from ..task import ConfigError, TaskSpec
 
 REWARD_UNITS = {"seconds": 0.1, "cycles": 1.0}  # one cycle is 100 ms (§3.2)
@@ -43,6 +44,12 @@ def observation_space(task: TaskSpec) -> spaces.Box:
     return spaces.Box(low=np.zeros(task.n_features, dtype=np.float32), high=high, dtype=np.float32)
 
 
+def end_info(ep: Episode, keeper: int, elapsed: int) -> dict:
+    """The §13 info of the step that ends episode ``ep``; keeper is the last decider's uniform number."""
+    return {"cycle": ep.end, "episode_number": ep.number, "episode_cycles": ep.duration, "keeper": keeper,
+            "elapsed_cycles": elapsed, "skipped_episodes": 0, "reason": ep.reason, "duration": ep.duration}
+
+
 def check_action(action: Any, n: int) -> int:
     """One keeper's action: an integer 0..n-1 (0 = hold, a = pass to the a-th closest teammate)."""
     if type(action) is int or isinstance(action, np.integer):  # the common case, without array conversion
@@ -60,17 +67,22 @@ def check_action(action: Any, n: int) -> int:
     return v
 
 
-def make_teammates(spec: Any, task: TaskSpec, learner: int, seed: int) -> list:
-    """The fixed keepers' agents: a registered algorithm name (e.g. 'handcoded') or a sequence of n
-    agent objects (the learner's slot is ignored)."""
+def check_teammates(spec: Any, task: TaskSpec) -> None:
+    """``teammates``: a registered algorithm name (e.g. 'handcoded') or a sequence of n agent objects."""
     if isinstance(spec, str):
         try:
-            entry = base.get(spec)
+            base.get(spec)
         except KeyError as e:
             raise ConfigError(f"teammates: {e.args[0]}") from None
+    elif len(list(spec)) != task.keepers:
+        raise ConfigError(f"teammates: {len(list(spec))} agents given; expected {task.keepers} (one per keeper)")
+
+
+def make_teammates(spec: Any, task: TaskSpec, seed: int) -> list:
+    """The fixed keepers' agents (checked by check_teammates; the learner's slot is not used). Named
+    policies get seeds ``seed * 1000 + k``, as in the eval runner."""
+    if isinstance(spec, str):
+        entry = base.get(spec)
         cfg = entry.config_cls()
         return [entry.agent_cls(task.keepers, task.takers, cfg, seed=seed * 1000 + k) for k in range(task.keepers)]
-    agents = list(spec)
-    if len(agents) != task.keepers:
-        raise ConfigError(f"teammates: {len(agents)} agents given; expected {task.keepers} (one per keeper)")
-    return agents
+    return list(spec)

@@ -10,7 +10,7 @@ from gymnasium import spaces
 
 from ..game import Decisions, Game
 from ..task import ConfigError, TaskSpec
-from .common import check_action, make_task, make_teammates, observation_space, reward_scale
+from .common import check_action, check_teammates, end_info, make_task, make_teammates, observation_space, reward_scale
 
 MODES = ("shared", "learner")
 
@@ -61,8 +61,10 @@ class KeepawayEnv(gym.Env):
 
     ## Info
 
-    ``cycle`` (global), ``episode`` (number), ``episode_cycles``, ``keeper`` (uniform number of the
-    deciding keeper), ``elapsed_cycles``; at the end ``reason`` ('o', 't', 'x') and ``duration``.
+    ``cycle`` (global), ``episode_number``, ``episode_cycles``, ``keeper`` (uniform number of the
+    deciding keeper), ``elapsed_cycles``, ``skipped_episodes`` (episodes played without a decision of
+    the agent's keeper before this observation); at the end ``reason`` ('o', 't', 'x') and ``duration``.
+    (``info["episode"]`` is left to SB3's Monitor, which reserves it.)
 
     ## Arguments
 
@@ -83,6 +85,8 @@ class KeepawayEnv(gym.Env):
             raise ConfigError(f"learner: {learner!r} is not allowed; allowed: keeper uniform numbers 1..{n}")
         self.mode = mode
         self.learner = learner - 1 if mode == "learner" else -1
+        if mode == "learner":
+            check_teammates(teammates, self.task)
         self._teammates_spec = teammates
         self._scale = reward_scale(reward_unit)
         self.reward_unit = reward_unit
@@ -103,7 +107,7 @@ class KeepawayEnv(gym.Env):
             s = seed if seed is not None else int(self.np_random.integers(2**62))
             self.game = Game(self.task, s)
             if self.mode == "learner":
-                self._teammates = make_teammates(self._teammates_spec, self.task, self.learner, s)
+                self._teammates = make_teammates(self._teammates_spec, self.task, s)
         elif self._active:
             self.game.restart(0)
         self._skipped = 0
@@ -121,12 +125,12 @@ class KeepawayEnv(gym.Env):
         a = check_action(action, self.task.keepers)
         g = self.game
         g.act(np.array([0]), np.array([self._keeper]), np.array([a]))
+        self._skipped = 0
         d = self._to_decision()
         if d is None:  # the episode ended (§6.1)
             ep = g.episodes[0]
             cycles = g.final_keeper[0, self.learner] if self.mode == "learner" else g.final_team[0]
-            info = {"cycle": ep.end, "episode": ep.number, "episode_cycles": ep.duration, "keeper": self._keeper + 1,
-                    "elapsed_cycles": ep.end - self._cycle, "reason": ep.reason, "duration": ep.duration}
+            info = end_info(ep, self._keeper + 1, ep.end - self._cycle)
             self._active = False
             return self._obs.copy(), float(cycles) * self._scale, ep.reason != "x", ep.reason == "x", info
         reward = d.keeper_reward[0] if self.mode == "learner" else d.team_reward[0]

@@ -12,7 +12,7 @@ its last decision (0 if it did not decide). Observations, actions and info are t
   ``info[agent]["deciding"]`` says which; their ``action_mask`` allows every action, the others'
   allows only 0 and their actions are ignored.
 
-Info keys are fixed and numeric (for TorchRL): ``cycle``, ``episode``, ``episode_cycles``, ``keeper``,
+Info keys are fixed and numeric (for TorchRL): ``cycle``, ``episode_number``, ``episode_cycles``, ``keeper``,
 ``deciding``, ``action_mask``, ``reason`` (0 while running; 1 'o', 2 't', 3 'x' at the end) and
 ``duration`` (cycles, at the end).
 """
@@ -90,7 +90,7 @@ class _KeeperField:
             info.update(reason=0, duration=0)
         else:
             ep = self.episode
-            info = {"cycle": ep.end, "episode": ep.number, "episode_cycles": ep.duration,
+            info = {"cycle": ep.end, "episode_number": ep.number, "episode_cycles": ep.duration,
                     "reason": REASON_CODES[ep.reason], "duration": ep.duration}
         mask = np.ones(self.n, dtype=np.int8)
         if not deciding:

@@ -17,8 +17,7 @@ class KeepawaySB3VecEnv(VecEnv):
     the returned observation is the next episode's first one and ``infos[i]["terminal_observation"]``
     the ended one's last, with ``infos[i]["TimeLimit.truncated"]`` for a truncation, and
     ``infos[i]["episode"]`` SB3's episode record (``r`` return, ``l`` decisions, ``t`` episode duration
-    in seconds), which SB3 logs as ep_rew_mean / ep_len_mean (SB3 conventions). The keepaway episode
-    number is ``infos[i]["episode_number"]``.
+    in seconds), which SB3 logs as ep_rew_mean / ep_len_mean (SB3 conventions).
     ``seed(s)`` seeds the whole batch with s at the next reset (field i = field i of seed s)."""
 
     def __init__(self, venv: KeepawayVectorEnv) -> None:
@@ -52,10 +51,9 @@ class KeepawaySB3VecEnv(VecEnv):
         self._lengths += 1
         infos: list[dict[str, Any]] = []
         for b in range(self.num_envs):
-            item = {k: info[k][b] for k in ("cycle", "episode_cycles", "keeper", "elapsed_cycles")}
-            item["episode_number"] = info["episode"][b]
+            item = {k: info[k][b] for k in ("cycle", "episode_number", "episode_cycles", "keeper", "elapsed_cycles")}
             if dones[b]:
-                final = info["final_info"][b]
+                final = {k: v[b] for k, v in info["final_info"].items() if not k.startswith("_")}
                 item["terminal_observation"] = info["final_obs"][b]
                 item["TimeLimit.truncated"] = bool(truncated[b] and not terminated[b])
                 item["final_info"] = final

@@ -12,17 +12,18 @@ from gymnasium.vector.utils import batch_space
 from ..game import Game
 from ..sim.world import CYCLE, EP_NUMBER, EP_START
 from ..task import TaskSpec
-from .common import make_task, observation_space, reward_scale
+from .common import end_info, make_task, observation_space, reward_scale
 
 
 class KeepawayVectorEnv(VectorEnv):
     """B independent fields of the `shared` :class:`~keepaway_bench.envs.gym_env.KeepawayEnv`.
 
-    Field i gives the same episodes as a single env reset with the same seed and ``first_field=i``
-    (and field 0 the same as ``KeepawayEnv.reset(seed)``). Observations, actions, team rewards and
-    info are those of the single env, batched. Autoreset is `SAME_STEP` (gymnasium 1.x): on a step
-    that ends an episode the returned observation is already the first decision of the next episode,
-    the ended one's last observation is in ``info["final_obs"]`` and its info in ``info["final_info"]``.
+    Field i gives the same episodes as ``Game(task, seed, first_field=i)`` and field 0 the same as
+    ``KeepawayEnv.reset(seed)``. Observations, actions, team rewards and info are those of the single
+    env, batched. Autoreset is `SAME_STEP` (gymnasium 1.x): on a step that ends an episode the
+    returned observation is already the first decision of the next episode, the ended one's last
+    observation is in ``info["final_obs"]`` and its info in ``info["final_info"]`` (gymnasium's
+    layout: a dict of batched arrays with ``_key`` masks).
     ``parallel=True`` spreads the fields over all cores (numba prange).
     """
 
@@ -45,6 +46,7 @@ class KeepawayVectorEnv(VectorEnv):
         self._cycle = np.zeros(num_envs, dtype=np.int64)
         self._obs = np.zeros((num_envs, self.task.n_features), dtype=np.float32)
         self._all = np.arange(num_envs)
+        self._first_end: list = [None] * num_envs
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         """Start all fields. ``seed`` seeds the whole batch (field i = field i of that seed)."""
@@ -58,8 +60,9 @@ class KeepawayVectorEnv(VectorEnv):
         else:
             for b in range(self.num_envs):
                 self.game.restart(b)
-        self._to_decisions(np.ones(self.num_envs, dtype=np.bool_))
-        return self._obs.copy(), self._infos(np.zeros(self.num_envs, dtype=np.int64))
+        ends, _ = self._to_decisions(np.ones(self.num_envs, dtype=np.bool_))
+        # episodes that end before their first decision are played and skipped (as in KeepawayEnv.reset)
+        return self._obs.copy(), self._infos(np.zeros(self.num_envs, dtype=np.int64), ends)
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         if self.game is None:
@@ -72,60 +75,55 @@ class KeepawayVectorEnv(VectorEnv):
         prev_cycle = self._cycle.copy()
         last_obs = self._obs.copy()
         prev_keeper = self._keeper.copy()
-        rewards, ended, episodes = self._to_decisions(g.waiting())
+        ends, rewards = self._to_decisions(g.waiting())
+        ended = ends > 0
+        skipped = np.maximum(ends - 1, 0)
         elapsed = np.where(ended, 0, self._cycle - prev_cycle)
-        infos = self._infos(elapsed)
+        infos = self._infos(elapsed, skipped)
         terminated = np.zeros(self.num_envs, dtype=np.bool_)
         truncated = np.zeros(self.num_envs, dtype=np.bool_)
-        if ended.any():
-            final_obs = np.empty(self.num_envs, dtype=object)
-            final_info = np.empty(self.num_envs, dtype=object)
-            for b in np.flatnonzero(ended):
-                ep = episodes[b]
-                terminated[b] = ep.reason != "x"
-                truncated[b] = ep.reason == "x"
-                final_obs[b] = last_obs[b]
-                final_info[b] = {"cycle": ep.end, "episode": ep.number, "episode_cycles": ep.duration,
-                                 "keeper": int(prev_keeper[b]) + 1, "elapsed_cycles": ep.end - int(prev_cycle[b]),
-                                 "reason": ep.reason, "duration": ep.duration}
-            infos["final_obs"], infos["_final_obs"] = final_obs, ended.copy()
-            infos["final_info"], infos["_final_info"] = final_info, ended.copy()
+        for b in np.flatnonzero(ended):
+            ep = self._first_end[b]
+            terminated[b] = ep.reason != "x"
+            truncated[b] = ep.reason == "x"
+            final = end_info(ep, int(prev_keeper[b]) + 1, ep.end - int(prev_cycle[b]))
+            infos = self._add_info(infos, {"final_obs": last_obs[b], "final_info": final}, int(b))
         return self._obs.copy(), rewards * self._scale, terminated, truncated, infos
 
-    def _to_decisions(self, need: np.ndarray) -> tuple[np.ndarray, np.ndarray, list]:
+    def _to_decisions(self, need: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Advance the fields in ``need`` until each has a keeper at a decision point; present it.
 
-        Returns the team reward in cycles of the transition that ends now, which fields ended an
-        episode on the way (their reward is the final one; an episode with no decision at all is
-        played and skipped), and those episodes.
+        Returns, per field, the number of episode ends on the way (the first one ends the current
+        transition; any later one is an episode without a decision, played and skipped) and the team
+        reward in cycles of the transition: the final reward of the first end, else the time since
+        the previous decision point. The first ended episode of each field is in ``_first_end``.
         """
         g = self.game
         B = self.num_envs
         need = need.copy()
         rewards = np.zeros(B)
-        ended = np.zeros(B, dtype=np.bool_)
-        episodes: list = [None] * B
+        ends = np.zeros(B, dtype=np.int64)
         while need.any():
             g.advance(need)
-            first_end = g.ended & ~ended
-            for b in np.flatnonzero(first_end):
-                rewards[b] = g.final_team[b]
-                episodes[b] = g.episodes[b]
-            ended |= g.ended
+            for b in np.flatnonzero(g.ended):
+                if ends[b] == 0:
+                    rewards[b] = g.final_team[b]
+                    self._first_end[b] = g.episodes[b]
+                ends[b] += 1
             need &= ~g.pending.any(axis=1)
         d = g.begin(self._all)
-        rewards += np.where(ended, 0, d.team_reward)
+        rewards += np.where(ends > 0, 0, d.team_reward)
         self._keeper = d.keeper
         self._cycle = d.cycle
         self._obs = d.obs
-        return rewards, ended, episodes
+        return ends, rewards
 
-    def _infos(self, elapsed: np.ndarray) -> dict:
+    def _infos(self, elapsed: np.ndarray, skipped: np.ndarray) -> dict:
         fi = self.game.world.fi
         mask = np.ones(self.num_envs, dtype=np.bool_)
-        out = {"cycle": fi[:, CYCLE].copy(), "episode": fi[:, EP_NUMBER].copy(),
+        out = {"cycle": fi[:, CYCLE].copy(), "episode_number": fi[:, EP_NUMBER].copy(),
                "episode_cycles": fi[:, CYCLE] - fi[:, EP_START], "keeper": self._keeper + 1,
-               "elapsed_cycles": elapsed}
+               "elapsed_cycles": elapsed, "skipped_episodes": skipped}
         for k in list(out):
             out["_" + k] = mask
         return out
