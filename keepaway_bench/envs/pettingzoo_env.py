@@ -19,7 +19,6 @@ Info keys are fixed and numeric (for TorchRL): ``cycle``, ``episode_number``, ``
 
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import numpy as np
@@ -99,7 +98,25 @@ class _KeeperField:
         return info
 
 
-class KeepawayAECEnv(AECEnv):
+class _Keepers:
+    """What both PettingZoo envs share: the task, the field, agent names and the (one) spaces object each."""
+
+    def _setup(self, task: TaskSpec | None, reward_unit: str, task_kwargs: dict[str, Any]) -> None:
+        self.task = make_task(task, task_kwargs)
+        self._field = _KeeperField(self.task, reward_unit)
+        self.possible_agents = list(self._field.agents)
+        self._index = {a: k for k, a in enumerate(self.possible_agents)}
+        self._obs_space = observation_space(self.task)
+        self._act_space = spaces.Discrete(self.task.keepers)
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self._obs_space
+
+    def action_space(self, agent: str) -> spaces.Discrete:
+        return self._act_space
+
+
+class KeepawayAECEnv(_Keepers, AECEnv):
     """Keepaway as an AEC game of the n keepers (module docstring). Arguments as KeepawayEnv:
     ``task`` or TaskSpec fields, ``reward_unit`` (`seconds` or `cycles`)."""
 
@@ -107,23 +124,10 @@ class KeepawayAECEnv(AECEnv):
 
     def __init__(self, task: TaskSpec | None = None, reward_unit: str = "seconds", **task_kwargs: Any) -> None:
         super().__init__()
-        self.task = make_task(task, task_kwargs)
-        self._field = _KeeperField(self.task, reward_unit)
-        self.possible_agents = list(self._field.agents)
-        self._obs_space = observation_space(self.task)
-        self._act_space = spaces.Discrete(self.task.keepers)
-        self._index = {a: k for k, a in enumerate(self.possible_agents)}
+        self._setup(task, reward_unit, task_kwargs)
         self._queue: list[int] = []
         self._running = False  # an episode is in play
         self.agents = []
-
-    @functools.lru_cache(maxsize=None)
-    def observation_space(self, agent: str) -> spaces.Box:
-        return self._obs_space
-
-    @functools.lru_cache(maxsize=None)
-    def action_space(self, agent: str) -> spaces.Discrete:
-        return self._act_space
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> None:
         rng = np.random.default_rng(seed)
@@ -183,28 +187,15 @@ class KeepawayAECEnv(AECEnv):
         self.infos = {a: self._field.info(self._index[a], self._index[a] == sel) for a in self.agents}
 
 
-class KeepawayParallelEnv(ParallelEnv):
+class KeepawayParallelEnv(_Keepers, ParallelEnv):
     """Keepaway as a parallel game of the n keepers (module docstring). Arguments as KeepawayAECEnv."""
 
     metadata = {"name": "keepaway_v0", "render_modes": []}
 
     def __init__(self, task: TaskSpec | None = None, reward_unit: str = "seconds", **task_kwargs: Any) -> None:
-        self.task = make_task(task, task_kwargs)
-        self._field = _KeeperField(self.task, reward_unit)
-        self.possible_agents = list(self._field.agents)
-        self._obs_space = observation_space(self.task)
-        self._act_space = spaces.Discrete(self.task.keepers)
-        self._index = {a: k for k, a in enumerate(self.possible_agents)}
+        self._setup(task, reward_unit, task_kwargs)
         self.agents: list[str] = []
         self._ended = True
-
-    @functools.lru_cache(maxsize=None)
-    def observation_space(self, agent: str) -> spaces.Box:
-        return self._obs_space
-
-    @functools.lru_cache(maxsize=None)
-    def action_space(self, agent: str) -> spaces.Discrete:
-        return self._act_space
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         rng = np.random.default_rng(seed)

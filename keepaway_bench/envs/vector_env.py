@@ -1,4 +1,5 @@
-"""A batched gymnasium VectorEnv: B keepaway fields advanced together in one numba call per step."""
+"""A batched gymnasium VectorEnv: B keepaway fields advanced together, one numba call per step (a second
+one for the fields that end an episode and run on to the next one's first decision)."""
 
 from __future__ import annotations
 
