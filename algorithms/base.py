@@ -29,25 +29,26 @@ class Agent(Protocol):
 
 
 class AlgorithmEntry:
-    """A registered algorithm: its agent class and its config dataclass."""
+    """A registered algorithm: its agent class, its config dataclass, and whether it learns (trained
+    with `keepaway-bench train`) or is a fixed policy (run with `keepaway-bench eval`)."""
 
-    def __init__(self, name: str, agent_cls: type, config_cls: type) -> None:
-        self.name, self.agent_cls, self.config_cls = name, agent_cls, config_cls
+    def __init__(self, name: str, agent_cls: type, config_cls: type, learner: bool = False) -> None:
+        self.name, self.agent_cls, self.config_cls, self.learner = name, agent_cls, config_cls, learner
 
 
 REGISTRY: dict[str, AlgorithmEntry] = {}
 
 
-def register(name: str, agent_cls: type, config_cls: type) -> None:
+def register(name: str, agent_cls: type, config_cls: type, learner: bool = False) -> None:
     """Add an algorithm to the registry under ``name``."""
     if name in REGISTRY:
         raise ValueError(f"algorithm {name!r} is already registered")
-    REGISTRY[name] = AlgorithmEntry(name, agent_cls, config_cls)
+    REGISTRY[name] = AlgorithmEntry(name, agent_cls, config_cls, learner)
 
 
 def get(name: str) -> AlgorithmEntry:
     """The registered algorithm ``name``; an unknown name lists the registered ones."""
-    from . import baselines  # noqa: F401  (registers the benchmark policies)
+    from . import baselines, sarsa  # noqa: F401  (register the benchmark policies and the reference learner)
 
     if name not in REGISTRY:
         raise KeyError(f"algorithm: {name!r} is unknown; registered: {', '.join(sorted(REGISTRY))}")

@@ -1,6 +1,7 @@
 """keepaway-bench command line: a small dispatcher, one function per subcommand (DESIGN.md §1, §7).
 
     keepaway-bench eval task=3v2 algorithm=handcoded episodes=1000 seed=0
+    keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
     keepaway-bench bench [cycles=300000] [batch=64] [compile=true]
 """
 
@@ -15,6 +16,9 @@ USAGE = """usage: keepaway-bench <command> [key=value ...]
 commands:
   eval    run a benchmark policy for N episodes; writes a run folder (run.json, episodes.kwy, episodes.parquet)
           e.g. keepaway-bench eval task=3v2 algorithm=handcoded episodes=1000 seed=0
+  train   train one learner per keeper for a budget of simulated hours; writes a run folder with
+          checkpoints (resume=<run folder> continues one)
+          e.g. keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
   bench   print simulated cycles per second per perception mode (3v2, hand-coded keepers)
           e.g. keepaway-bench bench cycles=300000 batch=64
 """
@@ -32,13 +36,25 @@ def cmd_eval(args: list[str]) -> int:
     return 0
 
 
+def cmd_train(args: list[str]) -> int:
+    from .experiment.config import compose_config, to_container
+    from .experiment.train import run_train
+
+    cfg = to_container(compose_config("train", args))
+    out, summary = run_train(cfg)
+    print(f"{cfg['algorithm']['name']} on {summary.task}, last {summary.episodes} episodes:")
+    print(summary.line())
+    print(f"run folder: {out}")
+    return 0
+
+
 def cmd_bench(args: list[str]) -> int:
     from .bench import main as bench_main
 
     return bench_main(args)
 
 
-COMMANDS = {"eval": cmd_eval, "bench": cmd_bench}
+COMMANDS = {"eval": cmd_eval, "train": cmd_train, "bench": cmd_bench}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -37,9 +37,32 @@ class EvalConfig:
     native: bool = True  # use the compiled policy path when the algorithm has one
 
 
+@dataclass
+class BudgetConfig:
+    """How long to train: simulated hours (§3.2: cycles / 36 000) and/or episodes; the first reached stops."""
+
+    sim_hours: Optional[float] = 40.0
+    episodes: Optional[int] = None
+
+
+@dataclass
+class TrainConfig:
+    """`keepaway-bench train`: train one learner per keeper (DESIGN.md §1, §5)."""
+
+    task: TaskConfig = field(default_factory=TaskConfig)
+    algorithm: Any = None
+    budget: BudgetConfig = field(default_factory=BudgetConfig)
+    seed: int = 0
+    out: Optional[str] = None  # run folder; default outputs/train/<task>/<algorithm>/<time>
+    progress: bool = True
+    checkpoint_every_sim_hours: float = 5.0
+    resume: Optional[str] = None  # a train run folder to continue from its checkpoint
+
+
 def _store() -> None:
     cs = ConfigStore.instance()
     cs.store(name="eval_schema", node=EvalConfig)
+    cs.store(name="train_schema", node=TrainConfig)
     cs.store(group="task", name="task_schema", node=TaskConfig)
 
 

@@ -65,16 +65,25 @@ def make_agent_config(entry: base.AlgorithmEntry, cfg: dict[str, Any]) -> Any:
     return entry.config_cls(**data)
 
 
-def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
-    """Everything that can be checked before a run folder is created."""
-    task = TaskSpec.from_mapping(cfg["task"])
+def resolve_algorithm(cfg: dict[str, Any], learner: bool) -> tuple[base.AlgorithmEntry, Any]:
+    """The registered algorithm of cfg['algorithm'] and its config; ``learner`` says which kind the
+    command needs (train: learners; eval: fixed policies)."""
     alg = cfg.get("algorithm") or {}
     name = alg.get("name")
     try:
         entry = base.get(name)
     except KeyError as e:
         raise ConfigError(str(e.args[0])) from None
-    agent_cfg = make_agent_config(entry, alg)
+    if entry.learner != learner:
+        raise ConfigError(f"algorithm: {name!r} learns; train it with keepaway-bench train" if entry.learner
+                          else f"algorithm: {name!r} does not learn; evaluate it with keepaway-bench eval")
+    return entry, make_agent_config(entry, alg)
+
+
+def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
+    """Everything that can be checked before a run folder is created."""
+    task = TaskSpec.from_mapping(cfg["task"])
+    entry, agent_cfg = resolve_algorithm(cfg, learner=False)
     if isinstance(cfg["episodes"], bool) or not isinstance(cfg["episodes"], int) or cfg["episodes"] < 1:
         raise ConfigError(f"episodes: {cfg['episodes']!r} is not allowed; allowed: integers >= 1")
     if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:

@@ -37,9 +37,22 @@ def kwy_header(task: TaskSpec) -> str:
 class KwyWriter:
     """Appends episode lines to a `.kwy` file, flushed after every episode (§14.1, A.6)."""
 
-    def __init__(self, path: Path, task: TaskSpec) -> None:
-        self._f: IO[str] = open(path, "w", encoding="ascii", newline="\n")
-        self._f.write(kwy_header(task))
+    def __init__(self, path: Path, task: TaskSpec, keep_episodes: int | None = None) -> None:
+        """A new file; or, with ``keep_episodes``, the existing one cut back to its first episodes
+        (a resumed run continues from its checkpoint)."""
+        if keep_episodes is None:
+            self._f: IO[str] = open(path, "w", encoding="ascii", newline="\n")
+            self._f.write(kwy_header(task))
+        else:
+            lines = Path(path).read_text(encoding="ascii").splitlines(keepends=True)
+            header = kwy_header(task)
+            n_header = header.count("\n")
+            if "".join(lines[:n_header]) != header or len(lines) < n_header + keep_episodes:
+                raise ValueError(f"{path}: not the .kwy log of this task with {keep_episodes} episodes")
+            tmp = Path(str(path) + ".tmp")
+            tmp.write_text("".join(lines[:n_header + keep_episodes]), encoding="ascii")
+            os.replace(tmp, path)
+            self._f = open(path, "a", encoding="ascii", newline="\n")
         self._f.flush()
 
     def write(self, number: int, start: int, end: int, reason: str) -> None:

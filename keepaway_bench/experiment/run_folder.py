@@ -61,6 +61,18 @@ class RunFolder:
         }
         self._write()
 
+    @classmethod
+    def reopen(cls, path: Path) -> "RunFolder":
+        """The run folder of a run that goes on (resume): status back to running, a resume recorded."""
+        self = cls.__new__(cls)
+        self.path = path
+        self.meta = json.loads((path / "run.json").read_text())
+        self.started = time.time() - float(self.meta.get("wall_s", 0.0))
+        self.meta["status"] = "running"
+        self.meta["resumed_at"] = self.meta.get("resumed_at", []) + [time.strftime("%Y-%m-%dT%H:%M:%S%z")]
+        self._write()
+        return self
+
     def _write(self) -> None:
         write_json_atomic(self.path / "run.json", self.meta)
 

@@ -1,0 +1,286 @@
+"""The reference learner: SMDP Sarsa(lambda) with single-variable tile coding (spec §12.2).
+
+One :class:`SarsaAgent` per keeper (independent learners, as keepaway-0.6's k1/k2/k3 weight files).
+The story of one decision, as learning-code-0.1 ``LinearSarsaAgent`` tells it:
+
+    start_episode(s): clear traces; Q(s, .) from the active tiles; a = egreedy(Q); e[tiles(s, a)] = 1
+    step(r, s):       delta = r - Q_last + gamma * Q(s, a2) with a2 = egreedy(Q(s, .))
+                      theta += alpha / N * delta * e; Q(s, a2) recomputed
+                      e *= gamma * lambda (drop traces < cutoff); e[tiles(s, a != a2)] = 0; e[tiles(s, a2)] = 1
+    end_episode(r):   theta += alpha / N * (r - Q_last) * e
+
+r is the number of cycles since this keeper's previous decision, so Q estimates the remaining episode
+time in cycles. All arithmetic runs in the numba kernels below; the class only holds the arrays.
+Weights are saved with numpy's npz format and loaded without pickle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Union
+
+import numpy as np
+from numba import njit
+
+from keepaway_bench.sim.world import field_seeds, stream_states, uniform
+from keepaway_bench.task import TaskSpec
+
+from ..base import register
+from .tiles import active_tiles, tile_widths
+
+TILINGS = 32
+
+
+@dataclass
+class SarsaConfig:
+    """§12.2 parameters (keepaway-0.6 / learning-code-0.1 defaults) and §12.1 tile coding."""
+
+    alpha: float = 0.125  # step size, split over the N active tiles of an action
+    gamma: float = 1.0
+    lam: float = 0.0  # lambda
+    epsilon: float = 0.01
+    trace_cutoff: float = 0.01
+    max_traces: int = 100_000
+    memory: int = 2**20  # weights in all (per keeper)
+    tilings: int = TILINGS
+    tile_widths: Union[str, list] = "keepaway06"  # keepaway06 | linear | explicit list
+    learning: bool = True  # false: greedy (epsilon 0), no updates (frozen evaluation)
+
+
+# learner state scalars, st[...] (float64) and ist[...] (int64)
+ST_ALPHA, ST_GAMMA, ST_LAMBDA, ST_EPS, ST_CUTOFF, ST_LEARN = range(6)
+IST_LAST, IST_NTRACES, IST_USED = range(3)
+
+
+@njit(cache=True)
+def _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q):
+    """tiles (V*T,) of state s and Q (A,) = sums of each action's weights over them; False if memory is full."""
+    if not active_tiles(s, widths, tilings, table, hash_seed, used, tiles):
+        return False
+    A = q.shape[0]
+    for a in range(A):
+        q[a] = 0.0
+    for i in range(tiles.shape[0]):
+        base = tiles[i] * A
+        for a in range(A):
+            q[a] += theta[base + a]
+    return True
+
+
+@njit(cache=True)
+def _egreedy(q, eps, rng):
+    """With probability eps a uniform action, else argmax Q with ties broken uniformly (§12.2)."""
+    A = q.shape[0]
+    if eps > 0.0 and uniform(rng, 0, 0, 0.0, 1.0) < eps:
+        return min(int(uniform(rng, 0, 0, 0.0, 1.0) * A), A - 1)
+    best = q.max()
+    ties = 0
+    for a in range(A):
+        if q[a] == best:
+            ties += 1
+    pick = min(int(uniform(rng, 0, 0, 0.0, 1.0) * ties), ties - 1) if ties > 1 else 0
+    for a in range(A):
+        if q[a] == best:
+            if pick == 0:
+                return a
+            pick -= 1
+    return 0
+
+
+@njit(cache=True)
+def _update(theta, e, trace_idx, ist, A, step):
+    """theta += step * e over the nonzero traces (step = alpha / N * delta)."""
+    for i in range(ist[IST_NTRACES]):
+        w = trace_idx[i]
+        theta[w] += step * e[w]
+
+
+@njit(cache=True)
+def _decay_traces(e, trace_idx, ist, factor, cutoff):
+    """e *= factor; traces below the cutoff are dropped from the list (and zeroed)."""
+    k = 0
+    for i in range(ist[IST_NTRACES]):
+        w = trace_idx[i]
+        e[w] *= factor
+        if e[w] >= cutoff:
+            trace_idx[k] = w
+            k += 1
+        else:
+            e[w] = 0.0
+    ist[IST_NTRACES] = k
+
+
+@njit(cache=True)
+def _replace_traces(e, trace_idx, ist, st, tiles, A, a2):
+    """Replacing traces: e = 0 on the tiles of the other actions, 1 on the tiles of a2. A full trace
+    list raises the cutoff by 10% until there is room (§12.2)."""
+    for i in range(tiles.shape[0]):
+        for a in range(A):
+            if a != a2:
+                e[tiles[i] * A + a] = 0.0
+    _decay_traces(e, trace_idx, ist, 1.0, st[ST_CUTOFF])  # drop the zeroed entries
+    for i in range(tiles.shape[0]):
+        w = tiles[i] * A + a2
+        if e[w] == 0.0:
+            while ist[IST_NTRACES] >= trace_idx.shape[0]:
+                st[ST_CUTOFF] *= 1.1
+                _decay_traces(e, trace_idx, ist, 1.0, st[ST_CUTOFF])
+            trace_idx[ist[IST_NTRACES]] = w
+            ist[IST_NTRACES] += 1
+        e[w] = 1.0
+
+
+@njit(cache=True)
+def _clear_traces(e, trace_idx, ist):
+    for i in range(ist[IST_NTRACES]):
+        e[trace_idx[i]] = 0.0
+    ist[IST_NTRACES] = 0
+
+
+@njit(cache=True)
+def sarsa_start(s, widths, tilings, table, hash_seed, theta, e, trace_idx, st, ist, tiles, q, q_last, rng):
+    """start_episode (§12.2); q_last (1,) receives Q[a]. -1 if the weight memory is full."""
+    _clear_traces(e, trace_idx, ist)
+    used = ist[IST_USED:IST_USED + 1]
+    if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q):
+        return -1
+    learn = st[ST_LEARN] > 0.5
+    a = _egreedy(q, st[ST_EPS] if learn else 0.0, rng)
+    if learn:
+        _replace_traces(e, trace_idx, ist, st, tiles, q.shape[0], a)
+    ist[IST_LAST] = a
+    q_last[0] = q[a]
+    return a
+
+
+@njit(cache=True)
+def sarsa_step(r, s, widths, tilings, table, hash_seed, theta, e, trace_idx, st, ist, tiles, q, q_last, rng):
+    """step (§12.2): r = cycles since this keeper's previous decision; q_last (1,) holds Q[last]."""
+    A = q.shape[0]
+    N = tiles.shape[0]
+    delta = r - q_last[0]
+    used = ist[IST_USED:IST_USED + 1]
+    if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q):
+        return -1
+    learn = st[ST_LEARN] > 0.5
+    a2 = _egreedy(q, st[ST_EPS] if learn else 0.0, rng)
+    if learn:
+        delta += st[ST_GAMMA] * q[a2]
+        _update(theta, e, trace_idx, ist, A, st[ST_ALPHA] / N * delta)
+        q2 = 0.0
+        for i in range(N):
+            q2 += theta[tiles[i] * A + a2]
+        q[a2] = q2
+        _decay_traces(e, trace_idx, ist, st[ST_GAMMA] * st[ST_LAMBDA], st[ST_CUTOFF])
+        _replace_traces(e, trace_idx, ist, st, tiles, A, a2)
+    ist[IST_LAST] = a2
+    q_last[0] = q[a2]
+    return a2
+
+
+@njit(cache=True)
+def sarsa_end(r, theta, e, trace_idx, st, ist, A, N, q_last):
+    """end_episode (§12.2): r = t_end - t_dec."""
+    if st[ST_LEARN] > 0.5 and ist[IST_LAST] >= 0:
+        _update(theta, e, trace_idx, ist, A, st[ST_ALPHA] / N * (r - q_last[0]))
+    ist[IST_LAST] = -1
+
+
+class MemoryFullError(RuntimeError):
+    """The tile-coding memory is full (§12.1: the run must stop)."""
+
+
+class SarsaAgent:
+    """One keeper's SMDP Sarsa(lambda) learner (module docstring). ``seed`` seeds its exploration
+    stream and its hash function (upstream seeds the hash from the clock; §12.2)."""
+
+    def __init__(self, n_keepers: int, n_takers: int, config: SarsaConfig | None = None, seed: int = 0) -> None:
+        c = config or SarsaConfig()
+        _check(c)
+        self.config = c
+        self.n_actions = n_keepers
+        self.widths = tile_widths(TaskSpec(keepers=n_keepers, takers=n_takers), c.tile_widths)
+        V = len(self.widths)
+        self.n_tiles = V * c.tilings  # N, active tiles per action (416 for 3v2)
+        slots = c.memory // self.n_actions
+        if slots & (slots - 1):
+            slots = 1 << (slots.bit_length() - 1)  # a power of two (the probe sequence needs it)
+        self.table = np.zeros(slots, dtype=np.int64)
+        self.theta = np.zeros(slots * self.n_actions)
+        self.e = np.zeros_like(self.theta)
+        self.trace_idx = np.zeros(c.max_traces, dtype=np.int64)
+        self.st = np.array([c.alpha, c.gamma, c.lam, c.epsilon, c.trace_cutoff, 1.0 if c.learning else 0.0])
+        self.ist = np.array([-1, 0, 0], dtype=np.int64)
+        self.tiles = np.zeros(self.n_tiles, dtype=np.int64)
+        self.q = np.zeros(self.n_actions)
+        self.q_last = np.zeros(1)
+        self.rng = stream_states(field_seeds(seed, 1))[:, :1].copy()
+        self.hash_seed = np.uint64(int(field_seeds(seed, 1, first=1)[0]))
+
+    # -- the agent protocol (DESIGN.md §4) --------------------------------------------------
+    def start_episode(self, obs: np.ndarray) -> int:
+        a = sarsa_start(np.asarray(obs, dtype=np.float64), self.widths, self.config.tilings, self.table,
+                        self.hash_seed, self.theta, self.e, self.trace_idx, self.st, self.ist, self.tiles, self.q,
+                        self.q_last, self.rng)
+        return self._checked(a)
+
+    def step(self, reward: float, obs: np.ndarray) -> int:
+        a = sarsa_step(float(reward), np.asarray(obs, dtype=np.float64), self.widths, self.config.tilings,
+                       self.table, self.hash_seed, self.theta, self.e, self.trace_idx, self.st, self.ist,
+                       self.tiles, self.q, self.q_last, self.rng)
+        return self._checked(a)
+
+    def end_episode(self, reward: float) -> None:
+        sarsa_end(float(reward), self.theta, self.e, self.trace_idx, self.st, self.ist, self.n_actions,
+                  self.n_tiles, self.q_last)
+
+    def set_learning(self, on: bool) -> None:
+        """Learning off: greedy actions (epsilon 0) and no updates (§12.2 evaluation mode)."""
+        self.st[ST_LEARN] = 1.0 if on else 0.0
+
+    @property
+    def tiles_used(self) -> int:
+        return int(self.ist[IST_USED])
+
+    def _checked(self, a: int) -> int:
+        if a < 0:
+            raise MemoryFullError(f"sarsa: the tile-coding memory of {self.config.memory} weights is full (§12.1)")
+        return int(a)
+
+    # -- weights without pickle ---------------------------------------------------------------
+    _ARRAYS = ("table", "theta", "e", "trace_idx", "st", "ist", "q", "q_last", "rng")
+
+    def save(self, path: str | Path) -> None:
+        """All learner state (weights, hash table, traces, counters, random stream) as an npz file."""
+        arrays = {k: getattr(self, k) for k in self._ARRAYS}
+        np.savez(path, hash_seed=np.array([self.hash_seed], dtype=np.uint64), widths=self.widths,
+                 config=np.array(repr(sorted(asdict(self.config).items()))), **arrays)
+
+    def load(self, path: str | Path) -> None:
+        """Load a file written by save() for the same task and config; a mismatch is an error."""
+        with np.load(path, allow_pickle=False) as f:
+            if str(f["config"]) != repr(sorted(asdict(self.config).items())) or not np.array_equal(f["widths"], self.widths):
+                raise ValueError(f"{path}: saved for another sarsa configuration or task")
+            for k in self._ARRAYS:
+                if f[k].shape != getattr(self, k).shape or f[k].dtype != getattr(self, k).dtype:
+                    raise ValueError(f"{path}: array {k!r} has shape {f[k].shape}, expected {getattr(self, k).shape}")
+            for k in self._ARRAYS:
+                getattr(self, k)[...] = f[k]
+            self.hash_seed = np.uint64(int(f["hash_seed"][0]))
+
+
+def _check(c: SarsaConfig) -> None:
+    """One-line errors naming the field (§12.2 ranges)."""
+    rules = [("alpha", c.alpha > 0), ("gamma", 0 <= c.gamma <= 1), ("lam", 0 <= c.lam <= 1),
+             ("epsilon", 0 <= c.epsilon <= 1), ("trace_cutoff", 0 < c.trace_cutoff < 1),
+             ("max_traces", isinstance(c.max_traces, int) and c.max_traces >= 1),
+             ("memory", isinstance(c.memory, int) and c.memory >= 1024),
+             ("tilings", isinstance(c.tilings, int) and 1 <= c.tilings <= 64)]
+    for name, ok in rules:
+        if not ok:
+            raise ValueError(f"algorithm.{name}: {getattr(c, name)!r} is out of range")
+
+
+
+register("sarsa", SarsaAgent, SarsaConfig, learner=True)

@@ -1,0 +1,101 @@
+"""Single-variable tile coding with a collision-free hashed memory (spec §12.1).
+
+Each state variable v is tiled on its own with T tilings (32 by default): x = s_v / w_v, q = floor(T x),
+and tiling j's active tile is c_j = q - ((q - j) mod T) (floor-mod, as in tiles2.cc). A tile (c_j, j, v)
+is hashed to a slot of a table of ``memory // n_actions`` slots; the slot holds one weight per action,
+so the tuple (c_j, j, action, v) names exactly one of ``memory`` weights and weights are never shared
+between actions or variables. Distinct tiles get distinct slots (open addressing with a stored key,
+like upstream's "safe" collision table); when the table is full, :func:`active_tiles` fails and the
+run must stop.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from keepaway_bench.task import TaskSpec
+
+EMPTY = 0
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_S30 = np.uint64(30)
+_S27 = np.uint64(27)
+_S31 = np.uint64(31)
+_S32 = np.uint64(32)
+_KEY_OFFSET = 1 << 24  # c_j + offset > 0 for |c_j| < 2^24 (distances / width, times 32)
+
+
+@njit(cache=True)
+def _mix(x):
+    z = (x ^ (x >> _S30)) * _M1
+    z = (z ^ (z >> _S27)) * _M2
+    return z ^ (z >> _S31)
+
+
+@njit(cache=True)
+def tile_key(c, j, v):
+    """A positive int64 naming tile c of tiling j (< 64) of variable v (< 64)."""
+    return ((c + _KEY_OFFSET) * 64 + j) * 64 + v + 1
+
+
+@njit(cache=True)
+def slot_of(table, key, hash_seed, used):
+    """The table slot of ``key``, inserted if new (double hashing; the slot count is a power of 2).
+    -1 if the key is new and the table is full."""
+    size = table.shape[0]
+    h = _mix(np.uint64(key) ^ hash_seed)
+    slot = np.int64(h & np.uint64(size - 1))
+    step = np.int64((h >> _S32) & np.uint64(size - 1)) | 1  # odd: the probe visits every slot
+    for _ in range(size):
+        k = table[slot]
+        if k == key:
+            return slot
+        if k == EMPTY:
+            if used[0] >= size:
+                return -1
+            table[slot] = key
+            used[0] += 1
+            return slot
+        slot = (slot + step) & (size - 1)
+    return -1
+
+
+@njit(cache=True)
+def active_tiles(s, widths, tilings, table, hash_seed, used, out):
+    """Fill out (V * tilings,) with the slots of the active tiles of state s; False if memory is full."""
+    for v in range(s.shape[0]):
+        q = np.int64(math.floor(tilings * (s[v] / widths[v])))
+        for j in range(tilings):
+            c = q - ((q - j) % tilings)
+            slot = slot_of(table, tile_key(c, j, v), hash_seed, used)
+            if slot < 0:
+                return False
+            out[v * tilings + j] = slot
+    return True
+
+
+def tile_widths(task: TaskSpec, rule: str | list = "keepaway06") -> np.ndarray:
+    """Tile widths of the 4n+2m-3 state variables (§12.1), in the §10 order.
+
+    ``keepaway06`` reproduces upstream's C++ integer division (the default); ``linear`` uses real
+    division; a list gives the widths explicitly.
+    """
+    n, m = task.keepers, task.takers
+    if isinstance(rule, (list, tuple, np.ndarray)):
+        w = np.asarray(rule, dtype=np.float64)
+        if w.shape != (task.n_features,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
+            raise ValueError(f"tile_widths: {list(rule)!r} is not allowed; expected {task.n_features} positive numbers")
+        return w
+    if rule not in ("keepaway06", "linear"):
+        raise ValueError(f"tile_widths: {rule!r} is unknown; allowed: keepaway06, linear, or a list of widths")
+
+    def div(a: int, b: int) -> float:
+        return float(math.trunc(a / b)) if rule == "keepaway06" else a / b  # C++ int division truncates to 0
+
+    keeper = [2.0 + div(i - 1, n - 2) for i in range(1, n)]
+    taker = [3.0 + div(j - 1, m - 1) for j in range(m)]
+    widths = [2.0] + keeper + taker + keeper + [3.0] * m + [4.0] * (n - 1) + [10.0] * (n - 1)
+    return np.array(widths, dtype=np.float64)

@@ -1,0 +1,15 @@
+# keepaway-bench train: train one learner per keeper for a budget of simulated hours (DESIGN.md §1, §5).
+defaults:
+  - train_schema
+  - task: 3v2
+  - algorithm: sarsa
+  - _self_
+
+budget:
+  sim_hours: 40.0   # simulated hours (cycles / 36000, spec §3.2); the paper's 3v2 protocol (§15.1)
+  episodes: null    # or a number of episodes; the first budget reached stops the run
+seed: 0
+out: null           # run folder; default outputs/train/<task id>/<algorithm>/<date>_<time>
+progress: true
+checkpoint_every_sim_hours: 5.0
+resume: null        # a train run folder: continue from its checkpoint (its own config is used)

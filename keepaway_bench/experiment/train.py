@@ -1,0 +1,256 @@
+"""`keepaway-bench train`: train one learner per keeper for a budget of simulated hours (DESIGN.md §5).
+
+    keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
+    keepaway-bench train resume=outputs/train/3v2-20x20/sarsa/<time>
+
+The run folder holds run.json, episodes.kwy (flushed per episode), episodes.parquet, curve.png (the
+learning curve of spec §14.2) and checkpoint/ (every keeper's learner, the simulator and the
+bookkeeping, written atomically every ``checkpoint_every_sim_hours``, at an episode end). A resumed run
+continues exactly as the uninterrupted run would have: same seed, same episodes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from ..algorithms import base
+from ..algorithms.baselines import POLICY_EXTERNAL
+from ..game import Episode, Game
+from ..task import ConfigError, TaskSpec
+from .evaluate import CYCLES_PER_HOUR, Summary, resolve_algorithm
+from .records import KwyWriter, episodes_frame, write_parquet_atomic
+from .run_folder import RunFolder, write_json_atomic
+
+WINDOW = 1000  # episodes per learning-curve window (§14.2)
+_GAME_ARRAYS = ("t_dec", "t_team", "pending")
+_WORLD_ARRAYS = ("players", "ball", "fi", "ff", "kbook", "mem", "rng", "decide", "obs", "actions", "bpl", "bball",
+                 "bage", "kpred", "msg", "seen", "phase")
+
+
+def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
+    """Everything that can be checked before a run folder is created."""
+    task = TaskSpec.from_mapping(cfg["task"])
+    entry, agent_cfg = resolve_algorithm(cfg, learner=True)
+    budget = cfg["budget"]
+    hours, episodes = budget.get("sim_hours"), budget.get("episodes")
+    if hours is None and episodes is None:
+        raise ConfigError("budget: give budget.sim_hours or budget.episodes")
+    if hours is not None and (isinstance(hours, bool) or not isinstance(hours, (int, float)) or hours <= 0):
+        raise ConfigError(f"budget.sim_hours: {hours!r} is not allowed; allowed: a number > 0")
+    if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1):
+        raise ConfigError(f"budget.episodes: {episodes!r} is not allowed; allowed: integers >= 1")
+    every = cfg["checkpoint_every_sim_hours"]
+    if isinstance(every, bool) or not isinstance(every, (int, float)) or every <= 0:
+        raise ConfigError(f"checkpoint_every_sim_hours: {every!r} is not allowed; allowed: a number > 0")
+    if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
+        raise ConfigError(f"seed: {cfg['seed']!r} is not allowed; allowed: integers >= 0")
+    return task, entry, agent_cfg
+
+
+class Trainer:
+    """One training run on one field: the game, one agent per keeper, and the episode records."""
+
+    def __init__(self, cfg: dict[str, Any], out: Path) -> None:
+        self.cfg = cfg
+        self.task, self.entry, agent_cfg = validate(cfg)
+        self.out = out
+        seed = int(cfg["seed"])
+        n, m = self.task.keepers, self.task.takers
+        self.agents = [self.entry.agent_cls(n, m, agent_cfg, seed=seed * 1000 + k) for k in range(n)]
+        self.game = Game(self.task, seed)
+        self.rows: list[tuple] = []  # episodes_frame rows
+        self.cycles = 0
+        self.wall_before = 0.0  # wall seconds of earlier sessions of a resumed run
+        self.next_checkpoint = float(cfg["checkpoint_every_sim_hours"])
+
+    @property
+    def sim_hours(self) -> float:
+        return self.cycles / CYCLES_PER_HOUR
+
+    def done(self) -> bool:
+        b = self.cfg["budget"]
+        return ((b.get("sim_hours") is not None and self.sim_hours >= b["sim_hours"])
+                or (b.get("episodes") is not None and len(self.rows) >= b["episodes"]))
+
+    def run(self, kwy: KwyWriter, bar: tqdm) -> None:
+        t0 = time.time() - self.wall_before
+
+        def on_episode(ep: Episode) -> bool:
+            self.cycles += ep.duration
+            kwy.write(ep.number, ep.start, ep.end, ep.reason)
+            self.rows.append((ep.number, ep.start, ep.end, ep.duration, ep.reason, self.sim_hours, time.time() - t0))
+            bar.update(ep.duration / CYCLES_PER_HOUR)
+            if len(self.rows) % 50 == 0:
+                d = np.array([r[3] for r in self.rows[-WINDOW:]]) / 10.0
+                bar.set_postfix(episodes=len(self.rows), window_mean_s=f"{d.mean():.2f}",
+                                cyc_s=f"{self.cycles / max(time.time() - t0, 1e-9):,.0f}")
+            if self.done():
+                return False
+            if self.sim_hours >= self.next_checkpoint:
+                self.wall_before = time.time() - t0
+                self.checkpoint()
+                self.next_checkpoint += float(self.cfg["checkpoint_every_sim_hours"])
+            return True
+
+        if not self.done():
+            self.game.run([self.agents], POLICY_EXTERNAL, on_episode)
+        self.wall_before = time.time() - t0
+
+    # -- checkpoints --------------------------------------------------------------------------
+    def checkpoint(self) -> None:
+        """Write checkpoint/ atomically: a new folder renamed over the old one."""
+        final = self.out / "checkpoint"
+        tmp = self.out / "checkpoint.tmp"
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir()
+        for k, agent in enumerate(self.agents):
+            agent.save(tmp / f"keeper_{k + 1}.npz")
+        w = self.game.world
+        df = episodes_frame(self.rows)
+        np.savez(tmp / "game.npz", **{f"world_{k}": getattr(w, k) for k in _WORLD_ARRAYS},
+                 **{f"game_{k}": getattr(self.game, k) for k in _GAME_ARRAYS},
+                 **{f"rows_{c}": df[c].to_numpy() for c in df.columns if c != "reason"},
+                 rows_reason=df["reason"].to_numpy().astype("U1"))
+        write_json_atomic(tmp / "state.json", {"task": self.task.name, "episodes": len(self.rows),
+                                               "cycles": self.cycles, "wall_s": self.wall_before,
+                                               "next_checkpoint": self.next_checkpoint,
+                                               "config": self.cfg})
+        old = self.out / "checkpoint.old"
+        if final.exists():
+            os.replace(final, old)
+        os.replace(tmp, final)
+        if old.exists():
+            shutil.rmtree(old)
+
+    def restore(self) -> None:
+        """Load checkpoint/ of self.out (written by checkpoint() for the same config)."""
+        ck = self.out / "checkpoint"
+        try:
+            state = json.loads((ck / "state.json").read_text())
+            if state["config"] != self.cfg or state["task"] != self.task.name:
+                raise ConfigError(f"resume: {ck} was written for another configuration")
+            for k, agent in enumerate(self.agents):
+                agent.load(ck / f"keeper_{k + 1}.npz")
+            with np.load(ck / "game.npz", allow_pickle=False) as f:
+                w = self.game.world
+                for k in _WORLD_ARRAYS:
+                    _copy_into(getattr(w, k), f[f"world_{k}"], f"world {k}")
+                for k in _GAME_ARRAYS:
+                    _copy_into(getattr(self.game, k), f[f"game_{k}"], f"game {k}")
+                cols = [f[f"rows_{c}"] for c in ("episode", "start", "end", "duration", "reason", "sim_hours", "wall_s")]
+                self.rows = [(int(a), int(b), int(c), int(d), str(e), float(h), float(t)) for a, b, c, d, e, h, t in zip(*cols)]
+        except ConfigError:
+            raise
+        except (OSError, KeyError, ValueError, json.JSONDecodeError) as e:
+            raise ConfigError(f"resume: the checkpoint in {ck} is missing or corrupt ({type(e).__name__}: {e})") from None
+        if len(self.rows) != state["episodes"]:
+            raise ConfigError(f"resume: the checkpoint in {ck} is corrupt (episode count)")
+        self.cycles = int(state["cycles"])
+        self.wall_before = float(state["wall_s"])
+        self.next_checkpoint = float(state["next_checkpoint"])
+
+
+def _copy_into(dst: np.ndarray, src: np.ndarray, what: str) -> None:
+    if src.shape != dst.shape or src.dtype != dst.dtype:
+        raise ValueError(f"{what}: shape {src.shape} {src.dtype}, expected {dst.shape} {dst.dtype}")
+    dst[...] = src
+
+
+def learning_curve(durations_cycles: np.ndarray, window: int = WINDOW) -> tuple[np.ndarray, np.ndarray]:
+    """§14.2: at each episode i >= W, x = cumulative simulated hours at its end, y = the mean duration (s)
+    of episodes i-W+1..i. Fewer than W episodes: the window is all episodes so far."""
+    d = np.asarray(durations_cycles, dtype=np.float64)
+    hours = np.cumsum(d) / CYCLES_PER_HOUR
+    w = min(window, len(d))
+    if w == 0:
+        return hours, hours
+    c = np.concatenate([[0.0], np.cumsum(d)])
+    y = (c[w:] - c[:-w]) / w / 10.0
+    return hours[w - 1:], y
+
+
+def write_curve(df: Any, path: Path, title: str) -> None:
+    """curve.png: the §14.2 learning curve of this run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x, y = learning_curve(df["duration"].to_numpy())
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
+    ax.plot(x, y)
+    ax.set_xlabel("simulated hours")
+    ax.set_ylabel(f"mean episode duration (s), window {min(WINDOW, len(df))}")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    tmp = path.with_name(path.name + ".tmp.png")
+    fig.savefig(tmp)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def default_out(task: TaskSpec, name: str) -> Path:
+    return Path("outputs") / "train" / task.task_id / name / time.strftime("%Y-%m-%d_%H-%M-%S")
+
+
+def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
+    """Train (or, with cfg['resume'], continue) and write the run folder."""
+    resume = cfg.get("resume")
+    if resume:
+        out = Path(resume)
+        try:
+            meta = json.loads((out / "run.json").read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise ConfigError(f"resume: {str(out)!r} is not a train run folder ({type(e).__name__})") from None
+        if meta.get("command") != "train":
+            raise ConfigError(f"resume: {str(out)!r} is not a train run folder")
+        cfg = meta["config"]
+        trainer = Trainer(cfg, out)
+        trainer.restore()
+        run = RunFolder.reopen(out)
+        try:
+            kwy = KwyWriter(out / "episodes.kwy", trainer.task, keep_episodes=len(trainer.rows))
+        except (OSError, ValueError) as e:
+            raise ConfigError(f"resume: {e}") from None
+    else:
+        task, entry, _ = validate(cfg)
+        out = Path(cfg["out"]) if cfg.get("out") else default_out(task, entry.name)
+        cfg = {**cfg, "out": str(out)}
+        trainer = Trainer(cfg, out)
+        run = RunFolder(out, {"command": "train", "config": cfg, "task": trainer.task.name,
+                              "task_id": trainer.task.task_id, "algorithm": trainer.entry.name, "seed": cfg["seed"]})
+        kwy = KwyWriter(out / "episodes.kwy", trainer.task)
+    budget = cfg["budget"]
+    total = budget.get("sim_hours")
+    bar = tqdm(total=total, initial=trainer.sim_hours if total else 0, unit="sim h",
+               desc=f"train {trainer.entry.name} {trainer.task.name}", disable=not cfg.get("progress", True),
+               file=sys.stderr, dynamic_ncols=True, bar_format="{l_bar}{bar}| {n:.2f}/{total_fmt} sim h [{elapsed}{postfix}]")
+    try:
+        trainer.run(kwy, bar)
+    except BaseException as e:
+        run.finish("failed", error=f"{type(e).__name__}: {e}")
+        raise
+    finally:
+        bar.close()
+        kwy.close()
+    df = episodes_frame(trainer.rows)
+    write_parquet_atomic(df, out / "episodes.parquet")
+    write_curve(df, out / "curve.png", f"{trainer.entry.name} on {trainer.task.name}, seed {cfg['seed']}")
+    trainer.checkpoint()
+    last = df.iloc[-WINDOW:]
+    s = Summary.of(trainer.task.name, last["duration"].to_numpy(), last["reason"].to_numpy())
+    run.finish("complete", summary_last_window=dataclasses.asdict(s), episodes=len(df), cycles=trainer.cycles,
+               sim_hours=trainer.sim_hours, cycles_per_s=round(trainer.cycles / max(trainer.wall_before, 1e-9), 1))
+    return out, s
