@@ -40,6 +40,10 @@ def cmd_train(args: list[str]) -> int:
     from .experiment.config import compose_config, to_container
     from .experiment.train import run_train
 
+    resume = [a for a in args if a.startswith("resume=")]
+    others = [a for a in args if not a.startswith(("resume=", "progress="))]
+    if resume and others:
+        raise ConfigError(f"resume: a resumed run keeps its own configuration; remove {others[0]!r}")
     cfg = to_container(compose_config("train", args))
     out, summary = run_train(cfg)
     print(f"{cfg['algorithm']['name']} on {summary.task}, last {summary.episodes} episodes:")

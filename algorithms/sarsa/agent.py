@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from keepaway_bench.sim.world import field_seeds, stream_states, uniform
-from keepaway_bench.task import TaskSpec
+from keepaway_bench.task import ConfigError, TaskSpec
 
 from ..base import register
 from .tiles import active_tiles, tile_widths
@@ -271,15 +271,29 @@ class SarsaAgent:
 
 
 def _check(c: SarsaConfig) -> None:
-    """One-line errors naming the field (§12.2 ranges)."""
-    rules = [("alpha", c.alpha > 0), ("gamma", 0 <= c.gamma <= 1), ("lam", 0 <= c.lam <= 1),
-             ("epsilon", 0 <= c.epsilon <= 1), ("trace_cutoff", 0 < c.trace_cutoff < 1),
-             ("max_traces", isinstance(c.max_traces, int) and c.max_traces >= 1),
-             ("memory", isinstance(c.memory, int) and c.memory >= 1024),
-             ("tilings", isinstance(c.tilings, int) and 1 <= c.tilings <= 64)]
-    for name, ok in rules:
+    """One-line errors naming the field and the allowed values (§12.2)."""
+    def number(v: object) -> bool:
+        return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+    def integer(v: object) -> bool:
+        return isinstance(v, int) and not isinstance(v, bool)
+
+    rules = [("alpha", number(c.alpha) and c.alpha > 0, "a number > 0"),
+             ("gamma", number(c.gamma) and 0 <= c.gamma <= 1, "a number in [0, 1]"),
+             ("lam", number(c.lam) and 0 <= c.lam <= 1, "a number in [0, 1]"),
+             ("epsilon", number(c.epsilon) and 0 <= c.epsilon <= 1, "a number in [0, 1]"),
+             ("trace_cutoff", number(c.trace_cutoff) and 0 < c.trace_cutoff < 1, "a number in (0, 1)"),
+             ("max_traces", integer(c.max_traces) and c.max_traces >= 1, "integers >= 1"),
+             ("memory", integer(c.memory) and c.memory >= 1024, "integers >= 1024"),
+             ("tilings", integer(c.tilings) and 1 <= c.tilings <= 64, "integers 1..64"),
+             ("learning", isinstance(c.learning, bool), "true, false")]
+    for name, ok, allowed in rules:
         if not ok:
-            raise ValueError(f"algorithm.{name}: {getattr(c, name)!r} is out of range")
+            raise ConfigError(f"algorithm.{name}: {getattr(c, name)!r} is out of range; allowed: {allowed}")
+    try:
+        tile_widths(TaskSpec(), c.tile_widths) if isinstance(c.tile_widths, str) else None
+    except ValueError as e:
+        raise ConfigError(f"algorithm.{e}") from None
 
 
 

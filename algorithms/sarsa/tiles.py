@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from keepaway_bench.task import TaskSpec
+from keepaway_bench.task import ConfigError, TaskSpec
 
 EMPTY = 0
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -87,10 +87,10 @@ def tile_widths(task: TaskSpec, rule: str | list = "keepaway06") -> np.ndarray:
     if isinstance(rule, (list, tuple, np.ndarray)):
         w = np.asarray(rule, dtype=np.float64)
         if w.shape != (task.n_features,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
-            raise ValueError(f"tile_widths: {list(rule)!r} is not allowed; expected {task.n_features} positive numbers")
+            raise ConfigError(f"tile_widths: {list(rule)!r} is not allowed; expected {task.n_features} positive numbers")
         return w
     if rule not in ("keepaway06", "linear"):
-        raise ValueError(f"tile_widths: {rule!r} is unknown; allowed: keepaway06, linear, or a list of widths")
+        raise ConfigError(f"tile_widths: {rule!r} is unknown; allowed: keepaway06, linear, or a list of widths")
 
     def div(a: int, b: int) -> float:
         return float(math.trunc(a / b)) if rule == "keepaway06" else a / b  # C++ int division truncates to 0

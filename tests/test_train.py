@@ -1,0 +1,120 @@
+"""keepaway-bench train: run folder, budgets, checkpoints and resume, bad input (DESIGN.md §5)."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from keepaway_bench.cli import main
+from keepaway_bench.experiment import train as train_mod
+
+TINY = ["task.perception=full", "algorithm=sarsa", "budget.sim_hours=null", "budget.episodes=120", "seed=3",
+        "progress=false", "checkpoint_every_sim_hours=0.05"]
+
+
+def test_train_writes_a_complete_run_folder(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", *TINY, f"out={out}"]) == 0
+    assert "sarsa on 3v2-20x20/classic/full" in capsys.readouterr().out
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["status"] == "complete" and meta["command"] == "train" and meta["episodes"] == 120
+    assert meta["task"] == "3v2-20x20/classic/full" and meta["algorithm"] == "sarsa"
+    df = pd.read_parquet(out / "episodes.parquet")
+    assert len(df) == 120 and df["duration"].sum() == meta["cycles"]
+    assert np.allclose(df["sim_hours"].to_numpy(), df["duration"].cumsum().to_numpy() / 36000)
+    assert (out / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in (out / "checkpoint").iterdir()) == [
+        "game.npz", "keeper_1.npz", "keeper_2.npz", "keeper_3.npz", "state.json"]
+    kwy = (out / "episodes.kwy").read_text().splitlines()
+    assert len([line for line in kwy if not line.startswith("#")]) == 120
+
+
+def test_simulated_hours_budget_stops_at_the_first_episode_past_it(tmp_path):
+    out = tmp_path / "run"
+    args = [a for a in TINY if not a.startswith("budget.")] + ["budget.sim_hours=0.1", f"out={out}"]
+    assert main(["train", *args]) == 0
+    df = pd.read_parquet(out / "episodes.parquet")
+    assert df["sim_hours"].iloc[-1] >= 0.1 > df["sim_hours"].iloc[-2]
+
+
+def test_learning_changes_the_weights_and_is_deterministic(tmp_path):
+    runs = []
+    for name in ("a", "b"):
+        assert main(["train", *TINY, f"out={tmp_path / name}"]) == 0
+        runs.append(tmp_path / name)
+    assert (runs[0] / "episodes.kwy").read_bytes() == (runs[1] / "episodes.kwy").read_bytes()
+    with np.load(runs[0] / "checkpoint" / "keeper_1.npz") as f:
+        assert np.count_nonzero(f["theta"]) > 0
+
+
+def test_a_run_killed_at_a_checkpoint_and_resumed_equals_the_uninterrupted_run(tmp_path, monkeypatch):
+    whole = tmp_path / "whole"
+    assert main(["train", *TINY, f"out={whole}"]) == 0
+
+    killed = tmp_path / "killed"
+    original = train_mod.Trainer.checkpoint
+    calls = {"n": 0}
+
+    def checkpoint_then_die(self):
+        original(self)
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt  # the process dies right after its second checkpoint
+
+    monkeypatch.setattr(train_mod.Trainer, "checkpoint", checkpoint_then_die)
+    assert main(["train", *TINY, f"out={killed}"]) == 130
+    monkeypatch.setattr(train_mod.Trainer, "checkpoint", original)
+    assert json.loads((killed / "run.json").read_text())["status"] == "failed"
+    state = json.loads((killed / "checkpoint" / "state.json").read_text())
+    assert 0 < state["episodes"] < 120
+
+    assert main(["train", f"resume={killed}", "progress=false"]) == 0
+    assert (killed / "episodes.kwy").read_bytes() == (whole / "episodes.kwy").read_bytes()
+    cols = ["episode", "start", "end", "duration", "reason", "sim_hours"]
+    pd.testing.assert_frame_equal(pd.read_parquet(killed / "episodes.parquet")[cols],
+                                  pd.read_parquet(whole / "episodes.parquet")[cols])
+    for k in (1, 2, 3):
+        with np.load(killed / "checkpoint" / f"keeper_{k}.npz") as a, np.load(whole / "checkpoint" / f"keeper_{k}.npz") as b:
+            assert np.array_equal(a["theta"], b["theta"])
+    meta = json.loads((killed / "run.json").read_text())
+    assert meta["status"] == "complete" and len(meta["resumed_at"]) == 1
+
+
+@pytest.mark.parametrize("args,message", [
+    (["algorithm=sarsaa"], "Could not find 'algorithm/sarsaa'; allowed: always_hold, handcoded, random, sarsa"),
+    (["algorithm=handcoded"], "'handcoded' does not learn"),
+    (["budget.sim_hours=-1"], "budget.sim_hours: -1.0 is not allowed"),
+    (["budget.sim_hours=null", "budget.episodes=0"], "budget.episodes: 0 is not allowed"),
+    (["budget.sim_hours=null"], "budget: give budget.sim_hours or budget.episodes"),
+    (["algorithm.alpha=-0.1"], "algorithm.alpha: -0.1 is out of range; allowed: a number > 0"),
+    (["algorithm.tile_widths=cubic"], "algorithm.tile_widths: 'cubic' is unknown; allowed: keepaway06, linear"),
+    (["algorithm.learning_rate=0.1"], "Could not override 'algorithm.learning_rate'"),
+    (["checkpoint_every_sim_hours=0"], "checkpoint_every_sim_hours: 0.0 is not allowed"),
+])
+def test_bad_train_input_is_one_line_and_writes_nothing(tmp_path, capsys, args, message):
+    out = tmp_path / "run"
+    assert main(["train", "progress=false", f"out={out}", *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_eval_refuses_a_learner(tmp_path, capsys):
+    assert main(["eval", "algorithm=sarsa", f"out={tmp_path / 'e'}", "progress=false"]) == 2
+    assert "'sarsa' learns; train it with keepaway-bench train" in capsys.readouterr().err
+
+
+def test_resume_refuses_bad_folders_and_changed_settings_and_overwrites_nothing(tmp_path, capsys):
+    assert main(["train", "resume=" + str(tmp_path / "nothing"), "progress=false"]) == 2
+    assert "is not a train run folder" in capsys.readouterr().err
+    run = tmp_path / "run"
+    assert main(["train", *TINY, f"out={run}"]) == 0
+    assert main(["train", f"resume={run}", "task=4v3"]) == 2
+    assert "a resumed run keeps its own configuration; remove 'task=4v3'" in capsys.readouterr().err
+    before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    (run / "checkpoint" / "game.npz").write_bytes(b"not an npz file")
+    assert main(["train", f"resume={run}", "progress=false"]) == 2
+    err = capsys.readouterr().err
+    assert "resume: the checkpoint in" in err and "is missing or corrupt" in err and err.count("\n") == 1
+    assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == before
