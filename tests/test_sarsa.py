@@ -71,7 +71,7 @@ class Coder:
     def __init__(self, widths, size=1 << 16, seed=12345):
         self.widths = np.asarray(widths, dtype=np.float64)
         self.table = np.zeros(size, dtype=np.int64)
-        self.used = np.zeros(1, dtype=np.int64)
+        self.used = np.array([0, size], dtype=np.int64)  # (tiles stored, capacity)
         self.seed = np.uint64(seed)
 
     def slots(self, s):
@@ -279,26 +279,26 @@ def test_tile_coordinates_by_hand(s, w, expected):
     assert [c for c, _, _ in ref_tiles([s], [w])] == expected
 
 
+def assert_slots_track_tiles(widths, states):
+    """Over all the states' tiles: same (c_j, j, v) -> same slot, different -> different slots."""
+    coder = Coder(widths)
+    slot_of_key = {}
+    for s in states:
+        for k, sl in zip(ref_tiles(s, widths), coder.slots(s).tolist()):
+            assert slot_of_key.setdefault(k, sl) == sl
+    assert len(set(slot_of_key.values())) == len(slot_of_key) == coder.used[0]
+    return coder
+
+
 def test_same_slot_exactly_when_tiles_agree():
-    """§12.1: two tiles share a slot iff their (c_j, j, v) agree -- on the hand values (one variable tiled twice,
-    so equal (c, j) on different variables must still differ) and on random 3v2 states."""
-    hand = [(s, w) for s, w, _ in HAND_TILES]
-    coder = Coder([2.0, 2.0])
-    cases = [([s / w * 2.0, s / w * 2.0], [2.0, 2.0]) for s, w in hand]
+    """§12.1: two tiles share a slot iff their (c_j, j, v) agree -- on the hand values, put on two variables of
+    width 2 (equal (c, j), different v: different slots), and on random 3v2 states and near neighbours."""
+    hand = [[2.0 * s / w] * 2 for s, w, _ in HAND_TILES]
+    coder = assert_slots_track_tiles([2.0, 2.0], hand)
     w3 = tile_widths(TaskSpec())
-    coder3 = Coder(w3)
     rng = np.random.default_rng(2)
-    cases3 = [random_state(rng) for _ in range(60)]
-    cases3 += [s + rng.normal(0, 0.05, s.size) * w3 for s in cases3[:30]]  # near neighbours share most tiles
-    for c, states, widths in ((coder, [s for s, _ in cases], [2.0, 2.0]), (coder3, cases3, w3)):
-        slot_of_key = {}
-        for s in states:
-            keys = ref_tiles(s, widths)
-            slots = c.slots(s)
-            for k, sl in zip(keys, slots):
-                assert slot_of_key.setdefault(k, int(sl)) == sl  # same tile -> same slot
-        assert len(set(slot_of_key.values())) == len(slot_of_key)  # different tiles -> different slots
-        assert c.used[0] == len(slot_of_key)
+    states = [random_state(rng) for _ in range(60)]
+    assert_slots_track_tiles(w3, states + [s + rng.normal(0, 0.05, s.size) * w3 for s in states[:30]])
     # the hand pair s = 1.999 and s = 2.0 (w = 2) differs in tiling 0 only
     t1, t2 = coder.slots([1.999, 0.0]), coder.slots([2.0, 0.0])
     assert np.flatnonzero(t1 != t2).tolist() == [0]
@@ -325,7 +325,7 @@ def test_tile_keys_are_distinct_and_positive():
 def test_table_is_collision_free_until_full():
     """§12.1: distinct tiles get distinct slots until the table is full; then a new tile gets -1 and known
     tiles are still found."""
-    table, used, seed = np.zeros(512, dtype=np.int64), np.zeros(1, dtype=np.int64), np.uint64(99)
+    table, used, seed = np.zeros(512, dtype=np.int64), np.array([0, 512], dtype=np.int64), np.uint64(99)
     rng = np.random.default_rng(4)
     tiles = {(int(c), int(j), int(v)) for c, j, v in zip(rng.integers(-3000, 3000, 2000), rng.integers(0, 32, 2000),
                                                           rng.integers(0, 13, 2000))}
@@ -337,14 +337,14 @@ def test_table_is_collision_free_until_full():
 
 
 def test_memory_full_raises():
-    """§12.1: memory 2048 with 3 actions is a 512-slot table; filled completely, its known tiles still work and
-    the next new tile stops the run with MemoryFullError."""
-    ag = make_agent(memory=2048)
+    """§12.1: memory 1536 with 3 actions is a 512-slot table (capacity 1536 // 3 = 512 tiles); filled
+    completely, its known tiles still work and the next new tile stops the run with MemoryFullError."""
+    ag = make_agent(memory=1536)
     assert ag.table.size == 512 and ag.theta.size == 512 * 3
     s1 = far_state(ag.widths, 0)
     ag.start_episode(s1)
     f1 = ag.tiles.copy()
-    used = ag.ist[IST_USED:IST_USED + 1]  # a view: slot_of counts into the agent's own counter
+    used = ag.ist[IST_USED:IST_USED + 2]  # a view: (count, capacity); slot_of counts into the agent's own counter
     filler = [slot_of(ag.table, tile_key(10**6 + i, 0, 0), ag.hash_seed, used) for i in range(512 - 416)]
     assert ag.tiles_used == 512 and len(set(f1.tolist()) | set(filler)) == 512
     ag.step(3, s1)  # every tile known: still works
@@ -465,25 +465,25 @@ def test_replacing_traces_after_step(same_action):
     assert sorted(ag.trace_idx[:n].tolist()) == np.flatnonzero(expected).tolist()
 
 
-@pytest.mark.parametrize("lam", [0.0, 0.9])
-def test_trace_decay_and_cutoff(lam):
-    """§12.2: traces decay by gamma*lambda at each decision and are dropped below the cutoff 0.01
-    (0.9^44 < 0.01 <= 0.9^43); with lambda 0 only the 416 traces of the last action remain."""
-    ag = make_agent(lam=lam)
+@pytest.mark.parametrize("lam,cutoff,n_held", [(0.0, 0.01, 1), (0.9, 0.01, 44), (0.5, 0.25, 3)])
+def test_trace_decay_and_cutoff(lam, cutoff, n_held):
+    """§12.2: traces decay by gamma*lambda at each decision and are dropped below the cutoff: 0.9^44 < 0.01 <=
+    0.9^43; a trace equal to the cutoff (0.5^2 = 0.25) is kept; with lambda 0 only the last action's 416 remain."""
+    ag = make_agent(lam=lam, trace_cutoff=cutoff)
     held = []  # [slots, action, trace] of past decisions, states pairwise disjoint
     for k in range(50):
         s = far_state(ag.widths, k)
         a = ag.start_episode(s) if k == 0 else ag.step(1, s)
         for h in held:
             h[2] *= lam
-        held = [h for h in held if h[2] >= 0.01] + [[ag.tiles.copy(), a, 1.0]]
+        held = [h for h in held if h[2] >= cutoff] + [[ag.tiles.copy(), a, 1.0]]
         expected = np.zeros_like(ag.e)
         for slots, b, x in held:
             expected[widx(ag, slots, b)] = x
         assert np.array_equal(ag.e, expected), k
         assert ag.ist[IST_NTRACES] == 416 * len(held)
-    assert len(held) == (44 if lam else 1)
-    assert ag.st[ST_CUTOFF] == 0.01
+    assert len(held) == n_held
+    assert ag.st[ST_CUTOFF] == cutoff
 
 
 def test_full_trace_list_raises_cutoff():
@@ -532,7 +532,7 @@ def test_end_episode_updates_once_after_a_decision():
     assert np.array_equal(ag.theta, expected)
     ag.end_episode(5)
     assert np.array_equal(ag.theta, expected)
-    assert ag.start_episode(s) == a  # Q(s, a) = 5 > 0: greedy
+    assert ag.start_episode(s) == a  # Q(s, a) = 416 * 5c > 0: greedy
     ag.set_learning(False)
     ag.end_episode(100)
     assert np.array_equal(ag.theta, expected)
@@ -549,7 +549,7 @@ def test_learning_off_is_greedy_and_frozen():
     assert set(explored) == {0, 1, 2}
     ag.set_learning(False)
     theta0 = ag.theta.copy()
-    actions = [ag.start_episode(states[0])] + [ag.step(10, s) for s in states[1:]]
+    actions = [ag.start_episode(s) for s in states[:100]] + [ag.step(10, s) for s in states[100:]]
     ag.end_episode(10)
     assert set(actions) == {1}
     assert np.array_equal(ag.theta, theta0)
@@ -655,11 +655,33 @@ def test_load_rejects_other_config_task_and_corrupt_files(tmp_path):
         assert not fresh.theta.any() and fresh.tiles_used == 0  # nothing half-loaded
 
 
-@pytest.mark.parametrize("field,value", [("alpha", 0.0), ("alpha", -0.5), ("epsilon", 1.5), ("epsilon", -0.1),
-                                         ("lam", -0.1), ("lam", 1.5), ("gamma", 1.5), ("tilings", 0),
-                                         ("tilings", 65), ("memory", 1000), ("max_traces", 0),
-                                         ("trace_cutoff", 0.0)])
+BAD_CONFIG = [("alpha", 0.0), ("alpha", -0.5), ("epsilon", 1.5), ("epsilon", -0.1),
+              ("lam", -0.1), ("lam", 1.5), ("gamma", 1.5), ("tilings", 0),
+              ("tilings", 65), ("memory", 1000), ("max_traces", 0),
+              ("trace_cutoff", 0.0), ("alpha", True), ("memory", 2048.0),
+              ("learning", "yes"), ("tile_widths", "wide"),
+              ("tile_widths", [1.0] * 12), ("tile_widths", [1.0] * 12 + [0.0])]
+
+
+@pytest.mark.parametrize("field,value", BAD_CONFIG,
+                         ids=[f"{f}=list{v[-2:]}" if isinstance(v, list) else f"{f}={v!r}" for f, v in BAD_CONFIG])
 def test_config_validation(field, value):
     """Config errors are ValueErrors whose message starts with 'algorithm.<field>:'."""
     with pytest.raises(ValueError, match=rf"^algorithm\.{field}:"):
         SarsaAgent(3, 2, SarsaConfig(**{field: value}))
+
+
+def test_default_memory_holds_two_to_the_twenty_weights():
+    """§12.1: 2^20 weights per keeper: 3v2 stores at most 2^20 // 3 tiles (3 weights each) in a 2^19-slot table."""
+    ag = make_agent()
+    assert ag.ist[IST_USED + 1] == 2**20 // 3 and ag.table.size == 2**19
+    assert ag.ist[IST_USED + 1] * 3 <= 2**20 < (ag.ist[IST_USED + 1] + 1) * 3
+
+
+def test_agent_streams_are_apart_from_the_simulator_streams():
+    """§2.3: an agent seeded s explores with a stream of its own, not one of the fields of a World seeded s."""
+    from keepaway_bench.sim.world import field_seeds, stream_states
+
+    ag = make_agent(seed=0)
+    world_streams = stream_states(field_seeds(0, 64)).ravel()
+    assert ag.rng[0, 0] not in set(world_streams.tolist())

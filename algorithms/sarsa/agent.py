@@ -50,7 +50,8 @@ class SarsaConfig:
 
 # learner state scalars, st[...] (float64) and ist[...] (int64)
 ST_ALPHA, ST_GAMMA, ST_LAMBDA, ST_EPS, ST_CUTOFF, ST_LEARN = range(6)
-IST_LAST, IST_NTRACES, IST_USED = range(3)
+IST_LAST, IST_NTRACES, IST_USED, IST_CAPACITY = range(4)  # (used, capacity) are read as one pair
+AGENT_STREAMS = 2**40  # field index of the agents' random streams: apart from every simulator field (§2.3)
 
 
 @njit(cache=True)
@@ -142,7 +143,7 @@ def _clear_traces(e, trace_idx, ist):
 def sarsa_start(s, widths, tilings, table, hash_seed, theta, e, trace_idx, st, ist, tiles, q, q_last, rng):
     """start_episode (§12.2); q_last (1,) receives Q[a]. -1 if the weight memory is full."""
     _clear_traces(e, trace_idx, ist)
-    used = ist[IST_USED:IST_USED + 1]
+    used = ist[IST_USED:IST_USED + 2]
     if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q):
         return -1
     learn = st[ST_LEARN] > 0.5
@@ -160,7 +161,7 @@ def sarsa_step(r, s, widths, tilings, table, hash_seed, theta, e, trace_idx, st,
     A = q.shape[0]
     N = tiles.shape[0]
     delta = r - q_last[0]
-    used = ist[IST_USED:IST_USED + 1]
+    used = ist[IST_USED:IST_USED + 2]
     if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q):
         return -1
     learn = st[ST_LEARN] > 0.5
@@ -200,23 +201,28 @@ class SarsaAgent:
         _check(c)
         self.config = c
         self.n_actions = n_keepers
-        self.widths = tile_widths(TaskSpec(keepers=n_keepers, takers=n_takers), c.tile_widths)
+        try:
+            self.widths = tile_widths(TaskSpec(keepers=n_keepers, takers=n_takers), c.tile_widths)
+        except ConfigError as e:
+            raise ConfigError(f"algorithm.{e}") from None
         V = len(self.widths)
         self.n_tiles = V * c.tilings  # N, active tiles per action (416 for 3v2)
-        slots = c.memory // self.n_actions
-        if slots & (slots - 1):
-            slots = 1 << (slots.bit_length() - 1)  # a power of two (the probe sequence needs it)
+        if c.max_traces < self.n_tiles:
+            raise ConfigError(f"algorithm.max_traces: {c.max_traces} is out of range; allowed: integers >= "
+                              f"{self.n_tiles} (the active tiles of one action)")
+        capacity = c.memory // self.n_actions
+        slots = 1 << max(0, (capacity - 1).bit_length())  # a power of two >= capacity (for the probe)
         self.table = np.zeros(slots, dtype=np.int64)
         self.theta = np.zeros(slots * self.n_actions)
         self.e = np.zeros_like(self.theta)
         self.trace_idx = np.zeros(c.max_traces, dtype=np.int64)
         self.st = np.array([c.alpha, c.gamma, c.lam, c.epsilon, c.trace_cutoff, 1.0 if c.learning else 0.0])
-        self.ist = np.array([-1, 0, 0], dtype=np.int64)
+        self.ist = np.array([-1, 0, 0, capacity], dtype=np.int64)
         self.tiles = np.zeros(self.n_tiles, dtype=np.int64)
         self.q = np.zeros(self.n_actions)
         self.q_last = np.zeros(1)
-        self.rng = stream_states(field_seeds(seed, 1))[:, :1].copy()
-        self.hash_seed = np.uint64(int(field_seeds(seed, 1, first=1)[0]))
+        self.rng = stream_states(field_seeds(seed, 1, first=AGENT_STREAMS))[:, :1].copy()
+        self.hash_seed = np.uint64(int(field_seeds(seed, 1, first=AGENT_STREAMS + 1)[0]))
 
     # -- the agent protocol (DESIGN.md §4) --------------------------------------------------
     def start_episode(self, obs: np.ndarray) -> int:
@@ -290,10 +296,7 @@ def _check(c: SarsaConfig) -> None:
     for name, ok, allowed in rules:
         if not ok:
             raise ConfigError(f"algorithm.{name}: {getattr(c, name)!r} is out of range; allowed: {allowed}")
-    try:
-        tile_widths(TaskSpec(), c.tile_widths) if isinstance(c.tile_widths, str) else None
-    except ValueError as e:
-        raise ConfigError(f"algorithm.{e}") from None
+
 
 
 

@@ -2,9 +2,10 @@
 
 Each state variable v is tiled on its own with T tilings (32 by default): x = s_v / w_v, q = floor(T x),
 and tiling j's active tile is c_j = q - ((q - j) mod T) (floor-mod, as in tiles2.cc). A tile (c_j, j, v)
-is hashed to a slot of a table of ``memory // n_actions`` slots; the slot holds one weight per action,
-so the tuple (c_j, j, action, v) names exactly one of ``memory`` weights and weights are never shared
-between actions or variables. Distinct tiles get distinct slots (open addressing with a stored key,
+is hashed to a slot of a table (a power of two >= ``memory // n_actions`` slots, of which at most
+``memory // n_actions`` are used); the slot holds one weight per action, so the tuple (c_j, j, action, v)
+names exactly one of at most ``memory`` weights and weights are never shared between actions or
+variables. Distinct tiles get distinct slots (open addressing with a stored key,
 like upstream's "safe" collision table); when the table is full, :func:`active_tiles` fails and the
 run must stop.
 """
@@ -44,7 +45,7 @@ def tile_key(c, j, v):
 @njit(cache=True)
 def slot_of(table, key, hash_seed, used):
     """The table slot of ``key``, inserted if new (double hashing; the slot count is a power of 2).
-    -1 if the key is new and the table is full."""
+    used (2,) = (tiles stored, capacity); -1 if the key is new and the capacity is reached."""
     size = table.shape[0]
     h = _mix(np.uint64(key) ^ hash_seed)
     slot = np.int64(h & np.uint64(size - 1))
@@ -54,7 +55,7 @@ def slot_of(table, key, hash_seed, used):
         if k == key:
             return slot
         if k == EMPTY:
-            if used[0] >= size:
+            if used[0] >= used[1]:
                 return -1
             table[slot] = key
             used[0] += 1

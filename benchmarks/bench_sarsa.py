@@ -1,0 +1,51 @@
+"""Wall time of one 3v2 Sarsa trial (spec §12, §15.1): `python benchmarks/bench_sarsa.py [sim_hours=40]
+[perception=full,unrestricted] [seed=0]`.
+
+Runs `keepaway-bench train` (Python agents, one decision per call, one core) into a temporary folder
+for each perception mode and prints the wall time, simulated cycles per second and decisions.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+import time
+
+import numba
+
+from keepaway_bench.cli import main as cli
+
+
+def main(args: list[str]) -> int:
+    opts = {"sim_hours": "40", "perception": "full,unrestricted", "seed": "0"}
+    for a in args:
+        k, sep, v = a.partition("=")
+        if not sep or k not in opts:
+            print(f"error: {a!r} is not allowed; allowed: sim_hours=, perception=, seed=", file=sys.stderr)
+            return 2
+        opts[k] = v
+    numba.set_num_threads(1)
+    print(f"keepaway-bench sarsa trial: 3v2-20x20/classic, {opts['sim_hours']} simulated hours, seed {opts['seed']}, "
+          f"one core of {os.cpu_count()}")
+    # compile / load the kernels outside the timing
+    with tempfile.TemporaryDirectory() as d:
+        cli(["train", "task.perception=full", "budget.sim_hours=null", "budget.episodes=5", "progress=false",
+             f"out={d}/warm"])
+        for mode in opts["perception"].split(","):
+            out = f"{d}/{mode}"
+            t0 = time.perf_counter()
+            rc = cli(["train", f"task.perception={mode}", f"budget.sim_hours={opts['sim_hours']}",
+                      f"seed={opts['seed']}", "progress=false", f"out={out}"])
+            wall = time.perf_counter() - t0
+            if rc != 0:
+                return rc
+            meta = json.loads(open(f"{out}/run.json").read())
+            print(f"{meta['task']}: {wall:.1f} s wall, {meta['cycles'] / wall:,.0f} cycles/s, "
+                  f"{meta['episodes']} episodes, last-1000 mean {meta['summary_last_window']['mean_s']:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,124 @@
+"""The paper's central 3v2 result: independent Sarsa keepers against the benchmark policies (spec §15.1).
+
+    python -m keepaway_bench.experiment.reproduce [seeds=5] [sim_hours=40] [perception=unrestricted,full]
+                                                  [workers=2] [out=results/sarsa_3v2]
+
+Trains `seeds` independent 3v2-20x20 Sarsa trials per perception mode with `keepaway-bench train`
+(one process per trial, `workers` at a time), keeps each run's run.json, episodes.parquet and
+curve.png under out/<mode>/seed<k>/ (the checkpoints are dropped), and writes out/curve.png (mean
+learning curve of §14.2 with a 95% band across trials, beside the keepaway-0.6 example trial R3 and the
+benchmark policies of results/fidelity) and out/summary.md (the last 1000 episodes of every trial).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .train import WINDOW, learning_curve
+
+# spec §16 R3: keepaway-0.6 tools/example.kwy, 1000-episode window means at h simulated hours
+R3 = [(1, 7.1), (2, 8.3), (4, 8.8), (6, 9.5), (8, 10.2), (12, 11.1), (15, 11.1), (20, 12.0), (30, 12.0),
+      (35, 12.7), (40, 11.9)]
+FIDELITY = Path("results/fidelity")
+
+
+def _train(mode: str, seed: int, hours: float, out: Path) -> Path:
+    run = out / mode / f"seed{seed}"
+    if run.exists():
+        shutil.rmtree(run)
+    cmd = [sys.executable, "-m", "keepaway_bench.cli", "train", f"task.perception={mode}", f"seed={seed}",
+           f"budget.sim_hours={hours}", "progress=false", f"out={run}"]
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    shutil.rmtree(run / "checkpoint")
+    (run / "episodes.kwy").unlink()
+    return run
+
+
+def _t95(k: int) -> float:
+    """Two-sided 95% Student t quantile for k degrees of freedom (k <= 30 tabulated, else normal)."""
+    table = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228]
+    return table[k - 1] if 1 <= k <= len(table) else 1.96 + 2.5 / max(k, 1)
+
+
+def summarize(out: Path, modes: list[str], seeds: int, hours: float) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    grid = np.linspace(0, hours, 161)
+    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
+    lines = [f"3v2-20x20/classic, {seeds} independent Sarsa trials per mode, {hours:g} simulated hours each, "
+             f"seeds 0..{seeds - 1}; command: `python -m keepaway_bench.experiment.reproduce seeds={seeds} "
+             f"sim_hours={hours:g} perception={','.join(modes)}`.", "",
+             "Mean episode duration (s) of the last 1000 episodes of each trial; across trials the mean and a "
+             "95% t interval; the benchmark policies from results/fidelity (2000 episodes, seed 0):", "",
+             "| perception | per trial | across trials | handcoded | random |", "|---|---|---|---|---|"]
+    for mode in modes:
+        curves, finals = [], []
+        for seed in range(seeds):
+            df = pd.read_parquet(out / mode / f"seed{seed}" / "episodes.parquet")
+            x, y = learning_curve(df["duration"].to_numpy())
+            curves.append(np.interp(grid, x, y, left=np.nan))
+            finals.append(df["duration"].iloc[-WINDOW:].mean() / 10.0)
+        c = np.array(curves)
+        m = np.nanmean(c, axis=0)
+        half = _t95(seeds - 1) * np.nanstd(c, axis=0, ddof=1) / math.sqrt(seeds) if seeds > 1 else 0 * m
+        ax.plot(grid, m, label=f"Sarsa, {mode} (mean of {seeds})")
+        ax.fill_between(grid, m - half, m + half, alpha=0.25)
+        f = np.array(finals)
+        ci = _t95(seeds - 1) * f.std(ddof=1) / math.sqrt(seeds) if seeds > 1 else float("nan")
+        ref = {}
+        for pol in ("handcoded", "random"):
+            meta = json.loads((FIDELITY / mode / pol / "run.json").read_text())["summary"]
+            ref[pol] = f"{meta['mean_s']:.2f} ± {meta['ci95_s']:.2f}"
+            ax.axhline(meta["mean_s"], ls=":" if pol == "random" else "--", lw=1,
+                       color=ax.lines[-1].get_color(), alpha=0.7)
+        lines.append(f"| {mode} | {', '.join(f'{v:.2f}' for v in f)} | {f.mean():.2f} ± {ci:.2f} | "
+                     f"{ref['handcoded']} | {ref['random']} |")
+    ax.plot(*zip(*R3), "k.-", label="keepaway-0.6 example trial (R3)")
+    ax.set_xlabel("simulated hours")
+    ax.set_ylabel(f"mean episode duration (s), {WINDOW}-episode window")
+    ax.set_title("3v2 20x20: Sarsa keepers; dashed = hand-coded, dotted = random (same colour = same mode)",
+                 fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "curve.png")
+    plt.close(fig)
+    text = "\n".join(lines) + "\n"
+    (out / "summary.md").write_text(text)
+    return text
+
+
+def main(args: list[str]) -> int:
+    opts = {"seeds": "5", "sim_hours": "40", "perception": "unrestricted,full", "workers": "2",
+            "out": "results/sarsa_3v2"}
+    for a in args:
+        k, sep, v = a.partition("=")
+        if not sep or k not in opts:
+            print(f"error: {a!r} is not allowed; allowed: {', '.join(k + '=' for k in opts)}", file=sys.stderr)
+            return 2
+        opts[k] = v
+    seeds, hours, workers = int(opts["seeds"]), float(opts["sim_hours"]), int(opts["workers"])
+    modes = opts["perception"].split(",")
+    out = Path(opts["out"])
+    jobs = [(mode, seed) for mode in modes for seed in range(seeds)]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for run in pool.map(lambda j: _train(j[0], j[1], hours, out), jobs):
+            print(f"done: {run}", flush=True)
+    print(summarize(out, modes, seeds, hours))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
