@@ -13,3 +13,4 @@ out: null           # run folder; default outputs/train/<task id>/<algorithm>/<d
 progress: true
 checkpoint_every_sim_hours: 5.0
 resume: null        # a train run folder: continue from its checkpoint (its own config is used)
+fused: true         # sarsa: simulator and learners in one numba loop (same episodes and weights as false)

@@ -118,3 +118,24 @@ def test_resume_refuses_bad_folders_and_changed_settings_and_overwrites_nothing(
     err = capsys.readouterr().err
     assert "resume: the checkpoint in" in err and "is missing or corrupt" in err and err.count("\n") == 1
     assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == before
+
+
+@pytest.mark.parametrize("mode", ["full", "unrestricted"])
+def test_fused_path_equals_the_generic_path(tmp_path, mode):
+    """§13: the fused simulator+Sarsa loop makes the same decisions, rewards and updates as the Python
+    interface: identical episodes and identical learner state (weights, hash table, traces, streams)."""
+    runs = {}
+    for fused in ("true", "false"):
+        out = tmp_path / fused
+        args = [a for a in TINY if not a.startswith("task.")] + [f"task.perception={mode}", f"fused={fused}", f"out={out}"]
+        assert main(["train", *args]) == 0
+        runs[fused] = out
+    assert (runs["true"] / "episodes.kwy").read_bytes() == (runs["false"] / "episodes.kwy").read_bytes()
+    for k in (1, 2, 3):
+        with np.load(runs["true"] / "checkpoint" / f"keeper_{k}.npz") as a, \
+                np.load(runs["false"] / "checkpoint" / f"keeper_{k}.npz") as b:
+            assert a.files == b.files and all(np.array_equal(a[f], b[f]) for f in a.files)
+    with np.load(runs["true"] / "checkpoint" / "game.npz") as a, np.load(runs["false"] / "checkpoint" / "game.npz") as b:
+        for f in a.files:
+            if f.startswith("world_"):
+                assert np.array_equal(a[f], b[f]), f

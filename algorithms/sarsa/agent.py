@@ -194,7 +194,10 @@ class MemoryFullError(RuntimeError):
 
 class SarsaAgent:
     """One keeper's SMDP Sarsa(lambda) learner (module docstring). ``seed`` seeds its exploration
-    stream and its hash function (upstream seeds the hash from the clock; §12.2)."""
+    stream and its hash function (upstream seeds the hash from the clock; §12.2). The train runner
+    can run a team of them inside the simulator's loop (``algorithms/sarsa/fused.py``)."""
+
+    fused = True  # keepaway_bench.experiment.train: train_fused gives the same run without Python per decision
 
     def __init__(self, n_keepers: int, n_takers: int, config: SarsaConfig | None = None, seed: int = 0) -> None:
         c = config or SarsaConfig()

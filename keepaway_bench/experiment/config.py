@@ -57,6 +57,7 @@ class TrainConfig:
     progress: bool = True
     checkpoint_every_sim_hours: float = 5.0
     resume: Optional[str] = None  # a train run folder to continue from its checkpoint
+    fused: bool = True  # a learner with a fused numba path (sarsa) trains without Python per decision
 
 
 def _store() -> None:

@@ -83,9 +83,12 @@ class Trainer:
                 or (b.get("episodes") is not None and len(self.rows) >= b["episodes"]))
 
     def run(self, kwy: KwyWriter, bar: tqdm) -> None:
+        """Play and learn until the budget is spent; the fused path when the learner has one and
+        ``fused`` is on (same episodes and weights, no Python call per decision)."""
         t0 = time.time() - self.wall_before
 
         def on_episode(ep: Episode) -> bool:
+            """Record one ended episode; False when the run stops. Checkpoints fall on episode ends."""
             self.cycles += ep.duration
             kwy.write(ep.number, ep.start, ep.end, ep.reason)
             self.rows.append((ep.number, ep.start, ep.end, ep.duration, ep.reason, self.sim_hours, time.time() - t0))
@@ -102,9 +105,25 @@ class Trainer:
                 self.next_checkpoint += float(self.cfg["checkpoint_every_sim_hours"])
             return True
 
-        if not self.done():
+        if self.done():
+            pass
+        elif self.cfg.get("fused", True) and getattr(self.entry.agent_cls, "fused", False):
+            self._run_fused(on_episode)
+        else:
             self.game.run([self.agents], POLICY_EXTERNAL, on_episode)
         self.wall_before = time.time() - t0
+
+    def _run_fused(self, on_episode: Any) -> None:
+        from ..algorithms.sarsa.fused import share_storage, train_fused
+
+        stacked = share_storage(self.agents)
+        budget = self.cfg["budget"]
+        while True:
+            stop = min(self.next_checkpoint, budget["sim_hours"] if budget.get("sim_hours") is not None else np.inf)
+            left = budget["episodes"] - len(self.rows) if budget.get("episodes") is not None else 4096
+            for ep in train_fused(self.game, self.agents, stacked, self.cycles, stop, min(left, 4096)):
+                if not on_episode(ep):
+                    return
 
     # -- checkpoints --------------------------------------------------------------------------
     def checkpoint(self) -> None:
