@@ -1,8 +1,9 @@
 """Wall time of one 3v2 Sarsa trial (spec §12, §15.1): `python benchmarks/bench_sarsa.py [sim_hours=40]
-[perception=full,unrestricted] [seed=0]`.
+[perception=full,unrestricted] [seed=0] [fused=true]`.
 
-Runs `keepaway-bench train` (Python agents, one decision per call, one core) into a temporary folder
-for each perception mode and prints the wall time, simulated cycles per second and decisions.
+Runs `keepaway-bench train` on one core into a temporary folder for each perception mode (``fused=true``:
+simulator and learners in one numba loop; ``false``: one Python call per decision) and prints the wall
+time, simulated cycles per second, episodes and the last-1000-episode mean.
 """
 
 from __future__ import annotations
@@ -19,25 +20,25 @@ from keepaway_bench.cli import main as cli
 
 
 def main(args: list[str]) -> int:
-    opts = {"sim_hours": "40", "perception": "full,unrestricted", "seed": "0"}
+    opts = {"sim_hours": "40", "perception": "full,unrestricted", "seed": "0", "fused": "true"}
     for a in args:
         k, sep, v = a.partition("=")
         if not sep or k not in opts:
-            print(f"error: {a!r} is not allowed; allowed: sim_hours=, perception=, seed=", file=sys.stderr)
+            print(f"error: {a!r} is not allowed; allowed: sim_hours=, perception=, seed=, fused=", file=sys.stderr)
             return 2
         opts[k] = v
     numba.set_num_threads(1)
     print(f"keepaway-bench sarsa trial: 3v2-20x20/classic, {opts['sim_hours']} simulated hours, seed {opts['seed']}, "
-          f"one core of {os.cpu_count()}")
+          f"fused={opts['fused']}, one core of {os.cpu_count()}")
     # compile / load the kernels outside the timing
     with tempfile.TemporaryDirectory() as d:
         cli(["train", "task.perception=full", "budget.sim_hours=null", "budget.episodes=5", "progress=false",
-             f"out={d}/warm"])
+             f"fused={opts['fused']}", f"out={d}/warm"])
         for mode in opts["perception"].split(","):
             out = f"{d}/{mode}"
             t0 = time.perf_counter()
             rc = cli(["train", f"task.perception={mode}", f"budget.sim_hours={opts['sim_hours']}",
-                      f"seed={opts['seed']}", "progress=false", f"out={out}"])
+                      f"seed={opts['seed']}", "progress=false", f"fused={opts['fused']}", f"out={out}"])
             wall = time.perf_counter() - t0
             if rc != 0:
                 return rc

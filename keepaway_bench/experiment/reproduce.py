@@ -71,8 +71,13 @@ def summarize(out: Path, modes: list[str], seeds: int, hours: float) -> str:
             curves.append(np.interp(grid, x, y, left=np.nan))
             finals.append(df["duration"].iloc[-WINDOW:].mean() / 10.0)
         c = np.array(curves)
-        m = np.nanmean(c, axis=0)
-        half = _t95(seeds - 1) * np.nanstd(c, axis=0, ddof=1) / math.sqrt(seeds) if seeds > 1 else 0 * m
+        c[:, np.isnan(c).any(axis=0)] = np.nan  # the band starts once every trial has a full window
+        known = ~np.isnan(c[0])
+        m = np.full(len(grid), np.nan)
+        half = np.zeros(len(grid))
+        m[known] = c[:, known].mean(axis=0)
+        if seeds > 1:
+            half[known] = _t95(seeds - 1) * c[:, known].std(axis=0, ddof=1) / math.sqrt(seeds)
         ax.plot(grid, m, label=f"Sarsa, {mode} (mean of {seeds})")
         ax.fill_between(grid, m - half, m + half, alpha=0.25)
         f = np.array(finals)
