@@ -10,7 +10,7 @@ from keepaway_bench.cli import main
 from keepaway_bench.experiment import train as train_mod
 
 TINY = ["task.perception=full", "algorithm=sarsa", "budget.sim_hours=null", "budget.episodes=120", "seed=3",
-        "progress=false", "checkpoint_every_sim_hours=0.05"]
+        "progress=false", "checkpoint_every_sim_hours=0.05", "eval_every_sim_hours=0.04", "eval_episodes=4"]
 
 
 def test_train_writes_a_complete_run_folder(tmp_path, capsys):
@@ -24,6 +24,13 @@ def test_train_writes_a_complete_run_folder(tmp_path, capsys):
     assert len(df) == 120 and df["duration"].sum() == meta["cycles"]
     assert np.allclose(df["sim_hours"].to_numpy(), df["duration"].cumsum().to_numpy() / 36000)
     assert (out / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    ev = pd.read_parquet(out / "evaluations.parquet")
+    assert list(ev.columns) == ["sim_hours", "evaluation", "episode", "duration", "reason"]
+    counts = ev.groupby("evaluation").size()
+    assert len(counts) >= 2 and (counts == 4).all()
+    hours = ev.groupby("evaluation")["sim_hours"].first().to_numpy()
+    assert np.all(hours >= 0.04 * np.arange(1, len(hours) + 1)) and np.all(np.diff(hours) > 0)
+    assert meta["last_evaluation"]["episodes"] == 4
     assert sorted(p.name for p in (out / "checkpoint").iterdir()) == [
         "game.npz", "keeper_1.npz", "keeper_2.npz", "keeper_3.npz", "state.json"]
     kwy = (out / "episodes.kwy").read_text().splitlines()
@@ -139,3 +146,31 @@ def test_fused_path_equals_the_generic_path(tmp_path, mode):
         for f in a.files:
             if f.startswith("world_"):
                 assert np.array_equal(a[f], b[f]), f
+
+
+def test_frozen_evaluation_leaves_training_unchanged(tmp_path):
+    """Evaluation mode (§12.2: greedy, no updates) on fixed evaluation fields: training with evaluations gives
+    the same training episodes and weights as training without; every evaluation plays the same start states."""
+    runs = {}
+    for name, every in (("with", "0.04"), ("without", "null")):
+        out = tmp_path / name
+        args = [a for a in TINY if not a.startswith("eval_every")] + [f"eval_every_sim_hours={every}", f"out={out}"]
+        assert main(["train", *args]) == 0
+        runs[name] = out
+    assert (runs["with"] / "episodes.kwy").read_bytes() == (runs["without"] / "episodes.kwy").read_bytes()
+    assert not (runs["without"] / "evaluations.parquet").exists()
+    with np.load(runs["with"] / "checkpoint" / "keeper_1.npz") as a, np.load(runs["without"] / "checkpoint" / "keeper_1.npz") as b:
+        assert np.array_equal(a["theta"], b["theta"]) and np.array_equal(a["rng"], b["rng"])
+
+
+def test_evaluations_replay_the_same_evaluation_fields(tmp_path):
+    """Two evaluations of unchanged learners give the same episodes: the evaluation fields are fixed."""
+    from keepaway_bench.experiment.config import compose_config, to_container
+
+    cfg = to_container(compose_config("train", [a for a in TINY if not a.startswith("progress")] + ["progress=false"]))
+    trainer = train_mod.Trainer(cfg, tmp_path / "unused")
+    trainer.evaluate()
+    trainer.evaluate()
+    ev = train_mod.evaluations_frame(trainer.eval_rows)
+    first, second = (ev[ev["evaluation"] == k][["duration", "reason"]].to_numpy().tolist() for k in (1, 2))
+    assert len(first) == 4 and first == second

@@ -58,6 +58,8 @@ class TrainConfig:
     checkpoint_every_sim_hours: float = 5.0
     resume: Optional[str] = None  # a train run folder to continue from its checkpoint
     fused: bool = True  # a learner with a fused numba path (sarsa) trains without Python per decision
+    eval_every_sim_hours: Optional[float] = None  # frozen evaluation (no learning, greedy) every N simulated hours
+    eval_episodes: int = 100  # episodes per frozen evaluation, on fixed evaluation fields
 
 
 def _store() -> None:

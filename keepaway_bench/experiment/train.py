@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 from tqdm import tqdm
 
 from ..algorithms import base
@@ -32,6 +33,15 @@ from .records import KwyWriter, episodes_frame, write_parquet_atomic
 from .run_folder import RunFolder, write_json_atomic
 
 WINDOW = 1000  # episodes per learning-curve window (§14.2)
+EVAL_FIELD = 2**30  # field index of the evaluation episodes (seeded apart from the training field, §2.3)
+EVAL_COLUMNS = ["sim_hours", "evaluation", "episode", "duration", "reason"]
+
+
+def evaluations_frame(rows: list[tuple]) -> pd.DataFrame:
+    """evaluations.parquet: one row per frozen evaluation episode, at the training hours it was run."""
+    df = pd.DataFrame(rows, columns=EVAL_COLUMNS)
+    return df.astype({"sim_hours": np.float64, "evaluation": np.int64, "episode": np.int64, "duration": np.int64,
+                      "reason": str})
 _GAME_ARRAYS = ("t_dec", "t_team", "pending")
 _WORLD_ARRAYS = ("players", "ball", "fi", "ff", "kbook", "mem", "rng", "decide", "obs", "actions", "bpl", "bball",
                  "bage", "kpred", "msg", "seen", "phase")
@@ -52,6 +62,12 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
     every = cfg["checkpoint_every_sim_hours"]
     if isinstance(every, bool) or not isinstance(every, (int, float)) or every <= 0:
         raise ConfigError(f"checkpoint_every_sim_hours: {every!r} is not allowed; allowed: a number > 0")
+    ev = cfg.get("eval_every_sim_hours")
+    if ev is not None and (isinstance(ev, bool) or not isinstance(ev, (int, float)) or ev <= 0):
+        raise ConfigError(f"eval_every_sim_hours: {ev!r} is not allowed; allowed: a number > 0 or null")
+    n_ev = cfg.get("eval_episodes", 100)
+    if isinstance(n_ev, bool) or not isinstance(n_ev, int) or n_ev < 1:
+        raise ConfigError(f"eval_episodes: {n_ev!r} is not allowed; allowed: integers >= 1")
     if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
         raise ConfigError(f"seed: {cfg['seed']!r} is not allowed; allowed: integers >= 0")
     return task, entry, agent_cfg
@@ -72,6 +88,9 @@ class Trainer:
         self.cycles = 0
         self.wall_before = 0.0  # wall seconds of earlier sessions of a resumed run
         self.next_checkpoint = float(cfg["checkpoint_every_sim_hours"])
+        ev = cfg.get("eval_every_sim_hours")
+        self.next_eval = float(ev) if ev is not None else np.inf
+        self.eval_rows: list[tuple] = []  # EVAL_COLUMNS rows
 
     @property
     def sim_hours(self) -> float:
@@ -99,6 +118,9 @@ class Trainer:
                                 cyc_s=f"{self.cycles / max(time.time() - t0, 1e-9):,.0f}")
             if self.done():
                 return False
+            if self.sim_hours >= self.next_eval:
+                self.evaluate()
+                self.next_eval += float(self.cfg["eval_every_sim_hours"])
             if self.sim_hours >= self.next_checkpoint:
                 self.wall_before = time.time() - t0
                 self.checkpoint()
@@ -119,11 +141,30 @@ class Trainer:
         stacked = share_storage(self.agents)
         budget = self.cfg["budget"]
         while True:
-            stop = min(self.next_checkpoint, budget["sim_hours"] if budget.get("sim_hours") is not None else np.inf)
+            stop = min(self.next_checkpoint, self.next_eval,
+                       budget["sim_hours"] if budget.get("sim_hours") is not None else np.inf)
             left = budget["episodes"] - len(self.rows) if budget.get("episodes") is not None else 4096
             for ep in train_fused(self.game, self.agents, stacked, self.cycles, stop, min(left, 4096)):
                 if not on_episode(ep):
                     return
+
+    def evaluate(self) -> None:
+        """A frozen evaluation (§12.2 evaluation mode: greedy, no updates) of the current learners on
+        fixed evaluation fields (the same episodes' random streams at every evaluation, apart from the
+        training field's). The learners' exploration streams are restored afterwards, so training goes
+        on exactly as without the evaluation."""
+        rngs = [a.rng.copy() for a in self.agents]
+        for a in self.agents:
+            a.set_learning(False)
+        number = 1 + (self.eval_rows[-1][1] if self.eval_rows else 0)
+        game = Game(self.task, int(self.cfg["seed"]), first_field=EVAL_FIELD)
+        n_eps = int(self.cfg.get("eval_episodes", 100))
+        eps: list[Episode] = []
+        game.run([self.agents], POLICY_EXTERNAL, lambda ep: (eps.append(ep), len(eps) < n_eps)[1])
+        for a, r in zip(self.agents, rngs):
+            a.set_learning(True)
+            a.rng[...] = r
+        self.eval_rows += [(self.sim_hours, number, ep.number, ep.duration, ep.reason) for ep in eps]
 
     # -- checkpoints --------------------------------------------------------------------------
     def checkpoint(self) -> None:
@@ -137,13 +178,17 @@ class Trainer:
             agent.save(tmp / f"keeper_{k + 1}.npz")
         w = self.game.world
         df = episodes_frame(self.rows)
+        ev = evaluations_frame(self.eval_rows)
         np.savez(tmp / "game.npz", **{f"world_{k}": getattr(w, k) for k in _WORLD_ARRAYS},
                  **{f"game_{k}": getattr(self.game, k) for k in _GAME_ARRAYS},
                  **{f"rows_{c}": df[c].to_numpy() for c in df.columns if c != "reason"},
-                 rows_reason=df["reason"].to_numpy().astype("U1"))
+                 rows_reason=df["reason"].to_numpy().astype("U1"),
+                 **{f"eval_{c}": ev[c].to_numpy() for c in ev.columns if c != "reason"},
+                 eval_reason=ev["reason"].to_numpy().astype("U1"))
         write_json_atomic(tmp / "state.json", {"task": self.task.name, "episodes": len(self.rows),
                                                "cycles": self.cycles, "wall_s": self.wall_before,
                                                "next_checkpoint": self.next_checkpoint,
+                                               "next_eval": self.next_eval if np.isfinite(self.next_eval) else None,
                                                "config": self.cfg})
         old = self.out / "checkpoint.old"
         if final.exists():
@@ -169,6 +214,8 @@ class Trainer:
                     _copy_into(getattr(self.game, k), f[f"game_{k}"], f"game {k}")
                 cols = [f[f"rows_{c}"] for c in ("episode", "start", "end", "duration", "reason", "sim_hours", "wall_s")]
                 self.rows = [(int(a), int(b), int(c), int(d), str(e), float(h), float(t)) for a, b, c, d, e, h, t in zip(*cols)]
+                ecols = [f[f"eval_{c}"] for c in EVAL_COLUMNS]
+                self.eval_rows = [(float(h), int(i), int(n), int(d), str(r)) for h, i, n, d, r in zip(*ecols)]
         except ConfigError:
             raise
         except (OSError, KeyError, ValueError, json.JSONDecodeError) as e:
@@ -178,6 +225,7 @@ class Trainer:
         self.cycles = int(state["cycles"])
         self.wall_before = float(state["wall_s"])
         self.next_checkpoint = float(state["next_checkpoint"])
+        self.next_eval = float(state["next_eval"]) if state.get("next_eval") is not None else np.inf
 
 
 def _copy_into(dst: np.ndarray, src: np.ndarray, what: str) -> None:
@@ -199,8 +247,8 @@ def learning_curve(durations_cycles: np.ndarray, window: int = WINDOW) -> tuple[
     return hours[w - 1:], y
 
 
-def write_curve(df: Any, path: Path, title: str) -> None:
-    """curve.png: the §14.2 learning curve of this run."""
+def write_curve(df: Any, path: Path, title: str, evals: Any = None) -> None:
+    """curve.png: the §14.2 learning curve of this run, with the frozen evaluations' means if any."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -208,7 +256,11 @@ def write_curve(df: Any, path: Path, title: str) -> None:
 
     x, y = learning_curve(df["duration"].to_numpy())
     fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
-    ax.plot(x, y)
+    ax.plot(x, y, label="training episodes")
+    if evals is not None and len(evals):
+        g = evals.groupby("evaluation").agg(h=("sim_hours", "first"), d=("duration", "mean"))
+        ax.plot(g["h"], g["d"] / 10.0, "o-", label=f"frozen evaluation ({evals.groupby('evaluation').size().iloc[0]} episodes)")
+        ax.legend(fontsize=8)
     ax.set_xlabel("simulated hours")
     ax.set_ylabel(f"mean episode duration (s), window {min(WINDOW, len(df))}")
     ax.set_title(title, fontsize=9)
@@ -266,10 +318,17 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         kwy.close()
     df = episodes_frame(trainer.rows)
     write_parquet_atomic(df, out / "episodes.parquet")
-    write_curve(df, out / "curve.png", f"{trainer.entry.name} on {trainer.task.name}, seed {cfg['seed']}")
+    evals = evaluations_frame(trainer.eval_rows)
+    if len(evals):
+        write_parquet_atomic(evals, out / "evaluations.parquet")
+    write_curve(df, out / "curve.png", f"{trainer.entry.name} on {trainer.task.name}, seed {cfg['seed']}", evals)
     trainer.checkpoint()
     last = df.iloc[-WINDOW:]
     s = Summary.of(trainer.task.name, last["duration"].to_numpy(), last["reason"].to_numpy())
+    last_eval = evals[evals["evaluation"] == evals["evaluation"].max()] if len(evals) else None
     run.finish("complete", summary_last_window=dataclasses.asdict(s), episodes=len(df), cycles=trainer.cycles,
+               last_evaluation=None if last_eval is None else {
+                   "sim_hours": float(last_eval["sim_hours"].iloc[0]), "episodes": len(last_eval),
+                   "mean_s": float(last_eval["duration"].mean() / 10.0)},
                sim_hours=trainer.sim_hours, cycles_per_s=round(trainer.cycles / max(trainer.wall_before, 1e-9), 1))
     return out, s
