@@ -25,6 +25,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from ..algorithms import base
+from ..analysis.curves import WINDOW, learning_curve
 from ..algorithms.baselines import POLICY_EXTERNAL
 from ..game import Episode, Game
 from ..task import ConfigError, TaskSpec
@@ -32,7 +33,6 @@ from .evaluate import CYCLES_PER_HOUR, Summary, resolve_algorithm
 from .records import KwyWriter, episodes_frame, write_parquet_atomic
 from .run_folder import RunFolder, write_json_atomic
 
-WINDOW = 1000  # episodes per learning-curve window (§14.2)
 EVAL_FIELD = 2**30  # field index of the evaluation episodes (seeded apart from the training field, §2.3)
 EVAL_COLUMNS = ["sim_hours", "evaluation", "episode", "duration", "reason"]
 
@@ -232,19 +232,6 @@ def _copy_into(dst: np.ndarray, src: np.ndarray, what: str) -> None:
     if src.shape != dst.shape or src.dtype != dst.dtype:
         raise ValueError(f"{what}: shape {src.shape} {src.dtype}, expected {dst.shape} {dst.dtype}")
     dst[...] = src
-
-
-def learning_curve(durations_cycles: np.ndarray, window: int = WINDOW) -> tuple[np.ndarray, np.ndarray]:
-    """§14.2: at each episode i >= W, x = cumulative simulated hours at its end, y = the mean duration (s)
-    of episodes i-W+1..i. Fewer than W episodes: the window is all episodes so far."""
-    d = np.asarray(durations_cycles, dtype=np.float64)
-    hours = np.cumsum(d) / CYCLES_PER_HOUR
-    w = min(window, len(d))
-    if w == 0:
-        return hours, hours
-    c = np.concatenate([[0.0], np.cumsum(d)])
-    y = (c[w:] - c[:-w]) / w / 10.0
-    return hours[w - 1:], y
 
 
 def write_curve(df: Any, path: Path, title: str, evals: Any = None) -> None:
