@@ -19,6 +19,7 @@ import numpy as np
 
 from keepaway_bench.envs import KeepawayEnv, KeepawayVectorEnv, aec_env, parallel_env
 from keepaway_bench.envs.sb3_vec_env import KeepawaySB3VecEnv
+from keepaway_bench.task import ConfigError, parse_options
 
 
 def _timed(run: Callable[[], tuple[int, int]]) -> tuple[float, float]:
@@ -91,13 +92,11 @@ def vector(perception: str, decisions: int, batch: int, sb3: bool) -> tuple[int,
 
 
 def main(args: list[str]) -> int:
-    opts = {"decisions": "30000", "batch": "256", "perception": "full"}
-    for a in args:
-        k, sep, v = a.partition("=")
-        if not sep or k not in opts:
-            print(f"error: {a!r} is not allowed; allowed: decisions=, batch=, perception=", file=sys.stderr)
-            return 2
-        opts[k] = v
+    try:
+        opts = parse_options(args, {"decisions": "30000", "batch": "256", "perception": "full"}, "bench_envs")
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     n, batch, mode = int(opts["decisions"]), int(opts["batch"]), opts["perception"]
     print(f"keepaway-bench env speed: 3v2-20x20/classic/{mode}, random actions; {os.cpu_count()} cores, "
           f"numba {numba.__version__} ({numba.config.NUMBA_NUM_THREADS} threads)")

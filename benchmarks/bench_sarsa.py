@@ -17,16 +17,16 @@ import time
 import numba
 
 from keepaway_bench.cli import main as cli
+from keepaway_bench.task import ConfigError, parse_options
 
 
 def main(args: list[str]) -> int:
-    opts = {"sim_hours": "40", "perception": "full,unrestricted", "seed": "0", "fused": "true"}
-    for a in args:
-        k, sep, v = a.partition("=")
-        if not sep or k not in opts:
-            print(f"error: {a!r} is not allowed; allowed: sim_hours=, perception=, seed=, fused=", file=sys.stderr)
-            return 2
-        opts[k] = v
+    try:
+        opts = parse_options(args, {"sim_hours": "40", "perception": "full,unrestricted", "seed": "0",
+                                    "fused": "true"}, "bench_sarsa")
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     numba.set_num_threads(1)
     print(f"keepaway-bench sarsa trial: 3v2-20x20/classic, {opts['sim_hours']} simulated hours, seed {opts['seed']}, "
           f"fused={opts['fused']}, one core of {os.cpu_count()}")

@@ -22,7 +22,7 @@ import numpy as np
 from .algorithms.baselines import POLICY_HANDCODED
 from .sim import engine
 from .sim.world import CYCLE, World, field_seeds
-from .task import PERCEPTIONS, ConfigError, TaskSpec
+from .task import PERCEPTIONS, ConfigError, TaskSpec, parse_options
 
 _COMPILE_SNIPPET = (
     "import time; t0 = time.time();"
@@ -55,19 +55,9 @@ def cycles_per_second(task: TaskSpec, batch: int, cycles: int, parallel: bool, s
     return (int(w.fi[:, CYCLE].sum()) - start) / (time.perf_counter() - t0)
 
 
-def _parse(args: list[str]) -> dict[str, str]:
-    allowed = {"cycles": "300000", "batch": "64", "compile": "true", "perception": ",".join(PERCEPTIONS)}
-    out = dict(allowed)
-    for a in args:
-        k, sep, v = a.partition("=")
-        if not sep or k not in allowed:
-            raise ConfigError(f"bench: {a!r} is not allowed; allowed: {', '.join(f'{k}=' for k in allowed)}")
-        out[k] = v
-    return out
-
-
 def main(args: list[str]) -> int:
-    opts = _parse(args)
+    opts = parse_options(args, {"cycles": "300000", "batch": "64", "compile": "true",
+                                "perception": ",".join(PERCEPTIONS)}, "bench")
     try:
         cycles, batch = int(opts["cycles"]), int(opts["batch"])
     except ValueError:

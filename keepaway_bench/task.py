@@ -113,6 +113,18 @@ class TaskSpec:
         return cls(**data)
 
 
+def parse_options(args: list[str], defaults: dict[str, str], tool: str) -> dict[str, str]:
+    """``key=value`` arguments of the small tools (bench, fidelity, reproduce, benchmarks/): the defaults
+    updated; an unknown key is a ConfigError naming the allowed ones."""
+    out = dict(defaults)
+    for a in args:
+        k, sep, v = a.partition("=")
+        if not sep or k not in defaults:
+            raise ConfigError(f"{tool}: {a!r} is not allowed; allowed: {', '.join(k + '=' for k in defaults)}")
+        out[k] = v
+    return out
+
+
 def _check_int(name: str, v: Any, lo: int, hi: int) -> None:
     if isinstance(v, bool) or not isinstance(v, int) or not (lo <= v <= hi):
         raise ConfigError(f"{name}: {v!r} is out of range; allowed: integers {lo}..{hi}")

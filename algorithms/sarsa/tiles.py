@@ -17,23 +17,12 @@ import math
 import numpy as np
 from numba import njit
 
+from keepaway_bench.sim.world import mix64
 from keepaway_bench.task import ConfigError, TaskSpec
 
 EMPTY = 0
-_M1 = np.uint64(0xBF58476D1CE4E5B9)
-_M2 = np.uint64(0x94D049BB133111EB)
-_S30 = np.uint64(30)
-_S27 = np.uint64(27)
-_S31 = np.uint64(31)
 _S32 = np.uint64(32)
 _KEY_OFFSET = 1 << 24  # c_j + offset > 0 for |c_j| < 2^24 (distances / width, times 32)
-
-
-@njit(cache=True)
-def _mix(x):
-    z = (x ^ (x >> _S30)) * _M1
-    z = (z ^ (z >> _S27)) * _M2
-    return z ^ (z >> _S31)
 
 
 @njit(cache=True)
@@ -47,7 +36,7 @@ def slot_of(table, key, hash_seed, used):
     """The table slot of ``key``, inserted if new (double hashing; the slot count is a power of 2).
     used (2,) = (tiles stored, capacity); -1 if the key is new and the capacity is reached."""
     size = table.shape[0]
-    h = _mix(np.uint64(key) ^ hash_seed)
+    h = mix64(np.uint64(key) ^ hash_seed)
     slot = np.int64(h & np.uint64(size - 1))
     step = np.int64((h >> _S32) & np.uint64(size - 1)) | 1  # odd: the probe visits every slot
     for _ in range(size):

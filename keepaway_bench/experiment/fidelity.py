@@ -23,7 +23,7 @@ from ..sim import engine
 from ..sim.params import KICKABLE_R
 from ..sim.skills import BALL_USABLE_AGE, PLAYER_USABLE_AGE
 from ..sim.world import CYCLE, World, field_seeds
-from ..task import PERCEPTIONS, TaskSpec
+from ..task import PERCEPTIONS, ConfigError, TaskSpec, parse_options
 from .config import compose_config, to_container
 from .evaluate import Summary, run_eval
 
@@ -94,13 +94,11 @@ def _run(root: Path, mode: str, name: str, episodes: str, seed: str) -> Summary:
 
 
 def main(args: list[str]) -> int:
-    opts = {"episodes": "2000", "seed": "0", "out": "results/fidelity"}
-    for a in args:
-        k, _, v = a.partition("=")
-        if k not in opts:
-            print(f"error: {a!r} is not allowed; allowed: episodes=, seed=, out=", file=sys.stderr)
-            return 2
-        opts[k] = v
+    try:
+        opts = parse_options(args, {"episodes": "2000", "seed": "0", "out": "results/fidelity"}, "fidelity")
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     root = Path(opts["out"])
     runs = {(mode, name): _run(root, mode, name, opts["episodes"], opts["seed"])
             for mode in PERCEPTIONS for name in POLICIES}

@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from ..analysis.curves import WINDOW, learning_curve
+from ..task import ConfigError, parse_options
 
 # spec §16 R3: keepaway-0.6 tools/example.kwy, 1000-episode window means at h simulated hours
 R3 = [(1, 7.1), (2, 8.3), (4, 8.8), (6, 9.5), (8, 10.2), (12, 11.1), (15, 11.1), (20, 12.0), (30, 12.0),
@@ -106,14 +107,12 @@ def summarize(out: Path, modes: list[str], seeds: int, hours: float) -> str:
 
 
 def main(args: list[str]) -> int:
-    opts = {"seeds": "5", "sim_hours": "40", "perception": "unrestricted,full", "workers": "2",
-            "out": "results/sarsa_3v2"}
-    for a in args:
-        k, sep, v = a.partition("=")
-        if not sep or k not in opts:
-            print(f"error: {a!r} is not allowed; allowed: {', '.join(k + '=' for k in opts)}", file=sys.stderr)
-            return 2
-        opts[k] = v
+    try:
+        opts = parse_options(args, {"seeds": "5", "sim_hours": "40", "perception": "unrestricted,full",
+                                    "workers": "2", "out": "results/sarsa_3v2"}, "reproduce")
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     seeds, hours, workers = int(opts["seeds"]), float(opts["sim_hours"]), int(opts["workers"])
     modes = opts["perception"].split(",")
     out = Path(opts["out"])

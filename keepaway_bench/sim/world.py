@@ -77,13 +77,19 @@ _INV53 = 1.0 / 9007199254740992.0
 
 
 @njit(cache=True, error_model="numpy")
+def mix64(z):
+    """The splitmix64 finaliser: 64 well-mixed bits of z (uint64)."""
+    z = (z ^ (z >> _S30)) * _M1
+    z = (z ^ (z >> _S27)) * _M2
+    return z ^ (z >> _S31)
+
+
+@njit(cache=True, error_model="numpy")
 def next_u64(rng, b, s):
     """splitmix64: advance stream s of field b and return 64 random bits."""
     x = rng[b, s] + _GOLDEN
     rng[b, s] = x
-    z = (x ^ (x >> _S30)) * _M1
-    z = (z ^ (z >> _S27)) * _M2
-    return z ^ (z >> _S31)
+    return mix64(x)
 
 
 @njit(cache=True, error_model="numpy")
