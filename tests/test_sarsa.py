@@ -13,7 +13,6 @@ import pytest
 
 from keepaway_bench.algorithms.sarsa.agent import (
     IST_NTRACES,
-    IST_USED,
     ST_CUTOFF,
     MemoryFullError,
     SarsaAgent,
@@ -344,7 +343,7 @@ def test_memory_full_raises():
     s1 = far_state(ag.widths, 0)
     ag.start_episode(s1)
     f1 = ag.tiles.copy()
-    used = ag.ist[IST_USED:IST_USED + 2]  # a view: (count, capacity); slot_of counts into the agent's own counter
+    used = ag.used  # (count, capacity); slot_of counts into the agent's own counter
     filler = [slot_of(ag.table, tile_key(10**6 + i, 0, 0), ag.hash_seed, used) for i in range(512 - 416)]
     assert ag.tiles_used == 512 and len(set(f1.tolist()) | set(filler)) == 512
     ag.step(3, s1)  # every tile known: still works
@@ -674,8 +673,8 @@ def test_config_validation(field, value):
 def test_default_memory_holds_two_to_the_twenty_weights():
     """§12.1: 2^20 weights per keeper: 3v2 stores at most 2^20 // 3 tiles (3 weights each) in a 2^19-slot table."""
     ag = make_agent()
-    assert ag.ist[IST_USED + 1] == 2**20 // 3 and ag.table.size == 2**19
-    assert ag.ist[IST_USED + 1] * 3 <= 2**20 < (ag.ist[IST_USED + 1] + 1) * 3
+    assert ag.used[1] == 2**20 // 3 and ag.table.size == 2**19
+    assert ag.used[1] * 3 <= 2**20 < (ag.used[1] + 1) * 3
 
 
 def test_agent_streams_are_apart_from_the_simulator_streams():
@@ -685,3 +684,18 @@ def test_agent_streams_are_apart_from_the_simulator_streams():
     ag = make_agent(seed=0)
     world_streams = stream_states(field_seeds(0, 64)).ravel()
     assert ag.rng[0, 0] not in set(world_streams.tolist())
+
+
+def test_shared_weights_team_shares_weights_and_keeps_own_traces():
+    """§12.2 option shared_weights: one weight vector and tile table for all keepers, own traces each."""
+    team = SarsaAgent.team(3, 2, SarsaConfig(epsilon=0.0, shared_weights=True), seeds=[0, 1, 2])
+    assert all(a.theta is team[0].theta and a.table is team[0].table and a.used is team[0].used for a in team)
+    assert not np.shares_memory(team[0].e, team[1].e)
+    s1 = np.full(13, 5.0)
+    a1 = team[0].start_episode(s1)
+    team[0].step(7.0, s1 + 10.0)  # keeper 1 learns from its first transition
+    team[1].start_episode(s1)  # keeper 2 sees keeper 1's update in its own Q values
+    assert team[1].q[a1] == pytest.approx(7.0 * 0.125, rel=1e-12)  # 416 tiles x (0.125/416) x 7
+    assert np.count_nonzero(team[1].e) == 416 and np.count_nonzero(team[0].e) == 416
+    independent = SarsaAgent.team(3, 2, SarsaConfig(), seeds=[0, 1, 2])
+    assert not np.shares_memory(independent[0].theta, independent[1].theta)

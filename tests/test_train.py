@@ -174,3 +174,21 @@ def test_evaluations_replay_the_same_evaluation_fields(tmp_path):
     ev = train_mod.evaluations_frame(trainer.eval_rows)
     first, second = (ev[ev["evaluation"] == k][["duration", "reason"]].to_numpy().tolist() for k in (1, 2))
     assert len(first) == 4 and first == second
+
+
+def test_shared_weights_train_fused_equals_generic(tmp_path):
+    """algorithm.shared_weights=true: every keeper's checkpoint holds the same weights, and the fused
+    path still equals the Python path."""
+    runs = {}
+    for fused in ("true", "false"):
+        out = tmp_path / fused
+        assert main(["train", *TINY, "algorithm.shared_weights=true", f"fused={fused}", f"out={out}"]) == 0
+        runs[fused] = out
+    assert (runs["true"] / "episodes.kwy").read_bytes() == (runs["false"] / "episodes.kwy").read_bytes()
+    thetas = []
+    for k in (1, 2, 3):
+        with np.load(runs["true"] / "checkpoint" / f"keeper_{k}.npz") as a, \
+                np.load(runs["false"] / "checkpoint" / f"keeper_{k}.npz") as b:
+            assert all(np.array_equal(a[f], b[f]) for f in a.files)
+            thetas.append(a["theta"])
+    assert np.count_nonzero(thetas[0]) > 0 and all(np.array_equal(thetas[0], t) for t in thetas[1:])

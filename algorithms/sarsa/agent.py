@@ -46,11 +46,12 @@ class SarsaConfig:
     tilings: int = TILINGS
     tile_widths: Union[str, list] = "keepaway06"  # keepaway06 | linear | explicit list
     learning: bool = True  # false: greedy (epsilon 0), no updates (frozen evaluation)
+    shared_weights: bool = False  # one weight vector (and tile table) for all keepers, each with its own traces
 
 
 # learner state scalars, st[...] (float64) and ist[...] (int64)
 ST_ALPHA, ST_GAMMA, ST_LAMBDA, ST_EPS, ST_CUTOFF, ST_LEARN = range(6)
-IST_LAST, IST_NTRACES, IST_USED, IST_CAPACITY = range(4)  # (used, capacity) are read as one pair
+IST_LAST, IST_NTRACES = range(2)
 AGENT_STREAMS = 2**40  # field index of the agents' random streams: apart from every simulator field (§2.3)
 
 
@@ -140,10 +141,10 @@ def _clear_traces(e, trace_idx, ist):
 
 
 @njit(cache=True)
-def sarsa_start(s, widths, tilings, table, hash_seed, theta, e, trace_idx, st, ist, tiles, q, q_last, rng):
-    """start_episode (§12.2); q_last (1,) receives Q[a]. -1 if the weight memory is full."""
+def sarsa_start(s, widths, tilings, table, hash_seed, used, theta, e, trace_idx, st, ist, tiles, q, q_last, rng):
+    """start_episode (§12.2); q_last (1,) receives Q[a]; used (2,) = (tiles stored, capacity) of the
+    table. -1 if the weight memory is full."""
     _clear_traces(e, trace_idx, ist)
-    used = ist[IST_USED:IST_USED + 2]
     if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q):
         return -1
     learn = st[ST_LEARN] > 0.5
@@ -156,12 +157,11 @@ def sarsa_start(s, widths, tilings, table, hash_seed, theta, e, trace_idx, st, i
 
 
 @njit(cache=True)
-def sarsa_step(r, s, widths, tilings, table, hash_seed, theta, e, trace_idx, st, ist, tiles, q, q_last, rng):
+def sarsa_step(r, s, widths, tilings, table, hash_seed, used, theta, e, trace_idx, st, ist, tiles, q, q_last, rng):
     """step (§12.2): r = cycles since this keeper's previous decision; q_last (1,) holds Q[last]."""
     A = q.shape[0]
     N = tiles.shape[0]
     delta = r - q_last[0]
-    used = ist[IST_USED:IST_USED + 2]
     if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q):
         return -1
     learn = st[ST_LEARN] > 0.5
@@ -220,23 +220,36 @@ class SarsaAgent:
         self.e = np.zeros_like(self.theta)
         self.trace_idx = np.zeros(c.max_traces, dtype=np.int64)
         self.st = np.array([c.alpha, c.gamma, c.lam, c.epsilon, c.trace_cutoff, 1.0 if c.learning else 0.0])
-        self.ist = np.array([-1, 0, 0, capacity], dtype=np.int64)
+        self.ist = np.array([-1, 0], dtype=np.int64)
+        self.used = np.array([0, capacity], dtype=np.int64)  # tiles stored in the table, its capacity
         self.tiles = np.zeros(self.n_tiles, dtype=np.int64)
         self.q = np.zeros(self.n_actions)
         self.q_last = np.zeros(1)
         self.rng = stream_states(field_seeds(seed, 1, first=AGENT_STREAMS))[:, :1].copy()
         self.hash_seed = np.uint64(int(field_seeds(seed, 1, first=AGENT_STREAMS + 1)[0]))
 
+    @classmethod
+    def team(cls, n_keepers: int, n_takers: int, config: SarsaConfig | None, seeds: list[int]) -> list["SarsaAgent"]:
+        """One learner per keeper; with ``shared_weights`` they share keeper 1's weights, tile table,
+        tile count and hash function, and keep their own traces, last action and exploration stream
+        (§12.2 option). Saved per keeper; the shared arrays are then the same in every file."""
+        agents = [cls(n_keepers, n_takers, config, seed=s) for s in seeds]
+        if agents[0].config.shared_weights:
+            first = agents[0]
+            for a in agents[1:]:
+                a.table, a.theta, a.used, a.hash_seed = first.table, first.theta, first.used, first.hash_seed
+        return agents
+
     # -- the agent protocol (DESIGN.md §4) --------------------------------------------------
     def start_episode(self, obs: np.ndarray) -> int:
         a = sarsa_start(np.asarray(obs, dtype=np.float64), self.widths, self.config.tilings, self.table,
-                        self.hash_seed, self.theta, self.e, self.trace_idx, self.st, self.ist, self.tiles, self.q,
+                        self.hash_seed, self.used, self.theta, self.e, self.trace_idx, self.st, self.ist, self.tiles, self.q,
                         self.q_last, self.rng)
         return self._checked(a)
 
     def step(self, reward: float, obs: np.ndarray) -> int:
         a = sarsa_step(float(reward), np.asarray(obs, dtype=np.float64), self.widths, self.config.tilings,
-                       self.table, self.hash_seed, self.theta, self.e, self.trace_idx, self.st, self.ist,
+                       self.table, self.hash_seed, self.used, self.theta, self.e, self.trace_idx, self.st, self.ist,
                        self.tiles, self.q, self.q_last, self.rng)
         return self._checked(a)
 
@@ -250,7 +263,7 @@ class SarsaAgent:
 
     @property
     def tiles_used(self) -> int:
-        return int(self.ist[IST_USED])
+        return int(self.used[0])
 
     def _checked(self, a: int) -> int:
         if a < 0:
@@ -258,7 +271,7 @@ class SarsaAgent:
         return int(a)
 
     # -- weights without pickle ---------------------------------------------------------------
-    _ARRAYS = ("table", "theta", "e", "trace_idx", "st", "ist", "q", "q_last", "rng")
+    _ARRAYS = ("table", "theta", "used", "e", "trace_idx", "st", "ist", "q", "q_last", "rng")
 
     def save(self, path: str | Path) -> None:
         """All learner state (weights, hash table, traces, counters, random stream) as an npz file."""
@@ -295,7 +308,8 @@ def _check(c: SarsaConfig) -> None:
              ("max_traces", integer(c.max_traces) and c.max_traces >= 1, "integers >= 1"),
              ("memory", integer(c.memory) and c.memory >= 1024, "integers >= 1024"),
              ("tilings", integer(c.tilings) and 1 <= c.tilings <= 64, "integers 1..64"),
-             ("learning", isinstance(c.learning, bool), "true, false")]
+             ("learning", isinstance(c.learning, bool), "true, false"),
+             ("shared_weights", isinstance(c.shared_weights, bool), "true, false")]
     for name, ok, allowed in rules:
         if not ok:
             raise ConfigError(f"algorithm.{name}: {getattr(c, name)!r} is out of range; allowed: {allowed}")

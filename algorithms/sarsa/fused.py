@@ -29,27 +29,35 @@ from keepaway_bench.sim.world import (
 from .agent import MemoryFullError, SarsaAgent, sarsa_end, sarsa_start, sarsa_step
 
 CYCLES_PER_HOUR = 36000.0
-_STACKED = ("table", "theta", "e", "trace_idx", "st", "ist", "tiles", "q", "q_last", "rng")
+_OWN = ("e", "trace_idx", "st", "ist", "tiles", "q", "q_last", "rng")  # every keeper's own arrays
+_WEIGHTS = ("table", "theta", "used")  # shared by all keepers with shared_weights
 
 
 def share_storage(agents: list[SarsaAgent]) -> dict[str, np.ndarray]:
-    """Stack the agents' arrays (n, ...) and make every agent's arrays views into them (same values)."""
-    stacked = {k: np.stack([getattr(a, k) for a in agents]) for k in _STACKED}
+    """Stack the agents' arrays (n, ...) and make every agent's arrays views into them (same values).
+    Shared weights stay one array (a stack of one), used by every keeper."""
+    shared = agents[0].config.shared_weights
+    stacked = {k: np.stack([getattr(a, k) for a in agents]) for k in _OWN}
+    for k in _WEIGHTS:
+        stacked[k] = np.stack([getattr(a, k) for a in (agents[:1] if shared else agents)])
     for i, a in enumerate(agents):
-        for k in _STACKED:
+        for k in _OWN:
             setattr(a, k, stacked[k][i])
+        for k in _WEIGHTS:
+            setattr(a, k, stacked[k][0 if shared else i])
     return stacked
 
 
 @njit(cache=True)
 def _run(prm, players, ball, fi, ff, kbook, mem, rng_w, decide, obs, actions, bpl, bball, bage, kpred, msg, seen,
-         phase, widths, tilings, tables, hash_seeds, thetas, es, trace_idxs, sts, ists, tiles, qs, q_lasts, rngs,
-         t_dec, cycles, stop_hours, max_episodes, out):
+         phase, widths, tilings, tables, hash_seeds, useds, thetas, es, trace_idxs, sts, ists, tiles, qs, q_lasts,
+         rngs, t_dec, cycles, stop_hours, max_episodes, out):
     """Play field 0 with Sarsa keepers until ``max_episodes`` episodes ended or the simulated hours reach
     ``stop_hours``; out[i] = (number, start, end, reason) of the i-th ended episode. Returns the count,
     or -1 - count if a keeper's memory filled up."""
     n = t_dec.shape[0]
     N = tiles.shape[1]
+    shared = tables.shape[0] == 1 and n > 1  # shared weights: keeper k reads and writes stack 0
     count = 0
     while True:
         run_field(0, prm, players, ball, fi, ff, kbook, mem, rng_w, decide, obs, actions, POLICY_EXTERNAL, 0,
@@ -58,12 +66,13 @@ def _run(prm, players, ball, fi, ff, kbook, mem, rng_w, decide, obs, actions, bp
             t = fi[0, CYCLE]
             for k in range(n):  # increasing uniform number (§13)
                 if decide[0, k] == 1:
+                    w = 0 if shared else k
                     if t_dec[k] < 0:
-                        a = sarsa_start(obs[0, k], widths, tilings, tables[k], hash_seeds[k], thetas[k], es[k],
-                                        trace_idxs[k], sts[k], ists[k], tiles[k], qs[k], q_lasts[k], rngs[k])
+                        a = sarsa_start(obs[0, k], widths, tilings, tables[w], hash_seeds[w], useds[w], thetas[w],
+                                        es[k], trace_idxs[k], sts[k], ists[k], tiles[k], qs[k], q_lasts[k], rngs[k])
                     else:
-                        a = sarsa_step(float(t - t_dec[k]), obs[0, k], widths, tilings, tables[k], hash_seeds[k],
-                                       thetas[k], es[k], trace_idxs[k], sts[k], ists[k], tiles[k], qs[k],
+                        a = sarsa_step(float(t - t_dec[k]), obs[0, k], widths, tilings, tables[w], hash_seeds[w],
+                                       useds[w], thetas[w], es[k], trace_idxs[k], sts[k], ists[k], tiles[k], qs[k],
                                        q_lasts[k], rngs[k])
                     if a < 0:
                         return -1 - count
@@ -73,8 +82,8 @@ def _run(prm, players, ball, fi, ff, kbook, mem, rng_w, decide, obs, actions, bp
             t_end = fi[0, LAST_END]
             for k in range(n):
                 if t_dec[k] >= 0:
-                    sarsa_end(float(t_end - t_dec[k]), thetas[k], es[k], trace_idxs[k], sts[k], ists[k], n, N,
-                              q_lasts[k])
+                    sarsa_end(float(t_end - t_dec[k]), thetas[0 if shared else k], es[k], trace_idxs[k], sts[k],
+                              ists[k], n, N, q_lasts[k])
                     t_dec[k] = -1
             out[count, 0] = fi[0, LAST_NUMBER]
             out[count, 1] = fi[0, LAST_START]
@@ -98,7 +107,7 @@ def train_fused(game: Game, agents: list[SarsaAgent], stacked: dict[str, np.ndar
     hash_seeds = np.array([a.hash_seed for a in agents], dtype=np.uint64)
     c = _run(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, w.bpl, w.bball,
              w.bage, w.kpred, w.msg, w.seen, w.phase, a0.widths, a0.config.tilings, s["table"], hash_seeds,
-             s["theta"], s["e"], s["trace_idx"], s["st"], s["ist"], s["tiles"], s["q"], s["q_last"], s["rng"],
+             s["used"], s["theta"], s["e"], s["trace_idx"], s["st"], s["ist"], s["tiles"], s["q"], s["q_last"], s["rng"],
              game.t_dec[0], cycles, float(stop_hours), max_episodes, out)
     if c < 0:
         raise MemoryFullError(f"sarsa: the tile-coding memory of {a0.config.memory} weights is full (§12.1)")

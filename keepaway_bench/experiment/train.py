@@ -82,7 +82,10 @@ class Trainer:
         self.out = out
         seed = int(cfg["seed"])
         n, m = self.task.keepers, self.task.takers
-        self.agents = [self.entry.agent_cls(n, m, agent_cfg, seed=seed * 1000 + k) for k in range(n)]
+        seeds = [seed * 1000 + k for k in range(n)]
+        cls = self.entry.agent_cls
+        self.agents = (cls.team(n, m, agent_cfg, seeds) if hasattr(cls, "team")
+                       else [cls(n, m, agent_cfg, seed=s) for s in seeds])
         self.game = Game(self.task, seed)
         self.rows: list[tuple] = []  # episodes_frame rows
         self.cycles = 0
