@@ -192,3 +192,14 @@ def test_shared_weights_train_fused_equals_generic(tmp_path):
             assert all(np.array_equal(a[f], b[f]) for f in a.files)
             thetas.append(a["theta"])
     assert np.count_nonzero(thetas[0]) > 0 and all(np.array_equal(thetas[0], t) for t in thetas[1:])
+
+
+def test_resume_refuses_a_truncated_learner_file(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["train", *TINY, f"out={run}"]) == 0
+    path = run / "checkpoint" / "keeper_2.npz"
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    meta_before = (run / "run.json").read_bytes()
+    assert main(["train", f"resume={run}", "progress=false"]) == 2
+    assert "is missing or corrupt (BadZipFile" in capsys.readouterr().err
+    assert (run / "run.json").read_bytes() == meta_before

@@ -17,6 +17,7 @@ import os
 import shutil
 import sys
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -130,12 +131,11 @@ class Trainer:
                 self.next_checkpoint += float(self.cfg["checkpoint_every_sim_hours"])
             return True
 
-        if self.done():
-            pass
-        elif self.cfg.get("fused", True) and getattr(self.entry.agent_cls, "fused", False):
-            self._run_fused(on_episode)
-        else:
-            self.game.run([self.agents], POLICY_EXTERNAL, on_episode)
+        if not self.done():
+            if self.cfg.get("fused", True) and getattr(self.entry.agent_cls, "fused", False):
+                self._run_fused(on_episode)
+            else:
+                self.game.run([self.agents], POLICY_EXTERNAL, on_episode)
         self.wall_before = time.time() - t0
 
     def _run_fused(self, on_episode: Any) -> None:
@@ -221,7 +221,7 @@ class Trainer:
                 self.eval_rows = [(float(h), int(i), int(n), int(d), str(r)) for h, i, n, d, r in zip(*ecols)]
         except ConfigError:
             raise
-        except (OSError, KeyError, ValueError, json.JSONDecodeError) as e:
+        except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as e:  # JSONDecodeError is a ValueError
             raise ConfigError(f"resume: the checkpoint in {ck} is missing or corrupt ({type(e).__name__}: {e})") from None
         if len(self.rows) != state["episodes"]:
             raise ConfigError(f"resume: the checkpoint in {ck} is corrupt (episode count)")
