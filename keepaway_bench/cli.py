@@ -7,7 +7,10 @@
 
 from __future__ import annotations
 
+import json
 import sys
+from pathlib import Path
+from typing import Callable
 
 from .task import ConfigError
 
@@ -24,32 +27,32 @@ commands:
 """
 
 
-def cmd_eval(args: list[str]) -> int:
+def _run(config_name: str, args: list[str], runner: Callable, what: str) -> int:
+    """Compose the Hydra config, run, and print the summary of the run folder's own run.json."""
     from .experiment.config import compose_config, to_container
-    from .experiment.evaluate import run_eval
 
-    cfg = to_container(compose_config("eval", args))
-    out, summary = run_eval(cfg)
-    print(f"{cfg['algorithm']['name']} on {summary.task}:")
+    out, summary = runner(to_container(compose_config(config_name, args)))
+    algorithm = json.loads((Path(out) / "run.json").read_text())["algorithm"]
+    print(f"{algorithm} on {summary.task}{what.format(n=summary.episodes)}:")
     print(summary.line())
     print(f"run folder: {out}")
     return 0
 
 
+def cmd_eval(args: list[str]) -> int:
+    from .experiment.evaluate import run_eval
+
+    return _run("eval", args, run_eval, "")
+
+
 def cmd_train(args: list[str]) -> int:
-    from .experiment.config import compose_config, to_container
     from .experiment.train import run_train
 
     resume = [a for a in args if a.startswith("resume=")]
     others = [a for a in args if not a.startswith(("resume=", "progress="))]
     if resume and others:
         raise ConfigError(f"resume: a resumed run keeps its own configuration; remove {others[0]!r}")
-    cfg = to_container(compose_config("train", args))
-    out, summary = run_train(cfg)
-    print(f"{cfg['algorithm']['name']} on {summary.task}, last {summary.episodes} episodes:")
-    print(summary.line())
-    print(f"run folder: {out}")
-    return 0
+    return _run("train", args, run_train, ", last {n} episodes")
 
 
 def cmd_bench(args: list[str]) -> int:

@@ -121,11 +121,6 @@ class Game:
             for b in np.flatnonzero(self.ended):
                 self.episodes[b] = _ended_episode(w, int(b))
 
-    def current(self) -> np.ndarray:
-        """(B,) the next pending keeper of each field (lowest uniform number first), -1 if none."""
-        k = np.argmax(self.pending, axis=1)
-        return np.where(self.pending.any(axis=1), k, -1)
-
     def begin(self, fields: np.ndarray, keepers: np.ndarray | None = None) -> Decisions:
         """Present a pending keeper of each of ``fields`` (indices): by default the next one, or the given
         ``keepers``; book its decision time. Keepers of one cycle all decide from that cycle's beliefs."""

@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit
 
 from keepaway_bench.algorithms.baselines import POLICY_EXTERNAL
+from keepaway_bench.analysis.curves import CYCLES_PER_HOUR
 from keepaway_bench.game import Episode, Game
 from keepaway_bench.sim.engine import run_field
 from keepaway_bench.sim.world import (
@@ -28,7 +29,6 @@ from keepaway_bench.sim.world import (
 
 from .agent import MemoryFullError, SarsaAgent, sarsa_end, sarsa_start, sarsa_step
 
-CYCLES_PER_HOUR = 36000.0
 _OWN = ("e", "trace_idx", "st", "ist", "tiles", "q", "q_last", "rng")  # every keeper's own arrays
 _WEIGHTS = ("table", "theta", "used")  # shared by all keepers with shared_weights
 

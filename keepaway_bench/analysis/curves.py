@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-CYCLES_PER_HOUR = 36000
+CYCLES_PER_HOUR = 36000  # one simulated hour (§3.2)
 WINDOW = 1000  # episodes per window (keepaway-0.6 README: `winsum 1000 0.01`)
 
 

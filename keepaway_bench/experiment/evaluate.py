@@ -14,13 +14,13 @@ from tqdm import tqdm
 
 from ..algorithms import base
 from ..algorithms.baselines import POLICY_EXTERNAL
+from ..analysis.curves import CYCLES_PER_HOUR
 from ..game import Episode, Game
 from ..sim import params as prm_mod
 from ..task import ConfigError, TaskSpec
 from .records import KwyWriter, episodes_frame, write_parquet_atomic
 from .run_folder import RunFolder
 
-CYCLES_PER_HOUR = 36000  # §3.2
 
 
 @dataclasses.dataclass

@@ -10,7 +10,6 @@ perception mode (run folders out/<mode>/<policy>) and writes results/fidelity/fi
 from __future__ import annotations
 
 import bisect
-import json
 import shutil
 import sys
 from pathlib import Path

@@ -26,11 +26,11 @@ import pandas as pd
 from tqdm import tqdm
 
 from ..algorithms import base
-from ..analysis.curves import WINDOW, learning_curve
+from ..analysis.curves import CYCLES_PER_HOUR, WINDOW, learning_curve
 from ..algorithms.baselines import POLICY_EXTERNAL
 from ..game import Episode, Game
 from ..task import ConfigError, TaskSpec
-from .evaluate import CYCLES_PER_HOUR, Summary, resolve_algorithm
+from .evaluate import Summary, resolve_algorithm
 from .records import KwyWriter, episodes_frame, write_parquet_atomic
 from .run_folder import RunFolder, write_json_atomic
 

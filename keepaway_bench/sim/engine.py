@@ -141,28 +141,14 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
                     if decide[b, k] == 1:
                         actions[b, k] = _native_action(prm, policy, rng, b, obs[b, k], n, m)
         fi[b, PENDING] = 0
-        if noisy:
-            for q in range(P):
-                memo[0, :, :] = MEMO_EMPTY  # every player has its own beliefs, so its own memo
-                if q < n:
-                    c, neck = keeper_command(prm, bpl[b, q], bball[b, q], bage[b, q], mb, kb, q, t,
-                                             decide[b, q] == 1, actions[b, q], memo[0], order)
-                    decide[b, q] = 0
-                else:
-                    c, neck = taker_command(prm, bpl[b, q], bball[b, q], bage[b, q], mb, q, t, memo[0])
-                after_command(b, prm, q, c, bpl, bball, bage, kpred, msg, seen)
-                cmds[q, 0] = c[0]
-                cmds[q, 1] = c[1]
-                cmds[q, 2] = c[2]
-                cmds[q, 3] = neck
-        else:
-            # ball views (project rule, see ball_view): 0 the true ball, 1 the ball stopped
+        # ball views (`full`, project rule, see ball_view): 0 the true ball, 1 the ball stopped
+        keeper_ctrl = False
+        taker_ctrl = False
+        if not noisy:
             views[0, :] = bl
             views[1, :] = bl
             views[1, 2] = 0.0
             views[1, 3] = 0.0
-            keeper_ctrl = False
-            taker_ctrl = False
             if prm[CONTROLLED_BALL_STOPS] > 0.5:
                 for q in range(P):
                     if ball_kickable(pl, bl, q):
@@ -171,18 +157,25 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
                         else:
                             taker_ctrl = True
             memo[:] = MEMO_EMPTY  # beliefs are shared in `full` mode: one memo per ball view serves all
-            for q in range(P):
+        for q in range(P):
+            if noisy:  # every player has its own beliefs, so its own memo
+                memo[0, :, :] = MEMO_EMPTY
+                plq, blq, ageq, mq = bpl[b, q], bball[b, q], bage[b, q], memo[0]
+            else:
                 v = ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl)
-                if q < n:
-                    c, neck = keeper_command(prm, pl, views[v], age, mb, kb, q, t, decide[b, q] == 1,
-                                             actions[b, q], memo[v], order)
-                    decide[b, q] = 0
-                else:
-                    c, neck = taker_command(prm, pl, views[v], age, mb, q, t, memo[v])
-                cmds[q, 0] = c[0]
-                cmds[q, 1] = c[1]
-                cmds[q, 2] = c[2]
-                cmds[q, 3] = neck
+                plq, blq, ageq, mq = pl, views[v], age, memo[v]
+            if q < n:
+                c, neck = keeper_command(prm, plq, blq, ageq, mb, kb, q, t, decide[b, q] == 1, actions[b, q], mq,
+                                         order)
+                decide[b, q] = 0
+            else:
+                c, neck = taker_command(prm, plq, blq, ageq, mb, q, t, mq)
+            if noisy:
+                after_command(b, prm, q, c, bpl, bball, bage, kpred, msg, seen)
+            cmds[q, 0] = c[0]
+            cmds[q, 1] = c[1]
+            cmds[q, 2] = c[2]
+            cmds[q, 3] = neck
         physics.step(rng, b, prm, pl, bl, cmds, scratch)
         fi[b, CYCLE] = t + 1
         if referee.ball_stuck_enabled(prm):
