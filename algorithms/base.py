@@ -1,10 +1,33 @@
-"""The SMDP agent protocol of DESIGN.md §4 (the paper's interface, spec §9.2, §12.2)."""
+"""The agent protocol of DESIGN.md §4 (the paper's interface, spec §9.2, §12.2) and the algorithm registry.
+
+A registered algorithm is an agent class, a config dataclass and ``configs/algorithm/<name>.yaml``, with
+capability flags the runner checks before it starts. Two kinds of learners:
+
+- *protocol learners* (``sarsa``) are driven decision by decision by the runner through the Agent
+  protocol below, one agent per keeper (or a team sharing weights);
+- *framework learners* (SB3, TorchRL) own their training loop on a keepaway env: their class has
+  ``learn(task, config, seed, session)`` (the session records every episode, says when the budget is
+  spent and writes checkpoints) and ``load(folder, task, config)``; the trained object's ``agents()``
+  gives per-keeper Agent objects, so every learner is evaluated by the same code.
+
+External packages register algorithms through the entry-point group ``keepaway_bench.algorithms``: each
+entry point names a function that calls :func:`register` (with ``config_module``, the Python package that
+holds its ``algorithm/<name>.yaml``, added to Hydra's search path).
+"""
 
 from __future__ import annotations
 
+import importlib.util
+from dataclasses import dataclass
+from importlib.metadata import entry_points
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+
+from ..task import ConfigError
+
+ENTRY_POINT_GROUP = "keepaway_bench.algorithms"
+SHARING = ("independent", "shared")
 
 
 @runtime_checkable
@@ -28,28 +51,87 @@ class Agent(Protocol):
         ...
 
 
+@dataclass(frozen=True)
 class AlgorithmEntry:
-    """A registered algorithm: its agent class, its config dataclass, and whether it learns (trained
-    with `keepaway-bench train`) or is a fixed policy (run with `keepaway-bench eval`)."""
+    """A registered algorithm and what it can do.
 
-    def __init__(self, name: str, agent_cls: type, config_cls: type, learner: bool = False) -> None:
-        self.name, self.agent_cls, self.config_cls, self.learner = name, agent_cls, config_cls, learner
+    learner: trained with `keepaway-bench train` (else a fixed policy run with `keepaway-bench eval`).
+    on_policy: learns only from its current policy's experience (PPO). needs_torch: imports torch.
+    independent / shared: supports one learner per keeper / one policy for all keepers (``agents=``).
+    config_module: the package whose ``algorithm/`` folder holds this algorithm's YAML (plugins).
+    """
+
+    name: str
+    agent_cls: type
+    config_cls: type
+    learner: bool = False
+    on_policy: bool = False
+    needs_torch: bool = False
+    independent: bool = True
+    shared: bool = False
+    config_module: str | None = None
+
+    @property
+    def owns_loop(self) -> bool:
+        """A framework learner: trains through an env with ``learn`` (no resume from a checkpoint)."""
+        return hasattr(self.agent_cls, "learn")
+
+    def sharing(self, agents: str | None) -> str:
+        """The ``agents`` setting to use: the requested one if supported, the learner's default for None."""
+        allowed = [s for s, ok in zip(SHARING, (self.independent, self.shared)) if ok]
+        if agents is None:
+            return allowed[0]
+        if agents not in SHARING:
+            raise ConfigError(f"agents: {agents!r} is unknown; allowed: {', '.join(SHARING)}")
+        if agents not in allowed:
+            raise ConfigError(f"agents: {self.name!r} does not support {agents!r} keepers; allowed: {', '.join(allowed)}")
+        return agents
+
+    def check_installed(self) -> None:
+        """A torch learner without torch installed: one line saying what to install."""
+        if self.needs_torch and importlib.util.find_spec("torch") is None:
+            raise ConfigError(f"algorithm: {self.name!r} needs torch; install it with pip install -e '.[rl]' -c constraints.txt")
 
 
 REGISTRY: dict[str, AlgorithmEntry] = {}
+_loaded = False
 
 
-def register(name: str, agent_cls: type, config_cls: type, learner: bool = False) -> None:
-    """Add an algorithm to the registry under ``name``."""
+def register(name: str, agent_cls: type, config_cls: type, *, learner: bool = False, on_policy: bool = False,
+             needs_torch: bool = False, independent: bool = True, shared: bool = False,
+             config_module: str | None = None) -> None:
+    """Add an algorithm to the registry under ``name`` (flags: :class:`AlgorithmEntry`)."""
     if name in REGISTRY:
         raise ValueError(f"algorithm {name!r} is already registered")
-    REGISTRY[name] = AlgorithmEntry(name, agent_cls, config_cls, learner)
+    if not (independent or shared):
+        raise ValueError(f"algorithm {name!r}: supports neither independent nor shared keepers")
+    REGISTRY[name] = AlgorithmEntry(name, agent_cls, config_cls, learner, on_policy, needs_torch, independent, shared,
+                                    config_module)
+
+
+def load_all() -> dict[str, AlgorithmEntry]:
+    """The registry with the built-in algorithms and every installed plugin's (entry points, once)."""
+    global _loaded
+    from . import baselines, sarsa, sb3  # noqa: F401  (built-ins register on import; torch loads lazily)
+
+    if not _loaded:
+        _loaded = True
+        for ep in entry_points(group=ENTRY_POINT_GROUP):
+            try:
+                ep.load()()
+            except Exception as e:  # a broken plugin names itself instead of failing somewhere later
+                raise ConfigError(f"algorithm plugin {ep.name!r} ({ep.value}) failed to load: {type(e).__name__}: {e}") from None
+    return REGISTRY
 
 
 def get(name: str) -> AlgorithmEntry:
     """The registered algorithm ``name``; an unknown name lists the registered ones."""
-    from . import baselines, sarsa  # noqa: F401  (register the benchmark policies and the reference learner)
+    registry = load_all()
+    if name not in registry:
+        raise KeyError(f"algorithm: {name!r} is unknown; registered: {', '.join(sorted(registry))}")
+    return registry[name]
 
-    if name not in REGISTRY:
-        raise KeyError(f"algorithm: {name!r} is unknown; registered: {', '.join(sorted(REGISTRY))}")
-    return REGISTRY[name]
+
+def config_modules() -> list[str]:
+    """Packages that plugins add to Hydra's config search path."""
+    return sorted({e.config_module for e in load_all().values() if e.config_module})

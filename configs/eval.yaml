@@ -8,5 +8,6 @@ defaults:
 episodes: 1000
 seed: 0
 out: null        # run folder; default outputs/eval/<task id>/<algorithm>/<date>_<time>
+run: null        # a train run folder: evaluate its saved agents frozen (its task and algorithm; evaluation fields)
 progress: true
 native: true     # benchmark policies run inside the compiled loop (same decisions, no Python per step)

@@ -8,6 +8,7 @@ defaults:
 budget:
   sim_hours: 40.0   # simulated hours (cycles / 36000, spec §3.2); the paper's 3v2 protocol (§15.1)
   episodes: null    # or a number of episodes; the first budget reached stops the run
+agents: null        # independent (one learner per keeper) | shared (one for all keepers); null: the learner's default
 seed: 0
 out: null           # run folder; default outputs/train/<task id>/<algorithm>/<date>_<time>
 progress: true

@@ -1,6 +1,7 @@
 """keepaway-bench command line: a small dispatcher, one function per subcommand (DESIGN.md §1, §7).
 
     keepaway-bench eval task=3v2 algorithm=handcoded episodes=1000 seed=0
+    keepaway-bench eval run=<train run folder> episodes=1000
     keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
     keepaway-bench bench [cycles=300000] [batch=64] [compile=true]
 """
@@ -17,8 +18,10 @@ from .task import ConfigError
 USAGE = """usage: keepaway-bench <command> [key=value ...]
 
 commands:
-  eval    run a benchmark policy for N episodes; writes a run folder (run.json, episodes.kwy, episodes.parquet)
+  eval    run a benchmark policy, or the saved agents of a train run, for N episodes; writes a run folder
+          (run.json, episodes.kwy, episodes.parquet)
           e.g. keepaway-bench eval task=3v2 algorithm=handcoded episodes=1000 seed=0
+               keepaway-bench eval run=outputs/train/3v2-20x20/sarsa/<time> episodes=1000
   train   train one learner per keeper for a budget of simulated hours; writes a run folder with
           checkpoints (resume=<run folder> continues one)
           e.g. keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
@@ -42,6 +45,10 @@ def _run(config_name: str, args: list[str], runner: Callable, what: str) -> int:
 def cmd_eval(args: list[str]) -> int:
     from .experiment.evaluate import run_eval
 
+    if any(a.startswith("run=") for a in args):
+        other = [a for a in args if a.startswith(("task", "algorithm", "native="))]
+        if other:
+            raise ConfigError(f"run: a saved agent is evaluated on its own task with its own algorithm; remove {other[0]!r}")
     return _run("eval", args, run_eval, "")
 
 

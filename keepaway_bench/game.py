@@ -75,11 +75,15 @@ class Decisions:
 
 
 class Game:
-    """B fields of one task with the §13 decision bookkeeping. ``parallel`` spreads fields over cores."""
+    """B fields of one task with the §13 decision bookkeeping. ``parallel`` spreads fields over cores.
+    ``on_episode_end`` (optional) is called with every episode that ends, in field order per advance
+    (a train run's records of a learner that drives an env, DESIGN.md §5)."""
 
     def __init__(self, task: TaskSpec, seed: int, batch: int = 1, first_field: int = 0,
-                 prm: np.ndarray | None = None, parallel: bool = False) -> None:
+                 prm: np.ndarray | None = None, parallel: bool = False,
+                 on_episode_end: Callable[[Episode], None] | None = None) -> None:
         self.task = task
+        self.on_episode_end = on_episode_end
         self.B = batch
         self.n = task.keepers
         self.parallel = parallel
@@ -100,6 +104,7 @@ class Game:
         self.keeper_decided = np.zeros((B, n), dtype=np.bool_)  # keepers that decided in the ended episode
         self.episodes: list[Episode | None] = [None] * B  # the episode the last advance ended
         self.last_obs = np.zeros((B, n, self.task.n_features), dtype=np.float32)
+        self.decisions = 0  # actions booked by act (and by a fused learner's loop) since this reset
 
     # -- the decision interface ---------------------------------------------------------------
     def waiting(self) -> np.ndarray:
@@ -120,6 +125,8 @@ class Game:
                          self.final_keeper, self.final_team, self.keeper_decided):
             for b in np.flatnonzero(self.ended):
                 self.episodes[b] = _ended_episode(w, int(b))
+                if self.on_episode_end is not None:
+                    self.on_episode_end(self.episodes[b])
 
     def begin(self, fields: np.ndarray, keepers: np.ndarray | None = None) -> Decisions:
         """Present a pending keeper of each of ``fields`` (indices): by default the next one, or the given
@@ -154,6 +161,7 @@ class Game:
             raise ValueError(f"action: {int(a[i])} for keeper {int(k[i]) + 1} is out of range; allowed: 0..{n - 1}")
         if why == _ACT_NOT_PENDING:
             raise ValueError(f"keeper {int(k[i]) + 1} of field {int(f[i])} is not at a decision point")
+        self.decisions += len(f)
 
     def restart(self, b: int) -> None:
         """Abandon field b's current episode (no record, no rewards) and start the next one (§6.3)."""
@@ -186,7 +194,10 @@ class Game:
             if policy != POLICY_EXTERNAL:
                 engine.advance(w, policy, parallel=self.parallel)
                 for b in range(w.B):
-                    keep_going = on_episode(_ended_episode(w, b)) and keep_going
+                    ep = _ended_episode(w, b)
+                    if self.on_episode_end is not None:
+                        self.on_episode_end(ep)
+                    keep_going = on_episode(ep) and keep_going
                 continue
             self.advance()
             for b in np.flatnonzero(self.ended):

@@ -686,9 +686,9 @@ def test_agent_streams_are_apart_from_the_simulator_streams():
     assert ag.rng[0, 0] not in set(world_streams.tolist())
 
 
-def test_shared_weights_team_shares_weights_and_keeps_own_traces():
-    """§12.2 option shared_weights: one weight vector and tile table for all keepers, own traces each."""
-    team = SarsaAgent.team(3, 2, SarsaConfig(epsilon=0.0, shared_weights=True), seeds=[0, 1, 2])
+def test_shared_team_shares_weights_and_keeps_own_traces():
+    """§12.2 option (train agents=shared): one weight vector and tile table for all keepers, own traces each."""
+    team = SarsaAgent.team(3, 2, SarsaConfig(epsilon=0.0), seeds=[0, 1, 2], shared=True)
     assert all(a.theta is team[0].theta and a.table is team[0].table and a.used is team[0].used for a in team)
     assert not np.shares_memory(team[0].e, team[1].e)
     s1 = np.full(13, 5.0)

@@ -89,7 +89,7 @@ def test_a_run_killed_at_a_checkpoint_and_resumed_equals_the_uninterrupted_run(t
 
 
 @pytest.mark.parametrize("args,message", [
-    (["algorithm=sarsaa"], "Could not find 'algorithm/sarsaa'; allowed: always_hold, handcoded, random, sarsa"),
+    (["algorithm=sarsaa"], "Could not find 'algorithm/sarsaa'; allowed: always_hold, dqn, handcoded, ppo, random, sarsa"),
     (["algorithm=handcoded"], "'handcoded' does not learn"),
     (["budget.sim_hours=-1"], "budget.sim_hours: -1.0 is not allowed"),
     (["budget.sim_hours=null", "budget.episodes=0"], "budget.episodes: 0 is not allowed"),
@@ -176,15 +176,17 @@ def test_evaluations_replay_the_same_evaluation_fields(tmp_path):
     assert len(first) == 4 and first == second
 
 
-def test_shared_weights_train_fused_equals_generic(tmp_path):
-    """algorithm.shared_weights=true: every keeper's checkpoint holds the same weights, and the fused
-    path still equals the Python path."""
+def test_shared_agents_train_fused_equals_generic(tmp_path):
+    """agents=shared: every keeper's checkpoint holds the same weights, and the fused path still equals
+    the Python path (the same decisions too)."""
     runs = {}
     for fused in ("true", "false"):
         out = tmp_path / fused
-        assert main(["train", *TINY, "algorithm.shared_weights=true", f"fused={fused}", f"out={out}"]) == 0
+        assert main(["train", *TINY, "agents=shared", f"fused={fused}", f"out={out}"]) == 0
         runs[fused] = out
     assert (runs["true"] / "episodes.kwy").read_bytes() == (runs["false"] / "episodes.kwy").read_bytes()
+    decisions = [json.loads((runs[f] / "run.json").read_text())["decisions"] for f in ("true", "false")]
+    assert decisions[0] == decisions[1] > 120
     thetas = []
     for k in (1, 2, 3):
         with np.load(runs["true"] / "checkpoint" / f"keeper_{k}.npz") as a, \

@@ -46,7 +46,6 @@ class SarsaConfig:
     tilings: int = TILINGS
     tile_widths: Union[str, list] = "keepaway06"  # keepaway06 | linear | explicit list
     learning: bool = True  # false: greedy (epsilon 0), no updates (frozen evaluation)
-    shared_weights: bool = False  # one weight vector (and tile table) for all keepers, each with its own traces
 
 
 # learner state scalars, st[...] (float64) and ist[...] (int64)
@@ -229,12 +228,13 @@ class SarsaAgent:
         self.hash_seed = np.uint64(int(field_seeds(seed, 1, first=AGENT_STREAMS + 1)[0]))
 
     @classmethod
-    def team(cls, n_keepers: int, n_takers: int, config: SarsaConfig | None, seeds: list[int]) -> list["SarsaAgent"]:
-        """One learner per keeper; with ``shared_weights`` they share keeper 1's weights, tile table,
+    def team(cls, n_keepers: int, n_takers: int, config: SarsaConfig | None, seeds: list[int],
+             shared: bool = False) -> list["SarsaAgent"]:
+        """One learner per keeper; ``shared`` (train ``agents=shared``): they share keeper 1's weights, tile table,
         tile count and hash function, and keep their own traces, last action and exploration stream
         (§12.2 option). Saved per keeper; the shared arrays are then the same in every file."""
         agents = [cls(n_keepers, n_takers, config, seed=s) for s in seeds]
-        if agents[0].config.shared_weights:
+        if shared:
             first = agents[0]
             for a in agents[1:]:
                 a.table, a.theta, a.used, a.hash_seed = first.table, first.theta, first.used, first.hash_seed
@@ -308,8 +308,7 @@ def _check(c: SarsaConfig) -> None:
              ("max_traces", integer(c.max_traces) and c.max_traces >= 1, "integers >= 1"),
              ("memory", integer(c.memory) and c.memory >= 1024, "integers >= 1024"),
              ("tilings", integer(c.tilings) and 1 <= c.tilings <= 64, "integers 1..64"),
-             ("learning", isinstance(c.learning, bool), "true, false"),
-             ("shared_weights", isinstance(c.shared_weights, bool), "true, false")]
+             ("learning", isinstance(c.learning, bool), "true, false")]
     for name, ok, allowed in rules:
         if not ok:
             raise ConfigError(f"algorithm.{name}: {getattr(c, name)!r} is out of range; allowed: {allowed}")
@@ -317,4 +316,4 @@ def _check(c: SarsaConfig) -> None:
 
 
 
-register("sarsa", SarsaAgent, SarsaConfig, learner=True)
+register("sarsa", SarsaAgent, SarsaConfig, learner=True, independent=True, shared=True)

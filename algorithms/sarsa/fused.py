@@ -30,13 +30,13 @@ from keepaway_bench.sim.world import (
 from .agent import MemoryFullError, SarsaAgent, sarsa_end, sarsa_start, sarsa_step
 
 _OWN = ("e", "trace_idx", "st", "ist", "tiles", "q", "q_last", "rng")  # every keeper's own arrays
-_WEIGHTS = ("table", "theta", "used")  # shared by all keepers with shared_weights
+_WEIGHTS = ("table", "theta", "used")  # one array for all keepers when they share weights (agents=shared)
 
 
 def share_storage(agents: list[SarsaAgent]) -> dict[str, np.ndarray]:
     """Stack the agents' arrays (n, ...) and make every agent's arrays views into them (same values).
     Shared weights stay one array (a stack of one), used by every keeper."""
-    shared = agents[0].config.shared_weights
+    shared = len(agents) > 1 and agents[1].theta is agents[0].theta
     stacked = {k: np.stack([getattr(a, k) for a in agents]) for k in _OWN}
     for k in _WEIGHTS:
         stacked[k] = np.stack([getattr(a, k) for a in (agents[:1] if shared else agents)])
@@ -51,10 +51,10 @@ def share_storage(agents: list[SarsaAgent]) -> dict[str, np.ndarray]:
 @njit(cache=True)
 def _run(prm, players, ball, fi, ff, kbook, mem, rng_w, decide, obs, actions, bpl, bball, bage, kpred, msg, seen,
          phase, widths, tilings, tables, hash_seeds, useds, thetas, es, trace_idxs, sts, ists, tiles, qs, q_lasts,
-         rngs, t_dec, cycles, stop_hours, max_episodes, out):
+         rngs, t_dec, cycles, stop_hours, max_episodes, out, decisions):
     """Play field 0 with Sarsa keepers until ``max_episodes`` episodes ended or the simulated hours reach
     ``stop_hours``; out[i] = (number, start, end, reason) of the i-th ended episode. Returns the count,
-    or -1 - count if a keeper's memory filled up."""
+    or -1 - count if a keeper's memory filled up. decisions[0] counts the keepers' decisions."""
     n = t_dec.shape[0]
     N = tiles.shape[1]
     shared = tables.shape[0] == 1 and n > 1  # shared weights: keeper k reads and writes stack 0
@@ -78,6 +78,7 @@ def _run(prm, players, ball, fi, ff, kbook, mem, rng_w, decide, obs, actions, bp
                         return -1 - count
                     t_dec[k] = t
                     actions[0, k] = a
+                    decisions[0] += 1
         else:  # the episode ended (run_field stops only at decisions and ends)
             t_end = fi[0, LAST_END]
             for k in range(n):
@@ -105,10 +106,12 @@ def train_fused(game: Game, agents: list[SarsaAgent], stacked: dict[str, np.ndar
     a0 = agents[0]
     s = stacked
     hash_seeds = np.array([a.hash_seed for a in agents], dtype=np.uint64)
+    decisions = np.zeros(1, dtype=np.int64)
     c = _run(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, w.bpl, w.bball,
              w.bage, w.kpred, w.msg, w.seen, w.phase, a0.widths, a0.config.tilings, s["table"], hash_seeds,
              s["used"], s["theta"], s["e"], s["trace_idx"], s["st"], s["ist"], s["tiles"], s["q"], s["q_last"], s["rng"],
-             game.t_dec[0], cycles, float(stop_hours), max_episodes, out)
+             game.t_dec[0], cycles, float(stop_hours), max_episodes, out, decisions)
+    game.decisions += int(decisions[0])
     if c < 0:
         raise MemoryFullError(f"sarsa: the tile-coding memory of {a0.config.memory} weights is full (§12.1)")
     return [Episode(0, int(r[0]), int(r[1]), int(r[2]), REASON_CHARS[int(r[3])]) for r in out[:c]]

@@ -10,4 +10,3 @@ memory: 1048576       # 2^20 weights per keeper; a full memory stops the run (§
 tilings: 32           # per state variable
 tile_widths: keepaway06  # keepaway06 (upstream integer division) | linear | a list of widths
 learning: true        # false: greedy actions, no updates
-shared_weights: false # true: one weight vector for all keepers, each keeper with its own traces (§12.2 option)

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..game import Decisions, Game
+from ..game import Decisions, Episode, Game
 from ..task import ConfigError, TaskSpec
 from .common import check_action, check_teammates, end_info, make_task, make_teammates, observation_space, reward_scale
 
@@ -70,14 +70,17 @@ class KeepawayEnv(gym.Env):
 
     ``task`` (a TaskSpec) or TaskSpec fields as keywords (``keepers``, ``takers``, ``length``,
     ``width``, ``profile``, ``perception``, ...); ``mode``; ``learner`` (uniform number, default 1);
-    ``teammates`` (default `handcoded`); ``reward_unit``.
+    ``teammates`` (default `handcoded`); ``reward_unit``; ``on_episode_end``, called with every episode
+    the field plays (:class:`~keepaway_bench.game.Episode`, also those without a decision of the agent).
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, task: TaskSpec | None = None, mode: str = "shared", learner: int = 1,
-                 teammates: Any = "handcoded", reward_unit: str = "seconds", **task_kwargs: Any) -> None:
+                 teammates: Any = "handcoded", reward_unit: str = "seconds",
+                 on_episode_end: Callable[[Episode], None] | None = None, **task_kwargs: Any) -> None:
         self.task = make_task(task, task_kwargs)
+        self._on_episode_end = on_episode_end
         n = self.task.keepers
         if mode not in MODES:
             raise ConfigError(f"mode: {mode!r} is unknown; allowed: {', '.join(MODES)}")
@@ -105,7 +108,7 @@ class KeepawayEnv(gym.Env):
         super().reset(seed=seed)
         if seed is not None or self.game is None:
             s = seed if seed is not None else int(self.np_random.integers(2**62))
-            self.game = Game(self.task, s)
+            self.game = Game(self.task, s, on_episode_end=self._on_episode_end)
             if self.mode == "learner":
                 self._teammates = make_teammates(self._teammates_spec, self.task, s)
         elif self._active:

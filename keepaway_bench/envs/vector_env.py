@@ -3,14 +3,14 @@ one for the fields that end an episode and run on to the next one's first decisi
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..game import Game
+from ..game import Episode, Game
 from ..sim.world import CYCLE, EP_NUMBER, EP_START
 from ..task import TaskSpec
 from .common import end_info, make_task, observation_space, reward_scale
@@ -25,19 +25,22 @@ class KeepawayVectorEnv(VectorEnv):
     returned observation is already the first decision of the next episode, the ended one's last
     observation is in ``info["final_obs"]`` and its info in ``info["final_info"]`` (gymnasium's
     layout: a dict of batched arrays with ``_key`` masks).
-    ``parallel=True`` spreads the fields over all cores (numba prange).
+    ``parallel=True`` spreads the fields over all cores (numba prange). ``on_episode_end`` is called with
+    every episode a field plays (:class:`~keepaway_bench.game.Episode`).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.SAME_STEP}
 
     def __init__(self, num_envs: int = 64, task: TaskSpec | None = None, reward_unit: str = "seconds",
-                 parallel: bool = True, **task_kwargs: Any) -> None:
+                 parallel: bool = True, on_episode_end: Callable[[Episode], None] | None = None,
+                 **task_kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs: {num_envs!r} is not allowed; allowed: integers >= 1")
         self.task = make_task(task, task_kwargs)
         self.num_envs = num_envs
         self._scale = reward_scale(reward_unit)
         self.parallel = parallel
+        self._on_episode_end = on_episode_end
         self.single_observation_space = observation_space(self.task)
         self.single_action_space = spaces.Discrete(self.task.keepers)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
@@ -57,7 +60,8 @@ class KeepawayVectorEnv(VectorEnv):
         if seed is None:
             seed = int(np.random.default_rng().integers(2**62)) if self.game is None else None
         if seed is not None:
-            self.game = Game(self.task, int(seed), batch=self.num_envs, parallel=self.parallel)
+            self.game = Game(self.task, int(seed), batch=self.num_envs, parallel=self.parallel,
+                             on_episode_end=self._on_episode_end)
         else:
             for b in range(self.num_envs):
                 self.game.restart(b)

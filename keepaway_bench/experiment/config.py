@@ -33,6 +33,7 @@ class EvalConfig:
     episodes: int = 1000
     seed: int = 0
     out: Optional[str] = None  # run folder; default outputs/eval/<task>/<algorithm>/<time>
+    run: Optional[str] = None  # a train run folder: evaluate its saved agents (its own task and algorithm)
     progress: bool = True
     native: bool = True  # use the compiled policy path when the algorithm has one
 
@@ -52,6 +53,7 @@ class TrainConfig:
     task: TaskConfig = field(default_factory=TaskConfig)
     algorithm: Any = None
     budget: BudgetConfig = field(default_factory=BudgetConfig)
+    agents: Optional[str] = None  # independent | shared; null: the learner's default (registry flags)
     seed: int = 0
     out: Optional[str] = None  # run folder; default outputs/train/<task>/<algorithm>/<time>
     progress: bool = True
@@ -70,8 +72,14 @@ def _store() -> None:
 
 
 def compose_config(config_name: str, overrides: list[str]) -> DictConfig:
-    """Compose configs/<config_name>.yaml with command-line overrides; ConfigError on a bad one."""
+    """Compose configs/<config_name>.yaml with command-line overrides; ConfigError on a bad one.
+    Plugins' config packages (algorithms/base.py ``config_module``) are on Hydra's search path."""
+    from ..algorithms.base import config_modules
+
     _store()
+    plugins = config_modules()
+    if plugins:
+        overrides = [f"hydra.searchpath=[{','.join('pkg://' + m for m in plugins)}]", *overrides]
     try:
         with initialize_config_module(config_module="keepaway_bench.configs", version_base="1.3"):
             cfg = compose(config_name=config_name, overrides=overrides)

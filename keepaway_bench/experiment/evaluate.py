@@ -56,13 +56,17 @@ class Summary:
 
 
 def make_agent_config(entry: base.AlgorithmEntry, cfg: dict[str, Any]) -> Any:
-    """The algorithm's config dataclass from its YAML section; unknown keys are refused."""
+    """The algorithm's config dataclass from its YAML section; unknown keys are refused, and so are bad
+    values where the config has a ``check()``."""
     data = {k: v for k, v in cfg.items() if k != "name"}
     allowed = {f.name for f in dataclasses.fields(entry.config_cls)}
     for k in data:
         if k not in allowed:
             raise ConfigError(f"algorithm.{k}: unknown field for {entry.name!r}; allowed: {', '.join(sorted(allowed)) or 'none'}")
-    return entry.config_cls(**data)
+    config = entry.config_cls(**data)
+    if hasattr(config, "check"):  # value checks before any run folder is made
+        config.check()
+    return config
 
 
 def resolve_algorithm(cfg: dict[str, Any], learner: bool) -> tuple[base.AlgorithmEntry, Any]:
@@ -84,11 +88,15 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
     """Everything that can be checked before a run folder is created."""
     task = TaskSpec.from_mapping(cfg["task"])
     entry, agent_cfg = resolve_algorithm(cfg, learner=False)
+    check_counts(cfg)
+    return task, entry, agent_cfg
+
+
+def check_counts(cfg: dict[str, Any]) -> None:
     if isinstance(cfg["episodes"], bool) or not isinstance(cfg["episodes"], int) or cfg["episodes"] < 1:
         raise ConfigError(f"episodes: {cfg['episodes']!r} is not allowed; allowed: integers >= 1")
     if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
         raise ConfigError(f"seed: {cfg['seed']!r} is not allowed; allowed: integers >= 0")
-    return task, entry, agent_cfg
 
 
 def default_out(task: TaskSpec, name: str) -> Path:
@@ -96,18 +104,31 @@ def default_out(task: TaskSpec, name: str) -> Path:
 
 
 def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
-    """Validate, then run cfg['episodes'] episodes on one field and write the run folder."""
-    task, entry, agent_cfg = validate(cfg)
-    out = Path(cfg["out"]) if cfg.get("out") else default_out(task, entry.name)
+    """Validate, then run cfg['episodes'] episodes on one field and write the run folder: a benchmark
+    policy (``algorithm``), or with ``run`` the saved agents of a train run folder, frozen (greedy, no
+    learning), on the evaluation fields of ``seed`` (the fields of train's frozen evaluations)."""
+    check_counts(cfg)
     seed = int(cfg["seed"])
+    first_field = 0
+    if cfg.get("run"):
+        from .train import EVAL_FIELD, load_agents
+
+        task, entry, agents, trained = load_agents(Path(cfg["run"]))
+        cfg = {**cfg, "task": trained.pop("task"), "algorithm": trained.pop("algorithm")}
+        first_field = EVAL_FIELD
+        policy, prm, source = POLICY_EXTERNAL, None, {"trained": trained}
+    else:
+        task, entry, agent_cfg = validate(cfg)
+        agents = [entry.agent_cls(task.keepers, task.takers, agent_cfg, seed=seed * 1000 + k) for k in range(task.keepers)]
+        native = getattr(entry.agent_cls, "native_policy", POLICY_EXTERNAL)
+        policy = native if cfg.get("native", True) else POLICY_EXTERNAL
+        native_params = agents[0].native_params() if hasattr(agents[0], "native_params") else {}
+        prm = prm_mod.build(task, **native_params)
+        source = {}
+    out = Path(cfg["out"]) if cfg.get("out") else default_out(task, entry.name)
     n_eps = int(cfg["episodes"])
-    agents = [entry.agent_cls(task.keepers, task.takers, agent_cfg, seed=seed * 1000 + k) for k in range(task.keepers)]
-    native = getattr(entry.agent_cls, "native_policy", POLICY_EXTERNAL)
-    policy = native if cfg.get("native", True) else POLICY_EXTERNAL
-    native_params = agents[0].native_params() if hasattr(agents[0], "native_params") else {}
-    prm = prm_mod.build(task, **native_params)
     run = RunFolder(out, {"command": "eval", "config": cfg, "task": task.name, "task_id": task.task_id,
-                          "algorithm": entry.name, "seed": seed,
+                          "algorithm": entry.name, "seed": seed, "first_field": first_field, **source,
                           "path": "python" if policy == POLICY_EXTERNAL else "native"})
     kwy = KwyWriter(out / "episodes.kwy", task)
     rows: list[tuple] = []
@@ -128,7 +149,7 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         return len(rows) < n_eps
 
     try:
-        game = Game(task, seed, batch=1, prm=prm)
+        game = Game(task, seed, batch=1, first_field=first_field, prm=prm)
         game.run([agents] if policy == POLICY_EXTERNAL else None, policy, on_episode)
     except BaseException as e:
         run.finish("failed", error=f"{type(e).__name__}: {e}")

@@ -16,10 +16,11 @@ import json
 import os
 import shutil
 import sys
+import tempfile
 import time
 import zipfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import pandas as pd
@@ -71,7 +72,57 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
         raise ConfigError(f"eval_episodes: {n_ev!r} is not allowed; allowed: integers >= 1")
     if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
         raise ConfigError(f"seed: {cfg['seed']!r} is not allowed; allowed: integers >= 0")
+    entry.sharing(cfg.get("agents"))
+    entry.check_installed()
     return task, entry, agent_cfg
+
+
+class Records:
+    """The episodes of a train run as they end: a .kwy line each, the episodes.parquet rows and the
+    progress bar. Episodes are numbered 1, 2, ... and timed on the run's own clock (cycles so far), which
+    is the field's clock for a learner on one field (episodes follow each other without a gap, §3.2)."""
+
+    def __init__(self, kwy: KwyWriter, bar: tqdm, rows: list[tuple] | None = None, cycles: int = 0,
+                 wall_before: float = 0.0) -> None:
+        self.kwy, self.bar = kwy, bar
+        self.rows: list[tuple] = rows if rows is not None else []  # episodes_frame rows
+        self.cycles = cycles
+        self.t0 = time.time() - wall_before
+
+    @property
+    def sim_hours(self) -> float:
+        return self.cycles / CYCLES_PER_HOUR
+
+    @property
+    def wall_s(self) -> float:
+        return time.time() - self.t0
+
+    def add(self, ep: Episode) -> None:
+        number, start = len(self.rows) + 1, self.cycles
+        self.cycles += ep.duration
+        self.kwy.write(number, start, self.cycles, ep.reason)
+        self.rows.append((number, start, self.cycles, ep.duration, ep.reason, self.sim_hours, self.wall_s))
+        self.bar.update(ep.duration / CYCLES_PER_HOUR)
+        if len(self.rows) % 50 == 0:
+            d = np.array([r[3] for r in self.rows[-WINDOW:]]) / 10.0
+            self.bar.set_postfix(episodes=len(self.rows), window_mean_s=f"{d.mean():.2f}",
+                                 cyc_s=f"{self.cycles / max(self.wall_s, 1e-9):,.0f}")
+
+
+def budget_spent(cfg: dict[str, Any], records: Records) -> bool:
+    """The first of budget.sim_hours and budget.episodes reached (§15.1 budgets)."""
+    b = cfg["budget"]
+    return ((b.get("sim_hours") is not None and records.sim_hours >= b["sim_hours"])
+            or (b.get("episodes") is not None and len(records.rows) >= b["episodes"]))
+
+
+def evaluate_agents(task: TaskSpec, seed: int, agents: list, episodes: int) -> list[Episode]:
+    """``episodes`` frozen episodes of per-keeper ``agents`` on the evaluation fields of ``seed`` (field
+    EVAL_FIELD: the same episodes' random streams at every call, apart from every training field)."""
+    game = Game(task, seed, first_field=EVAL_FIELD)
+    eps: list[Episode] = []
+    game.run([agents], POLICY_EXTERNAL, lambda ep: (eps.append(ep), len(eps) < episodes)[1])
+    return eps
 
 
 class Trainer:
@@ -84,11 +135,9 @@ class Trainer:
         seed = int(cfg["seed"])
         n, m = self.task.keepers, self.task.takers
         seeds = [seed * 1000 + k for k in range(n)]
-        cls = self.entry.agent_cls
-        self.agents = (cls.team(n, m, agent_cfg, seeds) if hasattr(cls, "team")
-                       else [cls(n, m, agent_cfg, seed=s) for s in seeds])
+        self.agents = make_team(self.entry, self.task, agent_cfg, seed, self.entry.sharing(cfg.get("agents")))
         self.game = Game(self.task, seed)
-        self.rows: list[tuple] = []  # episodes_frame rows
+        self.rows: list[tuple] = []  # episodes_frame rows (restored from a checkpoint, then Records')
         self.cycles = 0
         self.wall_before = 0.0  # wall seconds of earlier sessions of a resumed run
         self.next_checkpoint = float(cfg["checkpoint_every_sim_hours"])
@@ -100,43 +149,36 @@ class Trainer:
     def sim_hours(self) -> float:
         return self.cycles / CYCLES_PER_HOUR
 
-    def done(self) -> bool:
-        b = self.cfg["budget"]
-        return ((b.get("sim_hours") is not None and self.sim_hours >= b["sim_hours"])
-                or (b.get("episodes") is not None and len(self.rows) >= b["episodes"]))
+    @property
+    def decisions(self) -> int:
+        return self.game.decisions
 
     def run(self, kwy: KwyWriter, bar: tqdm) -> None:
         """Play and learn until the budget is spent; the fused path when the learner has one and
         ``fused`` is on (same episodes and weights, no Python call per decision)."""
-        t0 = time.time() - self.wall_before
+        rec = Records(kwy, bar, self.rows, self.cycles, self.wall_before)
 
         def on_episode(ep: Episode) -> bool:
             """Record one ended episode; False when the run stops. Checkpoints fall on episode ends."""
-            self.cycles += ep.duration
-            kwy.write(ep.number, ep.start, ep.end, ep.reason)
-            self.rows.append((ep.number, ep.start, ep.end, ep.duration, ep.reason, self.sim_hours, time.time() - t0))
-            bar.update(ep.duration / CYCLES_PER_HOUR)
-            if len(self.rows) % 50 == 0:
-                d = np.array([r[3] for r in self.rows[-WINDOW:]]) / 10.0
-                bar.set_postfix(episodes=len(self.rows), window_mean_s=f"{d.mean():.2f}",
-                                cyc_s=f"{self.cycles / max(time.time() - t0, 1e-9):,.0f}")
-            if self.done():
+            rec.add(ep)
+            self.cycles = rec.cycles
+            if budget_spent(self.cfg, rec):
                 return False
             if self.sim_hours >= self.next_eval:
                 self.evaluate()
                 self.next_eval += float(self.cfg["eval_every_sim_hours"])
             if self.sim_hours >= self.next_checkpoint:
-                self.wall_before = time.time() - t0
+                self.wall_before = rec.wall_s
                 self.checkpoint()
                 self.next_checkpoint += float(self.cfg["checkpoint_every_sim_hours"])
             return True
 
-        if not self.done():
+        if not budget_spent(self.cfg, rec):
             if self.cfg.get("fused", True) and getattr(self.entry.agent_cls, "fused", False):
                 self._run_fused(on_episode)
             else:
                 self.game.run([self.agents], POLICY_EXTERNAL, on_episode)
-        self.wall_before = time.time() - t0
+        self.wall_before = rec.wall_s
 
     def _run_fused(self, on_episode: Any) -> None:
         from ..algorithms.sarsa.fused import share_storage, train_fused
@@ -154,29 +196,24 @@ class Trainer:
     def evaluate(self) -> None:
         """A frozen evaluation (§12.2 evaluation mode: greedy, no updates) of the current learners on
         fixed evaluation fields (the same episodes' random streams at every evaluation, apart from the
-        training field's). The learners' exploration streams are restored afterwards, so training goes
-        on exactly as without the evaluation."""
-        rngs = [a.rng.copy() for a in self.agents]
-        for a in self.agents:
-            a.set_learning(False)
-        number = 1 + (self.eval_rows[-1][1] if self.eval_rows else 0)
-        game = Game(self.task, int(self.cfg["seed"]), first_field=EVAL_FIELD)
-        n_eps = int(self.cfg.get("eval_episodes", 100))
-        eps: list[Episode] = []
-        game.run([self.agents], POLICY_EXTERNAL, lambda ep: (eps.append(ep), len(eps) < n_eps)[1])
-        for a, r in zip(self.agents, rngs):
-            a.set_learning(True)
-            a.rng[...] = r
-        self.eval_rows += [(self.sim_hours, number, ep.number, ep.duration, ep.reason) for ep in eps]
+        training field's). Every learner is saved before and loaded back after (with its exploration
+        stream), so training goes on exactly as without the evaluation."""
+        with tempfile.TemporaryDirectory() as tmp:
+            files = [Path(tmp) / f"keeper_{k + 1}.npz" for k in range(len(self.agents))]
+            for a, f in zip(self.agents, files):
+                a.save(f)
+                a.set_learning(False)
+            eps = evaluate_agents(self.task, int(self.cfg["seed"]), self.agents, int(self.cfg.get("eval_episodes", 100)))
+            for a, f in zip(self.agents, files):
+                a.load(f)
+        add_evaluation(self.eval_rows, self.sim_hours, eps)
 
     # -- checkpoints --------------------------------------------------------------------------
     def checkpoint(self) -> None:
-        """Write checkpoint/ atomically: a new folder renamed over the old one."""
-        final = self.out / "checkpoint"
-        tmp = self.out / "checkpoint.tmp"
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        tmp.mkdir()
+        """Write checkpoint/ atomically: every keeper's learner, the simulator, the records."""
+        write_checkpoint(self.out, self._fill_checkpoint)
+
+    def _fill_checkpoint(self, tmp: Path) -> None:
         for k, agent in enumerate(self.agents):
             agent.save(tmp / f"keeper_{k + 1}.npz")
         w = self.game.world
@@ -189,16 +226,11 @@ class Trainer:
                  **{f"eval_{c}": ev[c].to_numpy() for c in ev.columns if c != "reason"},
                  eval_reason=ev["reason"].to_numpy().astype("U1"))
         write_json_atomic(tmp / "state.json", {"task": self.task.name, "episodes": len(self.rows),
-                                               "cycles": self.cycles, "wall_s": self.wall_before,
+                                               "cycles": self.cycles, "decisions": self.game.decisions,
+                                               "wall_s": self.wall_before,
                                                "next_checkpoint": self.next_checkpoint,
                                                "next_eval": self.next_eval if np.isfinite(self.next_eval) else None,
                                                "config": self.cfg})
-        old = self.out / "checkpoint.old"
-        if final.exists():
-            os.replace(final, old)
-        os.replace(tmp, final)
-        if old.exists():
-            shutil.rmtree(old)
 
     def restore(self) -> None:
         """Load checkpoint/ of self.out (written by checkpoint() for the same config)."""
@@ -226,9 +258,162 @@ class Trainer:
         if len(self.rows) != state["episodes"]:
             raise ConfigError(f"resume: the checkpoint in {ck} is corrupt (episode count)")
         self.cycles = int(state["cycles"])
+        self.game.decisions = int(state["decisions"])
         self.wall_before = float(state["wall_s"])
         self.next_checkpoint = float(state["next_checkpoint"])
         self.next_eval = float(state["next_eval"]) if state.get("next_eval") is not None else np.inf
+
+
+class FrameworkTrainer:
+    """A training run of a framework learner (SB3, TorchRL): its ``learn`` drives an env and a Session.
+    The same interface as :class:`Trainer` for run_train; there is no resume (the frameworks' replay
+    buffers, optimiser and env states are not checkpointed for an exact continuation)."""
+
+    def __init__(self, cfg: dict[str, Any], out: Path) -> None:
+        self.cfg = cfg
+        self.task, self.entry, self.agent_cfg = validate(cfg)
+        self.out = out
+        self.session: Session | None = None
+        self.learner: Any = None
+        self.rows: list[tuple] = []
+        self.eval_rows: list[tuple] = []
+        self.cycles = 0
+        self.wall_before = 0.0
+
+    @property
+    def sim_hours(self) -> float:
+        return self.cycles / CYCLES_PER_HOUR
+
+    @property
+    def decisions(self) -> int:
+        return self.session.decisions if self.session is not None else 0
+
+    def run(self, kwy: KwyWriter, bar: tqdm) -> None:
+        records = Records(kwy, bar, self.rows)
+        self.session = Session(self.cfg, self.task, self.out, records)
+        self.learner = self.entry.agent_cls.learn(self.task, self.agent_cfg, int(self.cfg["seed"]), self.session)
+        self.eval_rows = self.session.eval_rows
+        self.cycles = records.cycles
+        self.wall_before = records.wall_s
+
+    def checkpoint(self) -> None:
+        self.session.save(self.learner)
+
+
+def load_agents(run_dir: Path) -> tuple[TaskSpec, base.AlgorithmEntry, list, dict[str, Any]]:
+    """The saved agents of a train run folder (its checkpoint/), frozen: greedy, no learning. Returns the
+    run's task, its algorithm, one agent per keeper, and what was loaded (folder, simulated hours and
+    episodes of training, the run's task, algorithm and agents settings)."""
+    try:
+        meta = json.loads((run_dir / "run.json").read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise ConfigError(f"run: {str(run_dir)!r} is not a train run folder ({type(e).__name__})") from None
+    if meta.get("command") != "train":
+        raise ConfigError(f"run: {str(run_dir)!r} is not a train run folder (command {meta.get('command')!r})")
+    cfg = meta["config"]
+    task, entry, agent_cfg = validate(cfg)
+    ck = run_dir / "checkpoint"
+    try:
+        state = json.loads((ck / "state.json").read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise ConfigError(f"run: {ck} has no readable checkpoint ({type(e).__name__})") from None
+    if state.get("task") != task.name:
+        raise ConfigError(f"run: {ck} was written for task {state.get('task')!r}, the run is {task.name!r}")
+    if entry.owns_loop:
+        agents = entry.agent_cls.load(ck, task, agent_cfg).agents()
+    else:
+        agents = make_team(entry, task, agent_cfg, int(cfg["seed"]), entry.sharing(cfg.get("agents")))
+        for k, a in enumerate(agents):
+            try:
+                a.load(ck / f"keeper_{k + 1}.npz")
+            except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as e:
+                raise ConfigError(f"run: keeper {k + 1}'s saved agent in {ck} cannot be loaded ({type(e).__name__}: {e})") from None
+            a.set_learning(False)
+    return task, entry, agents, {"run": str(run_dir), "sim_hours": state["cycles"] / CYCLES_PER_HOUR,
+                                 "episodes": state["episodes"], "task": cfg["task"], "algorithm": cfg["algorithm"],
+                                 "agents": cfg.get("agents")}
+
+
+def write_checkpoint(out: Path, fill: Callable[[Path], None]) -> None:
+    """out/checkpoint/ written atomically: ``fill`` writes a new folder, which is renamed over the old one."""
+    final, tmp, old = out / "checkpoint", out / "checkpoint.tmp", out / "checkpoint.old"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    fill(tmp)
+    if final.exists():
+        os.replace(final, old)
+    os.replace(tmp, final)
+    if old.exists():
+        shutil.rmtree(old)
+
+
+class Session:
+    """What a framework learner's own training loop sees of the run (``learn`` in algorithms/base.py).
+
+    Pass :meth:`record` as the env's ``on_episode_end`` so every episode the env plays is in the run
+    folder, and call :meth:`step` after every env step with the number of decisions it carried (the
+    fields of a vector env): it writes the checkpoints and frozen evaluations that are due and returns
+    False once the budget is spent (then stop training)."""
+
+    def __init__(self, cfg: dict[str, Any], task: TaskSpec, out: Path, records: Records) -> None:
+        self.cfg, self.task, self.out, self.records = cfg, task, out, records
+        self.seed = int(cfg["seed"])
+        self.next_checkpoint = float(cfg["checkpoint_every_sim_hours"])
+        ev = cfg.get("eval_every_sim_hours")
+        self.next_eval = float(ev) if ev is not None else np.inf
+        self.eval_rows: list[tuple] = []
+        self.decisions = 0
+
+    @property
+    def sim_hours(self) -> float:
+        return self.records.sim_hours
+
+    def record(self, ep: Episode) -> None:
+        """Record one ended episode (episodes after the budget is spent are not part of the run)."""
+        if not budget_spent(self.cfg, self.records):
+            self.records.add(ep)
+
+    def step(self, learner: Any, decisions: int = 1) -> bool:
+        self.decisions += decisions
+        if budget_spent(self.cfg, self.records):
+            return False
+        if self.sim_hours >= self.next_eval:
+            n_eps = int(self.cfg.get("eval_episodes", 100))
+            add_evaluation(self.eval_rows, self.sim_hours, evaluate_agents(self.task, self.seed, learner.agents(), n_eps))
+            self.next_eval += float(self.cfg["eval_every_sim_hours"])
+        if self.sim_hours >= self.next_checkpoint:
+            self.save(learner)
+            self.next_checkpoint += float(self.cfg["checkpoint_every_sim_hours"])
+        return True
+
+    def save(self, learner: Any) -> None:
+        """checkpoint/: the learner's own files (``learner.save(folder)``) and state.json."""
+        def fill(tmp: Path) -> None:
+            learner.save(tmp)
+            write_json_atomic(tmp / "state.json", {"task": self.task.name, "episodes": len(self.records.rows),
+                                                   "cycles": self.records.cycles, "decisions": self.decisions,
+                                                   "wall_s": self.records.wall_s,
+                                                   "config": self.cfg})
+        write_checkpoint(self.out, fill)
+
+
+def add_evaluation(eval_rows: list[tuple], sim_hours: float, eps: list[Episode]) -> None:
+    """Append one frozen evaluation's episodes (EVAL_COLUMNS rows), numbered after the previous one."""
+    number = 1 + (eval_rows[-1][1] if eval_rows else 0)
+    eval_rows += [(sim_hours, number, ep.number, ep.duration, ep.reason) for ep in eps]
+
+
+def make_team(entry: base.AlgorithmEntry, task: TaskSpec, agent_cfg: Any, seed: int, sharing: str) -> list:
+    """One protocol agent per keeper (seeds seed*1000 + k), sharing weights with ``sharing='shared'``."""
+    n, m = task.keepers, task.takers
+    seeds = [seed * 1000 + k for k in range(n)]
+    cls = entry.agent_cls
+    if hasattr(cls, "team"):
+        return cls.team(n, m, agent_cfg, seeds, shared=sharing == "shared")
+    if sharing == "shared":
+        raise ConfigError(f"agents: {entry.name!r} has no shared team; allowed: independent")
+    return [cls(n, m, agent_cfg, seed=s) for s in seeds]
 
 
 def _copy_into(dst: np.ndarray, src: np.ndarray, what: str) -> None:
@@ -278,6 +463,10 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         if meta.get("command") != "train":
             raise ConfigError(f"resume: {str(out)!r} is not a train run folder")
         cfg = meta["config"]
+        entry = base.get(meta.get("algorithm", ""))
+        if entry.owns_loop:
+            raise ConfigError(f"resume: {entry.name!r} trains inside its framework, whose state is not checkpointed "
+                              "for an exact continuation; start a new run")
         trainer = Trainer(cfg, out)
         trainer.restore()
         run = RunFolder.reopen(out)
@@ -289,7 +478,7 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         task, entry, _ = validate(cfg)
         out = Path(cfg["out"]) if cfg.get("out") else default_out(task, entry.name)
         cfg = {**cfg, "out": str(out)}
-        trainer = Trainer(cfg, out)
+        trainer = FrameworkTrainer(cfg, out) if entry.owns_loop else Trainer(cfg, out)
         run = RunFolder(out, {"command": "train", "config": cfg, "task": trainer.task.name,
                               "task_id": trainer.task.task_id, "algorithm": trainer.entry.name, "seed": cfg["seed"]})
         kwy = KwyWriter(out / "episodes.kwy", trainer.task)
@@ -320,5 +509,6 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
                last_evaluation=None if last_eval is None else {
                    "sim_hours": float(last_eval["sim_hours"].iloc[0]), "episodes": len(last_eval),
                    "mean_s": float(last_eval["duration"].mean() / 10.0)},
-               sim_hours=trainer.sim_hours, cycles_per_s=round(trainer.cycles / max(trainer.wall_before, 1e-9), 1))
+               sim_hours=trainer.sim_hours, cycles_per_s=round(trainer.cycles / max(trainer.wall_before, 1e-9), 1),
+               decisions=trainer.decisions, decisions_per_s=round(trainer.decisions / max(trainer.wall_before, 1e-9), 1))
     return out, s
