@@ -4,7 +4,10 @@ A registered algorithm is an agent class, a config dataclass and ``configs/algor
 capability flags the runner checks before it starts. Two kinds of learners:
 
 - *protocol learners* (``sarsa``) are driven decision by decision by the runner through the Agent
-  protocol below, one agent per keeper (or a team sharing weights);
+  protocol below, one agent per keeper (or a classmethod ``team(n, m, config, seeds, shared)`` for
+  keepers sharing weights); they also have ``set_learning(on)`` (off: greedy, no updates) and
+  ``save(path)`` / ``load(path)`` of one .npz file that restore *all* learner state, the learning switch
+  and the exploration stream included (a frozen evaluation during training saves, evaluates and loads);
 - *framework learners* (SB3, TorchRL) own their training loop on a keepaway env: their class has
   ``learn(task, config, seed, session)`` (the session records every episode, says when the budget is
   spent and writes checkpoints) and ``load(folder, task, config)``; the trained object's ``agents()``
@@ -17,10 +20,11 @@ holds its ``algorithm/<name>.yaml``, added to Hydra's search path).
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 from dataclasses import dataclass
 from importlib.metadata import entry_points
-from typing import Protocol, runtime_checkable
+from typing import Iterator, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -93,6 +97,24 @@ class AlgorithmEntry:
             raise ConfigError(f"algorithm: {self.name!r} needs torch; install it with pip install -e '.[rl]' -c constraints.txt")
 
 
+@contextlib.contextmanager
+def torch_threads(entry: AlgorithmEntry, threads: int = 1) -> Iterator[None]:
+    """Run a torch learner's training or evaluation on ``threads`` torch threads (restored afterwards).
+    Keepaway's networks are tiny: more threads only add overhead, many times over on busy cores (SB3 DQN
+    took 24 decisions/s with the default threads on this 2-core VM under load, about 1100 with one)."""
+    if not entry.needs_torch:
+        yield
+        return
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
 REGISTRY: dict[str, AlgorithmEntry] = {}
 _loaded = False
 
@@ -112,7 +134,7 @@ def register(name: str, agent_cls: type, config_cls: type, *, learner: bool = Fa
 def load_all() -> dict[str, AlgorithmEntry]:
     """The registry with the built-in algorithms and every installed plugin's (entry points, once)."""
     global _loaded
-    from . import baselines, sarsa, sb3  # noqa: F401  (built-ins register on import; torch loads lazily)
+    from . import baselines, sarsa, sb3, torchrl  # noqa: F401  (built-ins register on import; torch loads lazily)
 
     if not _loaded:
         _loaded = True

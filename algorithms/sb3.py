@@ -159,6 +159,17 @@ class _SB3Learner:
 
         return getattr(stable_baselines3, cls.ALGO)
 
+    @classmethod
+    def _learn(cls, model: Any, task: TaskSpec, session: Any) -> "_SB3Learner":
+        """Train until the session's budget is spent. SB3's logger writes nowhere (by default it makes a
+        folder under /tmp for every run); the run folder is the record."""
+        from stable_baselines3.common.logger import Logger
+
+        model.set_logger(Logger(folder=None, output_formats=[]))
+        learner = cls(model, task)
+        model.learn(total_timesteps=TOTAL_TIMESTEPS, callback=_budget_callback(session, learner))
+        return learner
+
     def agents(self) -> list[ScaledPolicy]:
         policy = ScaledPolicy(lambda x: self.model.predict(x, deterministic=True)[0], feature_scale(self.task))
         return [policy] * self.task.keepers
@@ -210,9 +221,7 @@ class SB3DQN(_SB3Learner):
                     exploration_fraction=c.exploration_decisions / TOTAL_TIMESTEPS,
                     exploration_final_eps=c.exploration_final_eps, policy_kwargs={"net_arch": list(c.net_arch)},
                     seed=seed, device="cpu", verbose=0)
-        learner = cls(model, task)
-        model.learn(total_timesteps=TOTAL_TIMESTEPS, callback=_budget_callback(session, learner))
-        return learner
+        return cls._learn(model, task, session)
 
 
 class SB3PPO(_SB3Learner):
@@ -235,9 +244,7 @@ class SB3PPO(_SB3Learner):
                     n_epochs=c.n_epochs, gamma=c.gamma, gae_lambda=c.gae_lambda, clip_range=c.clip_range,
                     ent_coef=c.ent_coef, vf_coef=c.vf_coef, max_grad_norm=c.max_grad_norm,
                     policy_kwargs={"net_arch": list(c.net_arch)}, seed=seed, device="cpu", verbose=0)
-        learner = cls(model, task)
-        model.learn(total_timesteps=TOTAL_TIMESTEPS, callback=_budget_callback(session, learner))
-        return learner
+        return cls._learn(model, task, session)
 
 
 def scaled_vec_env(venv: Any, scale: np.ndarray) -> Any:

@@ -150,7 +150,8 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
 
     try:
         game = Game(task, seed, batch=1, first_field=first_field, prm=prm)
-        game.run([agents] if policy == POLICY_EXTERNAL else None, policy, on_episode)
+        with base.torch_threads(entry):
+            game.run([agents] if policy == POLICY_EXTERNAL else None, policy, on_episode)
     except BaseException as e:
         run.finish("failed", error=f"{type(e).__name__}: {e}")
         raise

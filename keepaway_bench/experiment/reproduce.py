@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..analysis.curves import WINDOW, learning_curve
+from ..analysis.curves import WINDOW, learning_curve, t95
 from ..task import ConfigError, parse_options
 
 # spec §16 R3: keepaway-0.6 tools/example.kwy, 1000-episode window means at h simulated hours
@@ -42,12 +42,6 @@ def _train(mode: str, seed: int, hours: float, out: Path) -> Path:
     shutil.rmtree(run / "checkpoint")
     (run / "episodes.kwy").unlink()
     return run
-
-
-def _t95(k: int) -> float:
-    """Two-sided 95% Student t quantile for k degrees of freedom (k <= 30 tabulated, else normal)."""
-    table = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228]
-    return table[k - 1] if 1 <= k <= len(table) else 1.96 + 2.5 / max(k, 1)
 
 
 def summarize(out: Path, modes: list[str], seeds: int, hours: float) -> str:
@@ -78,11 +72,11 @@ def summarize(out: Path, modes: list[str], seeds: int, hours: float) -> str:
         half = np.zeros(len(grid))
         m[known] = c[:, known].mean(axis=0)
         if seeds > 1:
-            half[known] = _t95(seeds - 1) * c[:, known].std(axis=0, ddof=1) / math.sqrt(seeds)
+            half[known] = t95(seeds - 1) * c[:, known].std(axis=0, ddof=1) / math.sqrt(seeds)
         ax.plot(grid, m, label=f"Sarsa, {mode} (mean of {seeds})")
         ax.fill_between(grid, m - half, m + half, alpha=0.25)
         f = np.array(finals)
-        ci = _t95(seeds - 1) * f.std(ddof=1) / math.sqrt(seeds) if seeds > 1 else float("nan")
+        ci = t95(seeds - 1) * f.std(ddof=1) / math.sqrt(seeds) if seeds > 1 else float("nan")
         ref = {}
         for pol in ("handcoded", "random"):
             meta = json.loads((FIDELITY / mode / pol / "run.json").read_text())["summary"]

@@ -291,7 +291,8 @@ class FrameworkTrainer:
     def run(self, kwy: KwyWriter, bar: tqdm) -> None:
         records = Records(kwy, bar, self.rows)
         self.session = Session(self.cfg, self.task, self.out, records)
-        self.learner = self.entry.agent_cls.learn(self.task, self.agent_cfg, int(self.cfg["seed"]), self.session)
+        with base.torch_threads(self.entry):
+            self.learner = self.entry.agent_cls.learn(self.task, self.agent_cfg, int(self.cfg["seed"]), self.session)
         self.eval_rows = self.session.eval_rows
         self.cycles = records.cycles
         self.wall_before = records.wall_s

@@ -1,0 +1,388 @@
+"""DQN and PPO built from TorchRL's own components, trained on keepaway's own envs (DESIGN.md §4, spec §13).
+
+- ``torchrl_dqn``: ``GymWrapper`` over the `shared`-mode gymnasium env (one Q-network decides for whichever
+  keeper has the ball), TorchRL's single-process ``Collector`` (TorchRL 0.14's name for
+  ``SyncDataCollector``, which it no longer has), a ``TensorDictReplayBuffer`` on a ``LazyTensorStorage``,
+  a ``QValueActor`` with ``EGreedyModule`` exploration, ``DQNLoss`` (Huber) with a ``HardUpdate`` target
+  network, Adam.
+- ``torchrl_ppo``: ``GymWrapper`` over the batched gymnasium ``KeepawayVectorEnv`` (``n_envs`` fields in
+  one numba call), the ``Collector``, a ``ProbabilisticActor`` (``torch.distributions.Categorical`` over
+  the integer action), a ``ValueOperator``, ``GAE``, ``ClipPPOLoss`` (advantages normalised per minibatch,
+  as SB3), minibatches from a ``TensorDictReplayBuffer`` with ``SamplerWithoutReplacement``, Adam.
+  TorchRL 0.14 supports a gymnasium VectorEnv with `SAME_STEP` autoreset in GymWrapper (its
+  ``VecGymEnvTransform`` puts the ended episode's last observation in ``("next", "observation")``); it
+  was picked over a ``SerialEnv`` of 16 ``KeepawayEnv``, which trains at about half the decisions per
+  second (16 TorchRL env steps and numba calls per batched step instead of one). The wrapper around it
+  (``_scaled_vector_env``) gives TorchRL the ``autoreset_mode`` attribute it looks for and only the info
+  entries it needs (the final observations): it would otherwise copy every info entry into every frame.
+
+Both stop when the simulated-hours (or episodes) budget of the train run is spent, checked after every
+collected batch (PPO: ``n_envs * n_steps`` decisions; a budget shorter than one batch trains nothing), and
+every episode the envs play goes to the run folder. The networks see the state vector divided by
+``feature_scale``: a gymnasium wrapper in training (``sb3.scaled_env``, ``_scaled_vector_env``) and
+``ScaledPolicy`` in the saved agents, the same float32 division. The runner trains and evaluates on one
+torch thread (``base.torch_threads``). gamma
+defaults to 1, the paper's undiscounted SMDP return (§12.2); as in SB3, TorchRL discounts per decision,
+which agrees with the SMDP return only at gamma = 1.
+
+Saved agents: ``policy.pt`` (a weights-only torch state dict of the greedy network: the Q-network for DQN,
+the actor's logits network for PPO) and ``policy.json`` (algorithm, n_features, n_actions, net_arch).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import pickle
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+
+from ..task import ConfigError, TaskSpec
+from .base import register
+from .sb3 import ScaledPolicy, _check_net, _check_positive, _check_unit, feature_scale, scaled_env
+
+WEIGHTS = "policy.pt"
+META = "policy.json"
+
+
+@dataclass
+class TorchRLDQNConfig:
+    """TorchRL DQN settings (configs/algorithm/torchrl_dqn.yaml says where each default comes from)."""
+
+    learning_rate: float = 5e-4
+    buffer_size: int = 100_000
+    learning_starts: int = 1_000  # random decisions before learning (init_random_frames, whole batches)
+    batch_size: int = 64
+    gamma: float = 1.0
+    frames_per_batch: int = 64  # decisions per collected batch
+    optim_steps: int = 16  # gradient steps per collected batch
+    target_update_interval: int = 250  # gradient steps between hard target-network updates
+    exploration_decisions: int = 100_000  # decisions over which epsilon falls from 1 to exploration_final_eps
+    exploration_final_eps: float = 0.01
+    max_grad_norm: float = 10.0
+    net_arch: list = field(default_factory=lambda: [64, 64])
+
+    def check(self) -> None:
+        for name in ("learning_rate", "max_grad_norm"):
+            _check_positive(name, getattr(self, name))
+        for name in ("buffer_size", "batch_size", "frames_per_batch", "optim_steps", "target_update_interval",
+                     "exploration_decisions"):
+            _check_positive(name, getattr(self, name), integer=True)
+        _check_positive("learning_starts", self.learning_starts, integer=True, zero=True)
+        _check_unit("gamma", self.gamma)
+        _check_unit("exploration_final_eps", self.exploration_final_eps)
+        _check_net(self.net_arch)
+
+
+@dataclass
+class TorchRLPPOConfig:
+    """TorchRL PPO settings (configs/algorithm/torchrl_ppo.yaml says where each default comes from)."""
+
+    n_envs: int = 16  # fields of the batched vector env
+    learning_rate: float = 3e-4
+    n_steps: int = 256  # decisions per field per collected batch (n_envs * n_steps frames per update)
+    batch_size: int = 256  # minibatch size
+    n_epochs: int = 4
+    gamma: float = 1.0
+    gae_lambda: float = 0.95
+    clip_epsilon: float = 0.2
+    entropy_coeff: float = 0.01
+    critic_coeff: float = 0.5
+    max_grad_norm: float = 0.5
+    net_arch: list = field(default_factory=lambda: [64, 64])
+
+    def check(self) -> None:
+        for name in ("learning_rate", "clip_epsilon", "max_grad_norm"):
+            _check_positive(name, getattr(self, name))
+        for name in ("n_envs", "n_steps", "batch_size", "n_epochs"):
+            _check_positive(name, getattr(self, name), integer=True)
+        for name in ("entropy_coeff", "critic_coeff"):
+            _check_positive(name, getattr(self, name), zero=True)
+        _check_unit("gamma", self.gamma)
+        _check_unit("gae_lambda", self.gae_lambda)
+        _check_net(self.net_arch)
+        frames = self.n_envs * self.n_steps
+        if self.batch_size > frames:
+            raise ConfigError(f"algorithm.batch_size: {self.batch_size!r} is out of range; allowed: integers in "
+                              f"1..{frames} (n_envs * n_steps)")
+
+
+# -- shared pieces ------------------------------------------------------------------------------------
+@contextlib.contextmanager
+def _training_context(seed: int) -> Iterator[None]:
+    """torch seeded and TorchRL's INFO chatter (spec checks, storage sizes) kept off the console (restored
+    afterwards). The runner runs torch learners on one thread (base.torch_threads)."""
+    import torch
+    import torchrl  # noqa: F401  (its import sets its logger's level: import it before lowering that)
+
+    log = logging.getLogger("torchrl")
+    level = log.level
+    log.setLevel(logging.WARNING)
+    try:
+        torch.manual_seed(seed)
+        yield
+    finally:
+        log.setLevel(level)
+
+
+class _Gate:
+    """The env's on_episode_end: passes episodes to the session once opened. TorchRL plays a few steps
+    while it wraps a vector env (to learn its info specs); those episodes are not part of the run."""
+
+    def __init__(self, record: Any) -> None:
+        self.record, self.open = record, False
+
+    def __call__(self, ep: Any) -> None:
+        if self.open:
+            self.record(ep)
+
+
+def _scaled_vector_env(venv: Any, scale: np.ndarray) -> Any:
+    """The vector env with observations divided by ``scale`` (as sb3.scaled_env does for the single env)
+    and its info cut down to the ended episodes' (scaled) last observations, all that TorchRL reads:
+    TorchRL would otherwise copy every info entry into every frame."""
+    from gymnasium import spaces
+    from gymnasium.vector import AutoresetMode, VectorWrapper
+    from gymnasium.vector.utils import batch_space
+
+    class _Scaled(VectorWrapper):
+        autoreset_mode = AutoresetMode.SAME_STEP  # TorchRL reads the attribute (gymnasium keeps it in metadata)
+
+        def __init__(self) -> None:
+            super().__init__(venv)
+            self.single_observation_space = spaces.Box(low=0.0, high=venv.single_observation_space.high / scale,
+                                                       dtype=np.float32)
+            self.observation_space = batch_space(self.single_observation_space, venv.num_envs)
+
+        def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict]:
+            obs, _ = self.env.reset(**kwargs)
+            return (obs / scale).astype(np.float32), {}
+
+        def step(self, actions: Any) -> tuple:
+            obs, rewards, terminated, truncated, info = self.env.step(actions)
+            keep = {}
+            if "final_obs" in info:
+                mask = info["_final_obs"]
+                final = np.array([(o / scale).astype(np.float32) if m else None
+                                  for o, m in zip(info["final_obs"], mask)], dtype=object)
+                keep = {"final_obs": final, "_final_obs": mask}
+            return (obs / scale).astype(np.float32), rewards, terminated, truncated, keep
+
+    return _Scaled()
+
+
+def _torchrl_env(gym_env: Any) -> Any:
+    """GymWrapper with integer actions (a scalar per field, not one-hot)."""
+    from torchrl.envs import GymWrapper
+
+    return GymWrapper(gym_env, categorical_action_encoding=True, device="cpu")
+
+
+def _mlp(n_in: int, n_out: int, net_arch: list, activation: str) -> Any:
+    import torch
+    from torchrl.modules import MLP
+
+    return MLP(in_features=n_in, out_features=n_out, num_cells=list(net_arch),
+               activation_class=getattr(torch.nn, activation), device="cpu")
+
+
+def _one_line(e: BaseException) -> str:
+    text = " ".join(str(e).split())
+    return f"{type(e).__name__}: {text[:200]}{'...' if len(text) > 200 else ''}"
+
+
+class _TorchRLLearner:
+    """A trained (or training) TorchRL network on one task: save/load as policy.pt + policy.json, agents."""
+
+    KIND = ""  # "torchrl_dqn" | "torchrl_ppo"
+    ACTIVATION = ""  # torch.nn class of the hidden layers
+
+    def __init__(self, net: Any, task: TaskSpec, net_arch: list) -> None:
+        self.net, self.task, self.net_arch = net, task, list(net_arch)
+
+    def _greedy(self, obs: np.ndarray) -> int:
+        import torch
+
+        with torch.no_grad():
+            return int(self.net(torch.from_numpy(obs)).argmax())
+
+    def agents(self) -> list[ScaledPolicy]:
+        policy = ScaledPolicy(self._greedy, feature_scale(self.task))
+        return [policy] * self.task.keepers
+
+    def save(self, folder: Path) -> None:
+        import torch
+
+        torch.save(self.net.state_dict(), folder / WEIGHTS)
+        (folder / META).write_text(json.dumps({"algorithm": self.KIND, "n_features": self.task.n_features,
+                                               "n_actions": self.task.keepers, "net_arch": self.net_arch}))
+
+    @classmethod
+    def load(cls, folder: Path, task: TaskSpec, config: Any) -> "_TorchRLLearner":
+        import torch
+
+        folder = Path(folder)
+        try:
+            meta = json.loads((folder / META).read_text())
+            kind, n_in, n_out, arch = meta["algorithm"], meta["n_features"], meta["n_actions"], meta["net_arch"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise ConfigError(f"run: {folder / META} is missing or corrupt ({_one_line(e)})") from None
+        if kind != cls.KIND:
+            raise ConfigError(f"run: {folder} holds a {kind!r} agent, not {cls.KIND!r}")
+        if (n_in, n_out) != (task.n_features, task.keepers):
+            raise ConfigError(f"run: {folder / WEIGHTS} was trained for another task (observations ({n_in},), "
+                              f"{n_out} actions); this task has ({task.n_features},), {task.keepers}")
+        try:
+            _check_net(arch)
+            net = _mlp(n_in, n_out, arch, cls.ACTIVATION)
+            net.load_state_dict(torch.load(folder / WEIGHTS, map_location="cpu", weights_only=True))
+        except (ConfigError, OSError, EOFError, ValueError, KeyError, TypeError, RuntimeError, AttributeError,
+                pickle.UnpicklingError, zipfile.BadZipFile) as e:
+            raise ConfigError(f"run: {folder / WEIGHTS} is missing or not a {cls.KIND} network "
+                              f"({_one_line(e)})") from None
+        net.eval()
+        return cls(net, task, arch)
+
+
+# -- DQN ----------------------------------------------------------------------------------------------
+class TorchRLDQN(_TorchRLLearner):
+    """TorchRL DQN on the shared-policy gymnasium env."""
+
+    KIND = "torchrl_dqn"
+    ACTIVATION = "ReLU"  # SB3's DQN MlpPolicy
+
+    @classmethod
+    def learn(cls, task: TaskSpec, config: TorchRLDQNConfig, seed: int, session: Any) -> "TorchRLDQN":
+        config.check()
+        with _training_context(seed):
+            return cls._learn(task, config, seed, session)
+
+    @classmethod
+    def _learn(cls, task: TaskSpec, c: TorchRLDQNConfig, seed: int, session: Any) -> "TorchRLDQN":
+        import torch
+        from tensordict.nn import TensorDictSequential
+        from torchrl.collectors import Collector
+        from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+        from torchrl.modules import EGreedyModule, QValueActor
+        from torchrl.objectives import DQNLoss, HardUpdate
+
+        from ..envs.gym_env import KeepawayEnv
+
+        gate = _Gate(session.record)
+        env = _torchrl_env(scaled_env(KeepawayEnv(task, mode="shared", on_episode_end=gate), task))
+        env.set_seed(seed)
+        net = _mlp(task.n_features, task.keepers, c.net_arch, cls.ACTIVATION)
+        actor = QValueActor(net, in_keys=["observation"], spec=env.action_spec)
+        greedy = EGreedyModule(env.action_spec, eps_init=1.0, eps_end=c.exploration_final_eps,
+                               annealing_num_steps=c.exploration_decisions)
+        policy = TensorDictSequential(actor, greedy)
+        loss = DQNLoss(actor, loss_function="smooth_l1", delay_value=True, action_space=env.action_spec)
+        loss.make_value_estimator(gamma=c.gamma)
+        target = HardUpdate(loss, value_network_update_interval=c.target_update_interval)
+        params = list(loss.parameters())
+        optim = torch.optim.Adam(params, lr=c.learning_rate)
+        buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(c.buffer_size), batch_size=c.batch_size)
+        gate.open = True
+        random_batches = -(-c.learning_starts // c.frames_per_batch)  # TorchRL rounds up to whole batches
+        collector = Collector(env, policy, frames_per_batch=c.frames_per_batch, total_frames=-1,
+                              init_random_frames=random_batches * c.frames_per_batch, device="cpu",
+                              auto_register_policy_transforms=False, track_traj_ids=False)
+        learner = cls(net, task, c.net_arch)
+        try:
+            for data in collector:
+                n = data.numel()
+                buffer.extend(data.reshape(-1))
+                greedy.step(n)
+                if not session.step(learner, n):
+                    break
+                if len(buffer) < max(c.learning_starts, c.batch_size):
+                    continue
+                for _ in range(c.optim_steps):
+                    loss_value = loss(buffer.sample())["loss"]
+                    optim.zero_grad()
+                    loss_value.backward()
+                    torch.nn.utils.clip_grad_norm_(params, c.max_grad_norm)
+                    optim.step()
+                    target.step()
+                collector.update_policy_weights_()
+        finally:
+            collector.shutdown()
+        return learner
+
+
+# -- PPO ----------------------------------------------------------------------------------------------
+class TorchRLPPO(_TorchRLLearner):
+    """TorchRL PPO on ``n_envs`` fields of the batched vector env."""
+
+    KIND = "torchrl_ppo"
+    ACTIVATION = "Tanh"  # SB3's PPO MlpPolicy and TorchRL's MLP default
+
+    @classmethod
+    def learn(cls, task: TaskSpec, config: TorchRLPPOConfig, seed: int, session: Any) -> "TorchRLPPO":
+        config.check()
+        with _training_context(seed):
+            return cls._learn(task, config, seed, session)
+
+    @classmethod
+    def _learn(cls, task: TaskSpec, c: TorchRLPPOConfig, seed: int, session: Any) -> "TorchRLPPO":
+        import torch
+        from tensordict.nn import TensorDictModule
+        from torchrl.collectors import Collector
+        from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+        from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
+        from torchrl.modules import ProbabilisticActor, ValueOperator
+        from torchrl.objectives import ClipPPOLoss
+        from torchrl.objectives.value import GAE
+
+        from ..envs.vector_env import KeepawayVectorEnv
+
+        gate = _Gate(session.record)
+        venv = KeepawayVectorEnv(c.n_envs, task, parallel=False, on_episode_end=gate)
+        env = _torchrl_env(_scaled_vector_env(venv, feature_scale(task)))
+        env.set_seed(seed)
+        net = _mlp(task.n_features, task.keepers, c.net_arch, cls.ACTIVATION)
+        actor = ProbabilisticActor(TensorDictModule(net, in_keys=["observation"], out_keys=["logits"]),
+                                   in_keys=["logits"], spec=env.action_spec,
+                                   distribution_class=torch.distributions.Categorical, return_log_prob=True)
+        critic = ValueOperator(_mlp(task.n_features, 1, c.net_arch, cls.ACTIVATION), in_keys=["observation"])
+        advantage = GAE(gamma=c.gamma, lmbda=c.gae_lambda, value_network=critic, average_gae=False)
+        loss = ClipPPOLoss(actor, critic, clip_epsilon=c.clip_epsilon, entropy_coeff=c.entropy_coeff,
+                           critic_coeff=c.critic_coeff, loss_critic_type="l2", normalize_advantage=True)
+        params = list(loss.parameters())
+        optim = torch.optim.Adam(params, lr=c.learning_rate)
+        frames = c.n_envs * c.n_steps
+        buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(frames), sampler=SamplerWithoutReplacement(),
+                                        batch_size=c.batch_size)
+        gate.open = True
+        collector = Collector(env, actor, frames_per_batch=frames, total_frames=-1, device="cpu",
+                              auto_register_policy_transforms=False, track_traj_ids=False)
+        learner = cls(net, task, c.net_arch)
+        try:
+            for data in collector:
+                if not session.step(learner, data.numel()):
+                    break
+                with torch.no_grad():
+                    data = advantage(data)
+                buffer.extend(data.reshape(-1))
+                for _ in range(c.n_epochs):
+                    for batch in buffer:
+                        out = loss(batch)
+                        total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+                        optim.zero_grad()
+                        total.backward()
+                        torch.nn.utils.clip_grad_norm_(params, c.max_grad_norm)
+                        optim.step()
+                collector.update_policy_weights_()
+        finally:
+            collector.shutdown()
+        return learner
+
+
+TORCHRL_FLAGS = dict(learner=True, needs_torch=True, independent=False, shared=True)
+register("torchrl_dqn", TorchRLDQN, TorchRLDQNConfig, **TORCHRL_FLAGS)
+register("torchrl_ppo", TorchRLPPO, TorchRLPPOConfig, on_policy=True, **TORCHRL_FLAGS)
