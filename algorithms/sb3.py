@@ -77,6 +77,24 @@ def _check_net(net_arch: Any) -> None:
         raise ConfigError(f"algorithm.net_arch: {net_arch!r} is not allowed; allowed: a list of layer sizes >= 1")
 
 
+def check_fields(c: Any, positive: tuple = (), counts: tuple = (), counts_or_zero: tuple = (),
+                 nonnegative: tuple = (), units: tuple = ()) -> None:
+    """One-line ConfigErrors for a learner config: ``positive`` numbers > 0, ``counts`` integers > 0,
+    ``counts_or_zero`` integers >= 0, ``nonnegative`` numbers >= 0, ``units`` numbers in [0, 1], and
+    ``net_arch`` a list of layer sizes."""
+    for name in positive:
+        _check_positive(name, getattr(c, name))
+    for name in counts:
+        _check_positive(name, getattr(c, name), integer=True)
+    for name in counts_or_zero:
+        _check_positive(name, getattr(c, name), integer=True, zero=True)
+    for name in nonnegative:
+        _check_positive(name, getattr(c, name), zero=True)
+    for name in units:
+        _check_unit(name, getattr(c, name))
+    _check_net(c.net_arch)
+
+
 @dataclass
 class DQNConfig:
     """SB3 DQN settings (configs/algorithm/dqn.yaml says where each default comes from)."""
@@ -94,15 +112,9 @@ class DQNConfig:
     net_arch: list = field(default_factory=lambda: [64, 64])
 
     def check(self) -> None:
-        for name in ("learning_rate",):
-            _check_positive(name, getattr(self, name))
-        for name in ("buffer_size", "batch_size", "train_freq", "gradient_steps", "target_update_interval",
-                     "exploration_decisions"):
-            _check_positive(name, getattr(self, name), integer=True)
-        _check_positive("learning_starts", self.learning_starts, integer=True, zero=True)
-        _check_unit("gamma", self.gamma)
-        _check_unit("exploration_final_eps", self.exploration_final_eps)
-        _check_net(self.net_arch)
+        check_fields(self, positive=("learning_rate",), counts=("buffer_size", "batch_size", "train_freq",
+                     "gradient_steps", "target_update_interval", "exploration_decisions"),
+                     counts_or_zero=("learning_starts",), units=("gamma", "exploration_final_eps"))
 
 
 @dataclass
@@ -123,15 +135,9 @@ class PPOConfig:
     net_arch: list = field(default_factory=lambda: [64, 64])
 
     def check(self) -> None:
-        for name in ("learning_rate", "clip_range", "max_grad_norm"):
-            _check_positive(name, getattr(self, name))
-        for name in ("n_envs", "n_steps", "batch_size", "n_epochs"):
-            _check_positive(name, getattr(self, name), integer=True)
-        for name in ("ent_coef", "vf_coef"):
-            _check_positive(name, getattr(self, name), zero=True)
-        _check_unit("gamma", self.gamma)
-        _check_unit("gae_lambda", self.gae_lambda)
-        _check_net(self.net_arch)
+        check_fields(self, positive=("learning_rate", "clip_range", "max_grad_norm"),
+                     counts=("n_envs", "n_steps", "batch_size", "n_epochs"), nonnegative=("ent_coef", "vf_coef"),
+                     units=("gamma", "gae_lambda"))
 
 
 def _budget_callback(session: Any, learner: Any) -> Any:

@@ -44,7 +44,7 @@ import numpy as np
 
 from ..task import ConfigError, TaskSpec
 from .base import register
-from .sb3 import ScaledPolicy, _check_net, _check_positive, _check_unit, feature_scale, scaled_env
+from .sb3 import ScaledPolicy, _check_net, check_fields, feature_scale, scaled_env
 
 WEIGHTS = "policy.pt"
 META = "policy.json"
@@ -68,15 +68,9 @@ class TorchRLDQNConfig:
     net_arch: list = field(default_factory=lambda: [64, 64])
 
     def check(self) -> None:
-        for name in ("learning_rate", "max_grad_norm"):
-            _check_positive(name, getattr(self, name))
-        for name in ("buffer_size", "batch_size", "frames_per_batch", "optim_steps", "target_update_interval",
-                     "exploration_decisions"):
-            _check_positive(name, getattr(self, name), integer=True)
-        _check_positive("learning_starts", self.learning_starts, integer=True, zero=True)
-        _check_unit("gamma", self.gamma)
-        _check_unit("exploration_final_eps", self.exploration_final_eps)
-        _check_net(self.net_arch)
+        check_fields(self, positive=("learning_rate", "max_grad_norm"), counts=("buffer_size", "batch_size",
+                     "frames_per_batch", "optim_steps", "target_update_interval", "exploration_decisions"),
+                     counts_or_zero=("learning_starts",), units=("gamma", "exploration_final_eps"))
 
 
 @dataclass
@@ -97,15 +91,9 @@ class TorchRLPPOConfig:
     net_arch: list = field(default_factory=lambda: [64, 64])
 
     def check(self) -> None:
-        for name in ("learning_rate", "clip_epsilon", "max_grad_norm"):
-            _check_positive(name, getattr(self, name))
-        for name in ("n_envs", "n_steps", "batch_size", "n_epochs"):
-            _check_positive(name, getattr(self, name), integer=True)
-        for name in ("entropy_coeff", "critic_coeff"):
-            _check_positive(name, getattr(self, name), zero=True)
-        _check_unit("gamma", self.gamma)
-        _check_unit("gae_lambda", self.gae_lambda)
-        _check_net(self.net_arch)
+        check_fields(self, positive=("learning_rate", "clip_epsilon", "max_grad_norm"),
+                     counts=("n_envs", "n_steps", "batch_size", "n_epochs"),
+                     nonnegative=("entropy_coeff", "critic_coeff"), units=("gamma", "gae_lambda"))
         frames = self.n_envs * self.n_steps
         if self.batch_size > frames:
             raise ConfigError(f"algorithm.batch_size: {self.batch_size!r} is out of range; allowed: integers in "

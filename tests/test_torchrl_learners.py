@@ -198,3 +198,15 @@ def test_the_network_sees_the_scaled_state_in_training(monkeypatch, name, config
     assert x[:, :-(TASK.keepers - 1)].max() <= np.sqrt(2) * 1.01  # distances / 20 m
     assert x[:, -(TASK.keepers - 1):].max() <= 1.0  # angles / 180 degrees
     assert x.max() > 0.3  # not all zeros (a missing observation)
+
+
+@pytest.mark.parametrize("name", list(LEARNERS))
+def test_eval_run_plays_the_saved_torchrl_agent(runs, name, tmp_path):
+    """`keepaway-bench eval run=<folder>`: the saved network, frozen, on the evaluation fields (twice: the same)."""
+    outs = [tmp_path / "a", tmp_path / "b"]
+    for out in outs:
+        assert main(["eval", f"run={runs[name][0]}", "episodes=6", "progress=false", f"out={out}"]) == 0
+    meta = json.loads((outs[0] / "run.json").read_text())
+    assert meta["status"] == "complete" and meta["algorithm"] == name and meta["config"]["algorithm"]["name"] == name
+    assert (outs[0] / "episodes.kwy").read_bytes() == (outs[1] / "episodes.kwy").read_bytes()
+    assert len(pd.read_parquet(outs[0] / "episodes.parquet")) == 6

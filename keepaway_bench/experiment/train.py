@@ -301,17 +301,22 @@ class FrameworkTrainer:
         self.session.save(self.learner)
 
 
+def read_train_run(run_dir: Path, option: str) -> dict[str, Any]:
+    """run.json of a train run folder given as ``option`` (run= or resume=); anything else is a one-line error."""
+    try:
+        meta = json.loads((run_dir / "run.json").read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise ConfigError(f"{option}: {str(run_dir)!r} is not a train run folder ({type(e).__name__})") from None
+    if meta.get("command") != "train" or "config" not in meta:
+        raise ConfigError(f"{option}: {str(run_dir)!r} is not a train run folder (command {meta.get('command')!r})")
+    return meta
+
+
 def load_agents(run_dir: Path) -> tuple[TaskSpec, base.AlgorithmEntry, list, dict[str, Any]]:
     """The saved agents of a train run folder (its checkpoint/), frozen: greedy, no learning. Returns the
     run's task, its algorithm, one agent per keeper, and what was loaded (folder, simulated hours and
     episodes of training, the run's task, algorithm and agents settings)."""
-    try:
-        meta = json.loads((run_dir / "run.json").read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise ConfigError(f"run: {str(run_dir)!r} is not a train run folder ({type(e).__name__})") from None
-    if meta.get("command") != "train":
-        raise ConfigError(f"run: {str(run_dir)!r} is not a train run folder (command {meta.get('command')!r})")
-    cfg = meta["config"]
+    cfg = read_train_run(run_dir, "run")["config"]
     task, entry, agent_cfg = validate(cfg)
     ck = run_dir / "checkpoint"
     try:
@@ -457,14 +462,12 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     resume = cfg.get("resume")
     if resume:
         out = Path(resume)
-        try:
-            meta = json.loads((out / "run.json").read_text())
-        except (OSError, json.JSONDecodeError) as e:
-            raise ConfigError(f"resume: {str(out)!r} is not a train run folder ({type(e).__name__})") from None
-        if meta.get("command") != "train":
-            raise ConfigError(f"resume: {str(out)!r} is not a train run folder")
+        meta = read_train_run(out, "resume")
         cfg = meta["config"]
-        entry = base.get(meta.get("algorithm", ""))
+        try:
+            entry = base.get(meta.get("algorithm", ""))
+        except KeyError as e:
+            raise ConfigError(f"resume: {e.args[0]}") from None
         if entry.owns_loop:
             raise ConfigError(f"resume: {entry.name!r} trains inside its framework, whose state is not checkpointed "
                               "for an exact continuation; start a new run")
