@@ -4,6 +4,7 @@
     keepaway-bench eval run=<train run folder> episodes=1000
     keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
     keepaway-bench bench [cycles=300000] [batch=64] [compile=true]
+    keepaway-bench leaderboard results/ [threshold=handcoded] [last_hours=5] [out=results/leaderboard]
 """
 
 from __future__ import annotations
@@ -27,6 +28,9 @@ commands:
           e.g. keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
   bench   print simulated cycles per second per perception mode (3v2, hand-coded keepers)
           e.g. keepaway-bench bench cycles=300000 batch=64
+  leaderboard  a table per task x algorithm from run folders (Markdown on stdout; out=<prefix> also writes
+          <prefix>.md and <prefix>.csv)
+          e.g. keepaway-bench leaderboard results/ threshold=handcoded last_hours=5 out=results/leaderboard
 """
 
 
@@ -68,7 +72,13 @@ def cmd_bench(args: list[str]) -> int:
     return bench_main(args)
 
 
-COMMANDS = {"eval": cmd_eval, "train": cmd_train, "bench": cmd_bench}
+def cmd_leaderboard(args: list[str]) -> int:
+    from .analysis.leaderboard import main as leaderboard_main
+
+    return leaderboard_main(args)
+
+
+COMMANDS = {"eval": cmd_eval, "train": cmd_train, "bench": cmd_bench, "leaderboard": cmd_leaderboard}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,360 @@
+"""A leaderboard of run folders: one row per task x algorithm x kind, in Markdown and CSV.
+
+    keepaway-bench leaderboard <folder> [<folder> ...] [threshold=handcoded|<seconds>] [last_hours=5]
+        [bootstrap=10000] [seed=0] [out=<path prefix>]
+
+Each folder is a run folder (it has run.json) or a folder searched recursively for run folders (every
+directory with a run.json; ``checkpoint/`` directories are skipped), e.g. ``results/`` or
+``results/compare_3v2_full`` (whose ``<learner>/seed<k>/eval/`` evaluations of saved agents are rows of
+their own, algorithm ``<algorithm> (frozen eval)``). Arguments with '=' are options, the others folders.
+
+Rows: (task configuration name, algorithm, kind); kind ``train`` (learning runs) or ``eval`` (benchmark
+policies and frozen evaluations of saved agents). Only complete runs count; running and failed runs, and
+runs whose files cannot be read, are listed below the table as excluded.
+
+Score of a run, in seconds: train, the mean episode duration over the episodes of its last ``last_hours``
+simulated hours; eval, the mean duration of all its episodes. Columns: ``seeds`` (complete runs),
+``final`` (mean score over runs), ``ci_low``/``ci_high`` (95% percentile bootstrap interval of that mean),
+``iqm`` (interquartile mean of the scores), ``hours_to_threshold`` (train rows: median over the runs that
+reach it of the first simulated hour at which the 1000-episode window mean reaches the threshold) with
+``reached`` ("k/n" runs), ``wall_s`` and ``cycles_per_s`` (means), ``version`` (keepaway_bench version).
+``threshold=handcoded`` takes, per task, the ``final`` of the task's ``handcoded`` eval row.
+
+The table goes to stdout; with ``out=<prefix>`` also to ``<prefix>.md`` and ``<prefix>.csv``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import pandas as pd
+
+from ..task import ConfigError, parse_options
+from .curves import WINDOW, learning_curve
+
+DEFAULTS = {"threshold": "handcoded", "last_hours": "5", "bootstrap": "10000", "seed": "0", "out": ""}
+REQUIRED_KEYS = ("command", "status", "task", "algorithm", "seed")
+COLUMNS = ["task", "algorithm", "kind", "budget", "seeds", "final", "ci_low", "ci_high", "iqm", "hours_to_threshold",
+           "reached", "wall_s", "cycles_per_s", "version"]
+FROZEN = " (frozen eval)"
+
+
+@dataclass
+class Run:
+    """One complete run folder: its run.json and its episode durations (cycles) and cumulative hours."""
+
+    path: Path
+    meta: dict[str, Any]
+    durations: np.ndarray
+    sim_hours: np.ndarray
+    kind: str = field(init=False)
+    algorithm: str = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.kind = "train" if self.meta["command"] == "train" else "eval"
+        frozen = self.kind == "eval" and isinstance(self.meta.get("trained"), dict)
+        self.algorithm = str(self.meta["algorithm"]) + (FROZEN if frozen else "")
+
+    @property
+    def budget(self) -> str:
+        """A train run's budget as configured ('40 h' or '5000 episodes'); '' for eval runs. Runs of
+        different budgets are different rows (sweeps of 40 and 200 hours are not averaged together)."""
+        if self.kind != "train":
+            return ""
+        b = (self.meta.get("config") or {}).get("budget") or {}
+        if b.get("sim_hours") is not None:
+            return f"{b['sim_hours']:g} h"
+        return f"{b['episodes']} episodes" if b.get("episodes") is not None else "?"
+
+    @property
+    def version(self) -> tuple[str, str | None]:
+        """(keepaway_bench version, git commit) the run was made with."""
+        versions = self.meta.get("versions")
+        v = versions.get("keepaway_bench") if isinstance(versions, dict) else None
+        return (str(v) if v is not None else "?", self.meta.get("git_commit"))
+
+
+def trim_mean(x: Sequence[float], proportion: float = 0.25) -> float:
+    """``scipy.stats.trim_mean(x, proportion)`` without scipy: sort, cut ``int(proportion * n)`` values
+    from each end, mean of the rest (rliable's IQM is ``trim_mean(x, 0.25)``)."""
+    a = np.sort(np.asarray(x, dtype=np.float64))
+    if len(a) == 0:
+        return float("nan")
+    cut = int(proportion * len(a))  # proportion < 0.5: at least one value is left
+    return float(a[cut:len(a) - cut].mean())
+
+
+def bootstrap_ci(scores: Sequence[float], reps: int, seed: int) -> tuple[float, float]:
+    """95% percentile bootstrap interval of the mean: ``reps`` resamples of the runs with replacement,
+    from ``numpy.random.default_rng(seed)`` (a fresh generator per call: a row's interval depends only on
+    its own scores). This is rliable's stratified bootstrap with one task per row: resampling within the
+    task is resampling the row's runs. NaN for fewer than two runs."""
+    s = np.asarray(scores, dtype=np.float64)
+    if len(s) < 2:
+        return float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    means = s[rng.integers(0, len(s), size=(reps, len(s)))].mean(axis=1)
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    return float(lo), float(hi)
+
+
+def run_score(run: Run, last_hours: float) -> float:
+    """Train: mean duration (s) of the episodes with sim_hours > total - last_hours; eval: of all."""
+    d = run.durations
+    if run.kind == "train":
+        d = d[run.sim_hours > run.sim_hours[-1] - last_hours]
+    return float(d.mean()) / 10.0
+
+
+def hours_to(run: Run, threshold: float) -> float | None:
+    """The first simulated hour at which the run's 1000-episode window mean (``learning_curve``) reaches
+    ``threshold`` seconds; None if it never does."""
+    x, y = learning_curve(run.durations)
+    hit = np.flatnonzero(y >= threshold)
+    return float(x[hit[0]]) if len(hit) else None
+
+
+def _run_folders(root: Path) -> list[Path]:
+    """``root`` itself if it has a run.json, and every directory below it that has one, outside
+    ``checkpoint/`` directories, in sorted order."""
+    found = []
+    for dirpath, dirnames, filenames in os.walk(root):
+        dirnames[:] = sorted(d for d in dirnames if d != "checkpoint")
+        if "run.json" in filenames:
+            found.append(Path(dirpath))
+    return found
+
+
+def _read_run(path: Path, excluded: list[tuple[str, str]], warnings: list[str]) -> Run | None:
+    meta_file = path / "run.json"
+    try:
+        meta = json.loads(meta_file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        warnings.append(f"{meta_file}: not a readable JSON file ({type(e).__name__}); run skipped")
+        excluded.append((str(path), "invalid run.json"))
+        return None
+    missing = [k for k in REQUIRED_KEYS if not isinstance(meta, dict) or k not in meta]
+    if missing:
+        warnings.append(f"{meta_file}: lacks {', '.join(missing)}; run skipped")
+        excluded.append((str(path), "invalid run.json"))
+        return None
+    if meta["command"] not in ("train", "eval"):
+        warnings.append(f"{meta_file}: command {meta['command']!r} is neither train nor eval; run skipped")
+        excluded.append((str(path), f"command {meta['command']}"))
+        return None
+    if meta["status"] != "complete":
+        error = f" ({meta['error']})" if meta.get("error") else ""
+        excluded.append((str(path), f"{meta['status']}{error}"))
+        return None
+    pq = path / "episodes.parquet"
+    try:
+        df = pd.read_parquet(pq, columns=["duration", "sim_hours"])
+        durations = df["duration"].to_numpy(dtype=np.float64)
+        hours = df["sim_hours"].to_numpy(dtype=np.float64)
+        if len(durations) == 0:
+            raise ValueError("no episodes")
+    except Exception as e:  # pyarrow raises several types for a corrupt file
+        reason = str(e).splitlines()[0] if str(e) else type(e).__name__
+        warnings.append(f"{pq}: unreadable episodes table ({reason}); run skipped")
+        excluded.append((str(path), "unreadable episodes.parquet"))
+        return None
+    return Run(path, meta, durations, hours)
+
+
+def collect(paths: Sequence[str | os.PathLike]) -> tuple[list[Run], list[tuple[str, str]], list[str]]:
+    """The complete runs under ``paths``, the excluded ones as (folder, why) and warnings (one line each,
+    without the ``warning: `` prefix). A path that is not a run folder and contains none is a
+    ConfigError. A folder reached through two paths is read once."""
+    runs: list[Run] = []
+    excluded: list[tuple[str, str]] = []
+    warnings: list[str] = []
+    seen: set[Path] = set()
+    for p in paths:
+        root = Path(p)
+        folders = _run_folders(root) if root.is_dir() else []
+        if not folders:
+            raise ConfigError(f"leaderboard: {p} is not a run folder and contains none")
+        for folder in folders:
+            key = folder.resolve()
+            if key in seen:
+                continue
+            seen.add(key)
+            run = _read_run(folder, excluded, warnings)
+            if run is not None:
+                runs.append(run)
+    return runs, excluded, warnings
+
+
+def _version_label(keys: list[tuple[str, str | None]]) -> str:
+    """The row's version; with mixed ones all of them joined by '+', with the commit where commits differ."""
+    if len({c for _, c in keys}) <= 1:
+        return "+".join(sorted({v for v, _ in keys}))
+    return "+".join(sorted({v + (f"@{c[:7]}" if c else "") for v, c in keys}))
+
+
+def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float | None = None,
+                bootstrap: int = 10000, seed: int = 0) -> pd.DataFrame:
+    """The table, one row per (task, algorithm, kind, budget), sorted by task, kind, then final descending.
+
+    ``threshold``: seconds, or None for each task's ``handcoded`` eval row's final (empty columns for a
+    task without one). Warnings (mixed versions, no handcoded row, a seed twice in a row, a train run
+    shorter than ``last_hours``) are in ``df.attrs["warnings"]``; ``df.attrs["thresholds"]`` maps each
+    task to the threshold used (seconds or None)."""
+    warnings: list[str] = []
+    groups: dict[tuple[str, str, str, str], list[Run]] = {}
+    for r in runs:
+        groups.setdefault((str(r.meta["task"]), r.algorithm, r.kind, r.budget), []).append(r)
+    rows = []
+    for (task, alg, kind, budget), rs in groups.items():
+        scores = [run_score(r, last_hours) for r in rs]
+        lo, hi = bootstrap_ci(scores, bootstrap, seed)
+        keys = [r.version for r in rs]
+        version = _version_label(keys)
+        if len(set(keys)) > 1:
+            warnings.append(f"row {task} / {alg} / {kind}: mixed versions {version.replace('+', ', ')}")
+        seeds = [r.meta["seed"] for r in rs]
+        twice = sorted({str(s) for s in seeds if seeds.count(s) > 1})
+        if twice:
+            warnings.append(f"row {task} / {alg} / {kind}: seed {', '.join(twice)} in more than one of its "
+                            f"{len(rs)} runs (folders of different sweeps?)")
+        for r in rs:
+            if kind == "train" and r.sim_hours[-1] < last_hours:
+                warnings.append(f"{r.path}: {r.sim_hours[-1]:.2f} simulated hours < last_hours={last_hours:g}; "
+                                "its score is the mean of all its episodes")
+        rows.append({"task": task, "algorithm": alg, "kind": kind, "budget": budget, "seeds": len(rs), "final": float(np.mean(scores)),
+                     "ci_low": lo, "ci_high": hi, "iqm": trim_mean(scores, 0.25),
+                     "wall_s": _mean(r.meta.get("wall_s") for r in rs),
+                     "cycles_per_s": _mean(r.meta.get("cycles_per_s") for r in rs), "version": version,
+                     "_runs": rs})
+    thresholds: dict[str, float | None] = {}
+    for task in sorted({row["task"] for row in rows}):
+        if threshold is not None:
+            thresholds[task] = float(threshold)
+            continue
+        hc = [row["final"] for row in rows if row["task"] == task and row["kind"] == "eval"
+              and row["algorithm"] == "handcoded"]
+        thresholds[task] = hc[0] if hc else None
+        if not hc and any(row["task"] == task and row["kind"] == "train" for row in rows):
+            warnings.append(f"task {task}: no handcoded eval run among the folders; hours_to_threshold is empty "
+                            "(add one, or give threshold=<seconds>)")
+    for row in rows:
+        rs, thr = row.pop("_runs"), thresholds[row["task"]]
+        row["hours_to_threshold"], row["reached"] = float("nan"), ""
+        if row["kind"] == "train" and thr is not None:
+            hit = [h for h in (hours_to(r, thr) for r in rs) if h is not None]
+            row["hours_to_threshold"] = float(np.median(hit)) if hit else float("nan")
+            row["reached"] = f"{len(hit)}/{len(rs)}"
+    df = pd.DataFrame(rows, columns=COLUMNS)
+    df = df.sort_values(["task", "kind", "final"], ascending=[True, True, False], kind="mergesort")
+    df = df.reset_index(drop=True)
+    df.attrs["warnings"] = warnings
+    df.attrs["thresholds"] = thresholds
+    return df
+
+
+def _mean(values: Any) -> float:
+    v = [float(x) for x in values if isinstance(x, (int, float)) and not isinstance(x, bool)]
+    return float(np.mean(v)) if v else float("nan")
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return str(v)
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return "" if math.isnan(v) else f"{v:.2f}"
+    return "" if v is None else str(v).replace("|", "\\|")
+
+
+def to_markdown(df: pd.DataFrame) -> str:
+    """A GitHub Markdown table of ``df``: numbers with two decimals, NaN as an empty cell."""
+    cols = [str(c) for c in df.columns]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    for row in df.itertuples(index=False):
+        lines.append("| " + " | ".join(_cell(v) for v in row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _options(args: list[str]) -> tuple[list[str], float | None, float, int, int, str]:
+    folders = [a for a in args if "=" not in a]
+    opts = parse_options([a for a in args if "=" in a], DEFAULTS, "leaderboard")
+    if not folders:
+        raise ConfigError("leaderboard: give at least one run folder or folder of run folders")
+    threshold: float | None = None
+    if opts["threshold"] != "handcoded":
+        try:
+            threshold = float(opts["threshold"])
+        except ValueError:
+            threshold = float("nan")
+        if not (math.isfinite(threshold) and threshold > 0):
+            raise ConfigError(f"leaderboard: threshold={opts['threshold']!r} is not allowed; "
+                              "allowed: handcoded or a number of seconds > 0")
+    try:
+        last_hours = float(opts["last_hours"])
+    except ValueError:
+        last_hours = float("nan")
+    if not (math.isfinite(last_hours) and last_hours > 0):
+        raise ConfigError(f"leaderboard: last_hours={opts['last_hours']!r} is not allowed; allowed: a number > 0")
+    try:
+        bootstrap, seed = int(opts["bootstrap"]), int(opts["seed"])
+    except ValueError:
+        raise ConfigError("leaderboard: bootstrap and seed must be integers") from None
+    if bootstrap < 100:
+        raise ConfigError(f"leaderboard: bootstrap={bootstrap} is not allowed; allowed: integers >= 100")
+    if seed < 0:
+        raise ConfigError(f"leaderboard: seed={seed} is not allowed; allowed: integers >= 0")
+    return folders, threshold, last_hours, bootstrap, seed, opts["out"]
+
+
+def _notes(df: pd.DataFrame, last_hours: float, bootstrap: int, seed: int, threshold: float | None) -> str:
+    thr = df.attrs.get("thresholds", {})
+    where = "threshold given" if threshold is not None else "final of the task's handcoded eval row"
+    per_task = "; ".join(f"{t}: {v:.2f} s" if v is not None else f"{t}: none" for t, v in thr.items())
+    return (f"Seconds. final: mean over runs of each run's score (train: mean episode duration over its last "
+            f"{last_hours:g} simulated hours; eval: over all its episodes); ci_low/ci_high: 95% percentile "
+            f"bootstrap interval over runs (B={bootstrap}, seed={seed}); iqm: interquartile mean of the run "
+            f"scores; hours_to_threshold: median over the runs that reach it (reached: k/n) of the first "
+            f"simulated hour at which the {WINDOW}-episode window mean reaches the threshold ({where}; "
+            f"{per_task or 'no tasks'}).\n")
+
+
+def main(args: list[str]) -> int:
+    """The command: 0 on success, 2 (one line on stderr) for a bad option or folder."""
+    try:
+        folders, threshold, last_hours, bootstrap, seed, out = _options(args)
+        runs, excluded, warnings = collect(folders)
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    df = leaderboard(runs, last_hours=last_hours, threshold=threshold, bootstrap=bootstrap, seed=seed)
+    for w in warnings + df.attrs["warnings"]:
+        print(f"warning: {w}", file=sys.stderr)
+    if not runs:
+        print("warning: no complete run among the folders; the table is empty", file=sys.stderr)
+    text = to_markdown(df) + "\n" + _notes(df, last_hours, bootstrap, seed, threshold)
+    if excluded:
+        text += "\nExcluded runs (not averaged in):\n\n" + "".join(f"- `{p}`: {why}\n" for p, why in excluded)
+    print(text, end="")
+    if out:
+        _write_atomic(Path(out + ".md"), text)
+        _write_atomic(Path(out + ".csv"), df.to_csv(index=False))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

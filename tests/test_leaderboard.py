@@ -1,0 +1,196 @@
+"""The leaderboard of run folders (keepaway-bench leaderboard): synthetic run folders, no simulator."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from keepaway_bench import cli
+from keepaway_bench.analysis.leaderboard import bootstrap_ci, collect, leaderboard, main, trim_mean
+
+TASK = "3v2-20x20/classic/full"
+
+
+def make_run(folder, durations, command="train", status="complete", task=TASK, algorithm="sarsa", seed=0,
+             version="0.1.0", commit="c0ffee0000", trained=None, wall_s=10.0, cycles_per_s=1000.0):
+    """A run folder as RunFolder / train / eval write it: run.json and episodes.parquet (durations in cycles)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    meta = {"command": command, "status": status, "task": task, "task_id": task.split("/")[0],
+            "algorithm": algorithm, "seed": seed, "versions": {"keepaway_bench": version}, "git_commit": commit,
+            "wall_s": wall_s, "cycles_per_s": cycles_per_s}
+    if trained is not None:
+        meta.update(trained=trained, first_field=1000000)
+    (folder / "run.json").write_text(json.dumps(meta))
+    d = np.asarray(durations, dtype=np.int64)
+    end = np.cumsum(d)
+    pd.DataFrame({"episode": np.arange(1, len(d) + 1), "start": end - d, "end": end, "duration": d,
+                  "reason": ["t"] * len(d), "sim_hours": end / 36000.0,
+                  "wall_s": np.arange(len(d), dtype=np.float64)}).to_parquet(folder / "episodes.parquet", index=False)
+    return folder
+
+
+def board(*paths, **kw):
+    runs, excluded, warnings = collect([str(p) for p in paths])
+    kw.setdefault("bootstrap", 1000)
+    return leaderboard(runs, **kw), excluded, warnings
+
+
+def test_final_iqm_and_bootstrap_ci(tmp_path):
+    for k, score in enumerate([1, 2, 3, 4, 100]):  # seconds; each run's episodes all last `score` s
+        make_run(tmp_path / "rand" / f"seed{k}", [10 * score] * 20, command="eval", algorithm="random", seed=k)
+    for k in range(3):
+        make_run(tmp_path / "hc" / f"seed{k}", [70] * 20, command="eval", algorithm="handcoded", seed=k)
+    df, _, _ = board(tmp_path)
+    r = df.set_index("algorithm").loc["random"]
+    assert r["seeds"] == 5 and r["final"] == pytest.approx(22.0) and r["iqm"] == pytest.approx(3.0)
+    assert r["ci_low"] <= r["final"] <= r["ci_high"] and r["ci_high"] - r["ci_low"] > 10
+    h = df.set_index("algorithm").loc["handcoded"]
+    assert h["ci_low"] == h["ci_high"] == pytest.approx(7.0)  # identical runs: zero width
+    again, _, _ = board(tmp_path)
+    assert again[["ci_low", "ci_high"]].equals(df[["ci_low", "ci_high"]])  # deterministic for a seed
+    scores = [1.3, 2.9, 3.7, 4.1, 8.6, 11.2, 15.5]
+    assert bootstrap_ci(scores, 1000, 0) != bootstrap_ci(scores, 1000, 1)  # the seed is used
+    assert df["kind"].tolist() == ["eval", "eval"] and df["final"].is_monotonic_decreasing
+
+
+def test_trim_mean_is_scipy_trim_mean_and_one_run_has_no_interval():
+    assert trim_mean([100, 4, 3, 2, 1]) == pytest.approx(3.0)
+    assert trim_mean([1, 2, 3, 10, 20]) == pytest.approx(5.0)  # scipy cuts int(0.25 n) = 1 from each end
+    assert trim_mean([1, 2, 3, 4, 5, 6, 7, 80]) == pytest.approx(4.5)  # cuts 2: mean of 3..6
+    assert trim_mean([5.0]) == 5.0
+    assert all(np.isnan(bootstrap_ci([5.0], 1000, 0)))
+    assert bootstrap_ci([1.0, 2.0, 9.0], 1000, 3) == bootstrap_ci([1.0, 2.0, 9.0], 1000, 3)
+
+
+def test_train_score_is_the_mean_of_the_last_hours(tmp_path):
+    # 100 episodes of 36 s (1 h in all), then 50 of 360 s (5 h): 6 simulated hours
+    make_run(tmp_path / "run", [360] * 100 + [3600] * 50)
+    df, _, _ = board(tmp_path, last_hours=5.0)
+    assert df["final"].iloc[0] == pytest.approx(360.0)  # only the long episodes end after hour 1
+    df, _, _ = board(tmp_path, last_hours=5.5)
+    assert df["final"].iloc[0] == pytest.approx((50 * 36 + 50 * 360) / 100)  # episodes 51..150
+    df, _, _ = board(tmp_path, last_hours=100.0)
+    assert df["final"].iloc[0] == pytest.approx((100 * 36 + 50 * 360) / 150)
+
+
+def test_hours_to_threshold_median_and_reached(tmp_path):
+    # 1000 episodes of 10 s, then 1000 of 30 s: the 1000-episode mean is 10 + 0.02 k after k long ones,
+    # 20 s at k = 500, at (1000 * 100 + 500 * 300) cycles; with 50 s episodes at k = 250
+    make_run(tmp_path / "a", [100] * 1000 + [300] * 1000, seed=0)
+    make_run(tmp_path / "b", [100] * 1000 + [500] * 1000, seed=1)
+    make_run(tmp_path / "c", [100] * 2000, seed=2)  # never
+    expected = np.median([250000 / 36000, 225000 / 36000])
+    df, _, _ = board(tmp_path, threshold=20.0)
+    assert df["reached"].iloc[0] == "2/3" and df["hours_to_threshold"].iloc[0] == pytest.approx(expected)
+    df, _, _ = board(tmp_path, threshold=60.0)
+    assert df["reached"].iloc[0] == "0/3" and np.isnan(df["hours_to_threshold"].iloc[0])
+    # threshold=handcoded: without a handcoded eval run the column is empty, with a warning
+    df, _, _ = board(tmp_path)
+    assert np.isnan(df["hours_to_threshold"].iloc[0]) and df["reached"].iloc[0] == ""
+    assert any("no handcoded eval run" in w and TASK in w for w in df.attrs["warnings"])
+    make_run(tmp_path / "hc", [200] * 10, command="eval", algorithm="handcoded")  # 20 s
+    make_run(tmp_path / "hc_other_task", [600] * 10, command="eval", algorithm="handcoded", task="4v3-30x30/classic/full")
+    df, _, _ = board(tmp_path)
+    train = df[df["kind"] == "train"].iloc[0]
+    assert train["reached"] == "2/3" and train["hours_to_threshold"] == pytest.approx(expected)
+    assert np.isnan(df[df["kind"] == "eval"]["hours_to_threshold"]).all()
+
+
+def test_failed_running_and_unreadable_runs_are_excluded(tmp_path, capsys):
+    make_run(tmp_path / "ok", [100] * 10, command="eval", algorithm="random", seed=0)
+    make_run(tmp_path / "failed", [9000] * 10, command="eval", algorithm="random", seed=1, status="failed")
+    make_run(tmp_path / "running", [9000] * 10, command="eval", algorithm="random", seed=2, status="running")
+    bad = make_run(tmp_path / "corrupt", [9000] * 10, command="eval", algorithm="random", seed=3)
+    (bad / "episodes.parquet").write_bytes(b"not a parquet file")
+    (make_run(tmp_path / "badjson", [9000] * 10) / "run.json").write_text("{not json")
+    (make_run(tmp_path / "nokeys", [9000] * 10) / "run.json").write_text(json.dumps({"command": "eval"}))
+    make_run(tmp_path / "ok" / "checkpoint", [9000] * 10, status="failed")  # checkpoint/ is not a run
+    df, excluded, warnings = board(tmp_path)
+    assert len(df) == 1 and df["seeds"].iloc[0] == 1 and df["final"].iloc[0] == pytest.approx(10.0)
+    why = {p.split("/")[-1]: w for p, w in excluded}
+    assert why["failed"] == "failed" and why["running"] == "running"
+    assert why["corrupt"] == "unreadable episodes.parquet" and "checkpoint" not in why
+    assert any(str(bad / "episodes.parquet") in w for w in warnings)
+    assert any(str(tmp_path / "badjson" / "run.json") in w for w in warnings)
+    assert any(str(tmp_path / "nokeys" / "run.json") in w and "status" in w for w in warnings)
+    assert main([str(tmp_path)]) == 0
+    out, err = capsys.readouterr()
+    assert "Excluded runs" in out and f"`{tmp_path / 'failed'}`: failed" in out
+    assert f"warning: {bad / 'episodes.parquet'}" in err
+
+
+def test_mixed_versions_warn_and_are_joined(tmp_path, capsys):
+    make_run(tmp_path / "s0", [100] * 10, seed=0, version="0.1.0")
+    make_run(tmp_path / "s1", [100] * 10, seed=1, version="0.2.0")
+    make_run(tmp_path / "e0", [100] * 10, command="eval", algorithm="random", seed=0, commit="aaaaaaa1")
+    make_run(tmp_path / "e1", [100] * 10, command="eval", algorithm="random", seed=1, commit="bbbbbbb2")
+    df, _, _ = board(tmp_path, threshold=5.0)
+    v = df.set_index("algorithm")["version"]
+    assert v["sarsa"] == "0.1.0+0.2.0" and v["random"] == "0.1.0@aaaaaaa+0.1.0@bbbbbbb"
+    assert any(f"row {TASK} / sarsa / train" in w and "0.1.0" in w and "0.2.0" in w for w in df.attrs["warnings"])
+    assert main([str(tmp_path), "threshold=5"]) == 0
+    assert "warning: row 3v2-20x20/classic/full / sarsa / train: mixed versions" in capsys.readouterr().err
+
+
+def test_frozen_evaluations_nested_in_train_runs_are_their_own_rows(tmp_path):
+    train = make_run(tmp_path / "sarsa" / "seed0", [100] * 10)
+    make_run(train / "eval", [150] * 10, command="eval", trained={"run": str(train)})
+    df, _, _ = board(tmp_path / "sarsa" / "seed0", threshold=5.0)  # a run folder: its eval/ is found too
+    assert sorted(zip(df["algorithm"], df["kind"])) == [("sarsa", "train"), ("sarsa (frozen eval)", "eval")]
+    df2, _, _ = board(tmp_path, train, threshold=5.0)  # the same folders twice: read once
+    assert df2["seeds"].tolist() == [1, 1]
+
+
+def test_missing_folder_and_bad_options_exit_2(tmp_path, capsys):
+    missing = tmp_path / "nope"
+    assert main([str(missing)]) == 2
+    assert capsys.readouterr().err.strip() == f"error: leaderboard: {missing} is not a run folder and contains none"
+    (tmp_path / "empty").mkdir()
+    assert cli.main(["leaderboard", str(tmp_path / "empty")]) == 2
+    assert "contains none" in capsys.readouterr().err
+    make_run(tmp_path / "r", [100] * 10)
+    for bad in ["threshold=abc", "threshold=-1", "last_hours=0", "last_hours=x", "bootstrap=99", "seed=-1", "foo=1"]:
+        assert cli.main(["leaderboard", str(tmp_path / "r"), bad]) == 2, bad
+        err = capsys.readouterr().err
+        assert err.startswith("error: leaderboard") and err.count("\n") == 1, (bad, err)
+
+
+def test_cli_writes_markdown_and_csv_matching_the_table(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    for k in range(3):
+        make_run(runs / "sarsa" / f"seed{k}", [100] * 1000 + [300 + 100 * k] * 1000, seed=k)
+        make_run(runs / "hc" / f"seed{k}", [200 + k] * 50, command="eval", algorithm="handcoded", seed=k)
+        make_run(runs / "rand" / f"seed{k}", [50 + k] * 50, command="eval", algorithm="random", seed=k)
+    make_run(runs / "other", [400] * 50, command="eval", algorithm="random", task="4v3-30x30/classic/full")
+    prefix = tmp_path / "out" / "lb"
+    assert cli.main(["leaderboard", str(runs), f"out={prefix}", "bootstrap=1000"]) == 0
+    stdout = capsys.readouterr().out
+    md, csv = prefix.with_suffix(".md"), prefix.with_suffix(".csv")
+    assert md.read_text() == stdout and not list(prefix.parent.glob("*.tmp"))
+    expected, _, _ = board(runs)
+    got = pd.read_csv(csv)
+    assert list(got.columns) == list(expected.columns) and len(got) == len(expected) == 4
+    assert got[["task", "algorithm", "kind"]].values.tolist() == expected[["task", "algorithm", "kind"]].values.tolist()
+    assert expected["algorithm"].tolist()[:3] == ["handcoded", "random", "sarsa"]  # task, kind, final desc
+    for c in ["seeds", "final", "ci_low", "ci_high", "iqm", "hours_to_threshold", "wall_s", "cycles_per_s"]:
+        assert np.allclose(got[c].to_numpy(float), expected[c].to_numpy(float), equal_nan=True), c
+    assert got["reached"].fillna("").tolist() == expected["reached"].tolist() == ["", "", "3/3", ""]
+    assert expected["budget"].tolist() == ["", "", "?", ""]  # synthetic train runs have no configured budget
+    table = [line for line in md.read_text().splitlines() if line.startswith("|")]
+    assert len(table) == 2 + len(expected)
+    for line, (_, row) in zip(table[2:], expected.iterrows()):
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        assert cells[:5] == [row["task"], row["algorithm"], row["kind"], row["budget"], str(row["seeds"])]
+        assert cells[5] == f"{row['final']:.2f}"
+
+
+def test_runs_of_different_budgets_are_different_rows(tmp_path):
+    for hours, k in ((40, 0), (40, 1), (200, 0)):
+        run = make_run(tmp_path / f"h{hours}" / f"seed{k}", [100 + hours] * 100, seed=k)
+        meta = json.loads((run / "run.json").read_text())
+        meta["config"] = {"budget": {"sim_hours": hours, "episodes": None}}
+        (run / "run.json").write_text(json.dumps(meta))
+    df, _, _ = board(tmp_path, threshold=1.0, last_hours=0.1)
+    assert df["budget"].tolist() == ["200 h", "40 h"] and df["seeds"].tolist() == [1, 2]
+    assert df["final"].tolist() == [30.0, 14.0] and not df.attrs["warnings"]  # no "seed twice" across budgets
