@@ -168,3 +168,21 @@ def test_frozen_evaluations_of_a_framework_learner(tmp_path):
     ev = pd.read_parquet(out / "evaluations.parquet")
     assert ev.groupby("evaluation").size().tolist() == [3, 3]
     assert TaskSpec(perception="full").name == json.loads((out / "run.json").read_text())["task"]
+
+
+TINY_SETTINGS = {**SB3_TINY,  # every registered learner, with settings that make a tiny budget train a little
+                 "torchrl_dqn": ["algorithm.learning_starts=32", "algorithm.frames_per_batch=16", "algorithm.optim_steps=2"],
+                 "torchrl_ppo": ["algorithm.n_envs=2", "algorithm.n_steps=16", "algorithm.batch_size=16"]}
+
+
+@pytest.mark.parametrize("name", sorted(n for n, e in base.load_all().items() if e.learner))
+def test_every_registered_learner_trains_and_its_saved_agent_evaluates(tmp_path, name):
+    """Smoke test over the whole registry (a learner registered later is covered without a new test)."""
+    run = tmp_path / "run"
+    assert main(["train", f"algorithm={name}", *FULL, "budget.sim_hours=0.01", *TINY_SETTINGS.get(name, []),
+                 f"out={run}"]) == 0
+    meta = json.loads((run / "run.json").read_text())
+    assert meta["status"] == "complete" and meta["decisions"] > 0 and (run / "checkpoint" / "state.json").exists()
+    assert pd.read_parquet(run / "episodes.parquet")["duration"].sum() == meta["cycles"] >= 360
+    assert main(["eval", f"run={run}", "episodes=3", "progress=false", f"out={tmp_path / 'eval'}"]) == 0
+    assert len(pd.read_parquet(tmp_path / "eval" / "episodes.parquet")) == 3
