@@ -26,6 +26,9 @@ commands:
   train   train one learner per keeper for a budget of simulated hours; writes a run folder with
           checkpoints (resume=<run folder> continues one)
           e.g. keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
+  eval -m, train -m  a sweep (Hydra multirun): one run folder per job in the sweep folder
+          e.g. keepaway-bench train -m seed=0,1,2 task.perception=full,unrestricted
+               keepaway-bench train -m +study=vision
   bench   print simulated cycles per second per perception mode (3v2, hand-coded keepers)
           e.g. keepaway-bench bench cycles=300000 batch=64
   leaderboard  a table per task x algorithm from run folders (Markdown on stdout; out=<prefix> also writes
@@ -46,9 +49,22 @@ def _run(config_name: str, args: list[str], runner: Callable, what: str) -> int:
     return 0
 
 
-def cmd_eval(args: list[str]) -> int:
-    from .experiment.evaluate import run_eval
+def _multirun(args: list[str]) -> tuple[bool, list[str]]:
+    """Whether -m / --multirun is among the arguments, and the arguments without it."""
+    from .experiment.sweep import MULTIRUN_FLAGS
 
+    rest = [a for a in args if a not in MULTIRUN_FLAGS]
+    return len(rest) != len(args), rest
+
+
+def cmd_eval(args: list[str]) -> int:
+    from .experiment.evaluate import check_eval, run_eval
+
+    multirun, args = _multirun(args)
+    if multirun:
+        from .experiment.sweep import run_multirun
+
+        return run_multirun("eval", "eval", args, run_eval, check_eval)
     if any(a.startswith("run=") for a in args):
         other = [a for a in args if a.startswith(("task", "algorithm", "native="))]
         if other:
@@ -57,8 +73,13 @@ def cmd_eval(args: list[str]) -> int:
 
 
 def cmd_train(args: list[str]) -> int:
-    from .experiment.train import run_train
+    from .experiment.train import run_train, validate
 
+    multirun, args = _multirun(args)
+    if multirun:
+        from .experiment.sweep import run_multirun
+
+        return run_multirun("train", "train", args, run_train, validate)
     resume = [a for a in args if a.startswith("resume=")]
     others = [a for a in args if not a.startswith(("resume=", "progress="))]
     if resume and others:

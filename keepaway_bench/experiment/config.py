@@ -64,22 +64,28 @@ class TrainConfig:
     eval_episodes: int = 100  # episodes per frozen evaluation, on fixed evaluation fields
 
 
-def _store() -> None:
+def store_schemas() -> None:
+    """The structured configs (schemas) in Hydra's ConfigStore."""
     cs = ConfigStore.instance()
     cs.store(name="eval_schema", node=EvalConfig)
     cs.store(name="train_schema", node=TrainConfig)
     cs.store(group="task", name="task_schema", node=TaskConfig)
 
 
+def plugin_overrides() -> list[str]:
+    """The Hydra override that puts plugins' config packages (algorithms/base.py ``config_module``) on
+    the search path; none without plugins."""
+    from ..algorithms.base import config_modules
+
+    plugins = config_modules()
+    return [f"hydra.searchpath=[{','.join('pkg://' + m for m in plugins)}]"] if plugins else []
+
+
 def compose_config(config_name: str, overrides: list[str]) -> DictConfig:
     """Compose configs/<config_name>.yaml with command-line overrides; ConfigError on a bad one.
     Plugins' config packages (algorithms/base.py ``config_module``) are on Hydra's search path."""
-    from ..algorithms.base import config_modules
-
-    _store()
-    plugins = config_modules()
-    if plugins:
-        overrides = [f"hydra.searchpath=[{','.join('pkg://' + m for m in plugins)}]", *overrides]
+    store_schemas()
+    overrides = [*plugin_overrides(), *overrides]
     try:
         with initialize_config_module(config_module="keepaway_bench.configs", version_base="1.3"):
             cfg = compose(config_name=config_name, overrides=overrides)

@@ -92,6 +92,17 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
     return task, entry, agent_cfg
 
 
+def check_eval(cfg: dict[str, Any]) -> None:
+    """What run_eval checks before a run folder is made (with ``run``: the saved agents load)."""
+    if cfg.get("run"):
+        from .train import load_agents
+
+        check_counts(cfg)
+        load_agents(Path(cfg["run"]))
+    else:
+        validate(cfg)
+
+
 def check_counts(cfg: dict[str, Any]) -> None:
     if isinstance(cfg["episodes"], bool) or not isinstance(cfg["episodes"], int) or cfg["episodes"] < 1:
         raise ConfigError(f"episodes: {cfg['episodes']!r} is not allowed; allowed: integers >= 1")

@@ -1,0 +1,19 @@
+# @package _global_
+# S3 field_size (spec §15.2): does the approach carry over to other region sizes?
+#   keepaway-bench train -m +study=field_size
+# Protocol §15.1: Sarsa, 3v2 on square regions of 15, 20 and 25 m, 5 seeds x 40 simulated hours.
+defaults:
+  - override /hydra/launcher: local
+  - override /algorithm: sarsa
+
+hydra:
+  sweeper:
+    params:
+      task.length: 15,20,25
+      seed: range(5)
+
+task:
+  width: ${task.length}   # square regions
+
+budget:
+  sim_hours: 40

@@ -1,0 +1,19 @@
+# @package _global_
+# learners (beyond AB05): every built-in learner on one task for the same budget.
+#   keepaway-bench train -m +study=learners
+# 3v2 20x20 classic, full perception, 5 seeds x 40 simulated hours (§15.1); the framework learners
+# with their default settings (configs/algorithm/*.yaml).
+defaults:
+  - override /hydra/launcher: local
+
+hydra:
+  sweeper:
+    params:
+      algorithm: sarsa,dqn,ppo,torchrl_dqn,torchrl_ppo
+      seed: range(5)
+
+task:
+  perception: full
+
+budget:
+  sim_hours: 40
