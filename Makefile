@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install run test bench fidelity clean
+.PHONY: install run test chromium bench fidelity clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m venv $(VENV)
@@ -18,9 +18,16 @@ install: $(STAMP)
 run: $(STAMP)
 	$(BIN)/keepaway-bench eval task=3v2 algorithm=handcoded episodes=200 seed=0
 
-# the test suite; pytest's own exit code is kept (5 = no tests collected fails the target)
-test: $(STAMP)
+# the test suite; pytest's own exit code is kept (5 = no tests collected fails the target). The replay
+# test opens an HTML file in headless Chromium: Debian's package, installed here when missing and apt-get
+# can (root); without it that test is skipped, unless KEEPAWAY_REQUIRE_CHROMIUM=1 (CI) makes it fail.
+test: $(STAMP) chromium
 	$(BIN)/python -m pytest -q
+
+chromium:
+	@command -v chromium >/dev/null || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; } || \
+		echo "chromium not installed: the HTML replay screenshot test will be skipped"
 
 bench: $(STAMP)
 	$(BIN)/keepaway-bench bench

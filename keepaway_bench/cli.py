@@ -5,6 +5,7 @@
     keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
     keepaway-bench bench [cycles=300000] [batch=64] [compile=true]
     keepaway-bench leaderboard results/ [threshold=handcoded] [last_hours=5] [out=results/leaderboard]
+    keepaway-bench render run=<run folder> [episode=1] out=<file.gif|file.html> [fps=10]
 """
 
 from __future__ import annotations
@@ -34,6 +35,9 @@ commands:
   leaderboard  a table per task x algorithm from run folders (Markdown on stdout; out=<prefix> also writes
           <prefix>.md and <prefix>.csv)
           e.g. keepaway-bench leaderboard results/ threshold=handcoded last_hours=5 out=results/leaderboard
+  render  replay an episode of an eval or train run folder (re-simulated) as an animated GIF or a
+          self-contained HTML player
+          e.g. keepaway-bench render run=outputs/eval/3v2-20x20/handcoded/<time> episode=2 out=ep2.html
 """
 
 
@@ -99,7 +103,14 @@ def cmd_leaderboard(args: list[str]) -> int:
     return leaderboard_main(args)
 
 
-COMMANDS = {"eval": cmd_eval, "train": cmd_train, "bench": cmd_bench, "leaderboard": cmd_leaderboard}
+def cmd_render(args: list[str]) -> int:
+    from .render import main as render_main
+
+    return render_main(args)
+
+
+COMMANDS = {"eval": cmd_eval, "train": cmd_train, "bench": cmd_bench, "leaderboard": cmd_leaderboard,
+            "render": cmd_render}
 
 
 def main(argv: list[str] | None = None) -> int:

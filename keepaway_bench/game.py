@@ -111,16 +111,19 @@ class Game:
         """(B,) bool: fields with no pending keeper, i.e. ready to advance."""
         return ~self.pending.any(axis=1)
 
-    def advance(self, fields: np.ndarray | None = None) -> None:
+    def advance(self, fields: np.ndarray | None = None, until: int | None = None) -> None:
         """Advance ``fields`` ((B,) bool; default: every field that waits for no action) to their
-        next decision cycle or episode end, and book what they reached."""
+        next decision cycle or episode end, and book what they reached. ``until`` (a global cycle > 0)
+        also stops a field when its clock reaches it (engine.advance's ``until``: nothing pending then,
+        nothing ended), for cycle-by-cycle inspection (the replays of ``keepaway_bench.render``)."""
         waiting = self.waiting()
         mask = waiting if fields is None else np.asarray(fields, dtype=np.bool_)
         if fields is not None and (mask & ~waiting).any():
             b = int(np.flatnonzero(mask & ~waiting)[0])
             raise RuntimeError(f"field {b} has keepers waiting for actions; act for them before advancing")
         w = self.world
-        engine.advance(w, POLICY_EXTERNAL, parallel=self.parallel, fields=mask)
+        engine.advance(w, POLICY_EXTERNAL, parallel=self.parallel, until=0 if until is None else int(until),
+                       fields=mask)
         if _book_advance(mask, w.fi, w.decide, self.pending, self.ended, self.t_dec, self.t_team,
                          self.final_keeper, self.final_team, self.keeper_decided):
             for b in np.flatnonzero(self.ended):

@@ -76,3 +76,51 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
         assert sorted(board["task"].str.split("/").str[0]) == ["3v2-15x15", "3v2-20x20", "3v2-25x25"]
     if study == "learners":
         assert sorted(board["algorithm"]) == ["dqn", "ppo", "sarsa", "torchrl_dqn", "torchrl_ppo"]
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_the_ray_launcher_runs_a_sweep_on_a_local_ray_cluster(tmp_path, monkeypatch, capsys):
+    """A Ray head started here (`ray start --head`, with a token as Ray >= 2.52 wants), the sweep joins it."""
+    import secrets
+    import shutil
+    import subprocess
+
+    ray = shutil.which("ray")
+    assert ray is not None, "the ray command (keepaway-bench[cluster]) is not installed"
+    port = _free_port()
+    monkeypatch.setenv("RAY_AUTH_TOKEN", secrets.token_hex(16))
+    subprocess.run([ray, "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false",
+                    "--disable-usage-stats"], check=True, capture_output=True)
+    try:
+        sweep = tmp_path / "ray"
+        assert main(["train", "-m", "hydra/launcher=ray_cluster", f"hydra.launcher.ray.init.address=127.0.0.1:{port}",
+                     "seed=0,1", "task.perception=full", "budget.sim_hours=0.005", f"hydra.sweep.dir={sweep}"]) == 0
+    finally:
+        subprocess.run([ray, "stop", "--force"], capture_output=True)
+    assert "(2 complete)" in capsys.readouterr().out
+    jobs = _jobs(sweep)
+    assert [j["seed"] for j in jobs] == [0, 1] and all(j["status"] == "complete" for j in jobs)
+    single = tmp_path / "single"
+    assert main(["train", "seed=1", "task.perception=full", "budget.sim_hours=0.005", "progress=false", f"out={single}"]) == 0
+    assert (single / "episodes.kwy").read_bytes() == (sweep / "1" / "episodes.kwy").read_bytes()
+
+
+def test_the_slurm_launcher_config_composes_for_submitit():
+    from hydra import compose, initialize_config_module
+
+    from keepaway_bench.experiment.config import store_schemas
+
+    store_schemas()
+    with initialize_config_module(config_module="keepaway_bench.configs", version_base="1.3"):
+        cfg = compose(config_name="train", overrides=["hydra/launcher=slurm", "hydra.launcher.partition=cpu"],
+                      return_hydra_config=True)
+    launcher = cfg.hydra.launcher
+    assert launcher._target_ == "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"
+    assert (launcher.cpus_per_task, launcher.tasks_per_node, launcher.partition) == (1, 1, "cpu")

@@ -107,6 +107,9 @@ def run_multirun(command: str, config_name: str, args: list[str], runner: Callab
         job()
     finally:
         sys.argv = argv
+        ray = sys.modules.get("ray")
+        if ray is not None and ray.is_initialized():  # the Ray launcher connects and leaves the connection open
+            ray.shutdown()
     folder = next((a.split("=", 1)[1] for a in args if a.startswith("hydra.sweep.dir=")), None)
     root = Path(folder) if folder else (sweep_dir[0] if sweep_dir else None)
     if root is None or not root.exists():

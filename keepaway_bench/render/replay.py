@@ -1,0 +1,225 @@
+"""Capture one episode of a run folder by re-simulating it (the simulator is deterministic, spec §2.3).
+
+An **eval** run folder is replayed with what its run.json recorded: the task, seed, first field, and the
+policy (a benchmark policy on the native or the Python path, or a train run's saved agents). A **train**
+run folder is replayed as its saved agents, frozen, on the evaluation fields (``EVAL_FIELD``): the
+episodes of ``keepaway-bench eval run=<train folder> seed=<the train run's seed>``.
+
+Episodes before the wanted one run at full speed; the wanted one runs one cycle per engine call
+(``engine.advance(..., until=t + 1)``, or :meth:`Game.advance` with ``until`` on the Python agent path),
+which changes no episode: the engine's ``until`` stop is a pause between cycles. Frame i is the state at
+the start of global cycle ``start + i``, before anyone acts (frame 0: the reset layout), so an episode of
+``duration`` cycles has ``duration`` frames; the terminal state (at ``end``) is not observable, as the
+referee resets the field in the step that ends the episode (§6.1).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..algorithms import base
+from ..algorithms.baselines import POLICY_EXTERNAL
+from ..game import Episode, Game, _as_action, _ended_episode
+from ..sim import engine
+from ..sim import params as prm_mod
+from ..sim.world import CYCLE, EP_NUMBER, EP_START, EV_END, EVENT, PASS_TARGET
+from ..task import ConfigError, TaskSpec
+
+REASONS = {"o": "ball out of the region", "t": "ball taken", "x": "truncated"}
+
+
+@dataclass(frozen=True)
+class Decision:
+    """A keeper's decision (§13): at global ``cycle``, keeper ``keeper`` (0-based) chose ``action`` (0 hold,
+    a > 0 pass to K(a+1), its a-th closest teammate); ``receiver``: that teammate (0-based), -1 for a hold
+    or when the engine reset the field before the pass was kicked."""
+
+    cycle: int
+    keeper: int
+    action: int
+    receiver: int = -1
+
+    def text(self) -> str:
+        if self.action == 0:
+            return "hold"
+        to = f"#{self.receiver + 1} " if self.receiver >= 0 else ""
+        return f"pass to {to}(K{self.action + 1})"
+
+
+@dataclass
+class Replay:
+    """One episode, cycle by cycle. ``players`` (T, P, 6): columns PX, PY, PVX, PVY, PBODY, PNECK of
+    keepers 1..n then takers 1..m; ``ball`` (T, 4): x, y, vx, vy; ``cycles`` (T,) global cycles,
+    start..end-1 (module docstring); ``record``: the run's episodes.parquet row, if it has one."""
+
+    task: TaskSpec
+    episode: Episode
+    cycles: np.ndarray
+    players: np.ndarray
+    ball: np.ndarray
+    decisions: list[Decision]
+    source: dict[str, Any] = field(default_factory=dict)  # run folder, command, algorithm, seed, path
+    record: dict[str, Any] | None = None
+
+    @property
+    def frames(self) -> int:
+        return len(self.cycles)
+
+    def decisions_at(self) -> dict[int, list[Decision]]:
+        """Frame index -> the decisions of that cycle."""
+        out: dict[int, list[Decision]] = {}
+        for d in self.decisions:
+            out.setdefault(d.cycle - self.episode.start, []).append(d)
+        return out
+
+    def title(self) -> str:
+        s = self.source
+        return f"{s.get('algorithm', '?')} on {self.task.name}, episode {self.episode.number}"
+
+
+def read_run(run_dir: Path) -> dict[str, Any]:
+    """run.json of an eval or train run folder; anything else is a one-line ConfigError."""
+    try:
+        meta = json.loads((Path(run_dir) / "run.json").read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise ConfigError(f"run: {str(run_dir)!r} is not a run folder ({type(e).__name__} reading run.json); "
+                          "allowed: an eval or train run folder") from None
+    if not isinstance(meta, dict) or meta.get("command") not in ("eval", "train") or "config" not in meta:
+        cmd = meta.get("command") if isinstance(meta, dict) else None
+        raise ConfigError(f"run: {str(run_dir)!r} is not a run folder (command {cmd!r}); "
+                          "allowed: an eval or train run folder")
+    return meta
+
+
+def _episode_row(run_dir: Path, meta: dict[str, Any], episode: int) -> dict[str, Any] | None:
+    """Check ``episode`` against the run's episodes; the eval run's episodes.parquet row."""
+    if isinstance(episode, bool) or not isinstance(episode, (int, np.integer)):
+        raise ConfigError(f"episode: {episode!r} is not allowed; allowed: integers >= 1")
+    if meta["command"] == "train":
+        n = meta["config"].get("eval_episodes", 100)
+        if not 1 <= episode <= n:
+            raise ConfigError(f"episode: {episode} is out of range; allowed: 1..{n} (the train run's eval_episodes)")
+        return None
+    import pandas as pd
+
+    try:
+        df = pd.read_parquet(Path(run_dir) / "episodes.parquet")
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"run: {str(run_dir)!r} has no readable episodes.parquet ({type(e).__name__}); "
+                          "allowed: a complete eval run folder") from None
+    if not 1 <= episode <= len(df):
+        raise ConfigError(f"episode: {episode} is out of range; allowed: 1..{len(df)} (the run's episodes)")
+    row = df.iloc[episode - 1]
+    return {k: (v.item() if hasattr(v, "item") else v) for k, v in row.items()}
+
+
+def _setup(run_dir: Path, meta: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, list, int, Game, dict]:
+    """Task, algorithm, agents, policy code and a fresh Game as the run had them."""
+    from ..experiment.evaluate import resolve_algorithm
+    from ..experiment.train import EVAL_FIELD, load_agents
+
+    cfg = meta["config"]
+    seed = int(meta.get("seed", cfg.get("seed", 0)))
+    if meta["command"] == "train" or meta.get("trained"):
+        src = run_dir if meta["command"] == "train" else Path(meta["trained"]["run"])
+        try:
+            task, entry, agents, _ = load_agents(src)
+        except ConfigError as e:
+            raise ConfigError(f"run: the saved agents of {str(src)!r} cannot be loaded ({e})") from None
+        first = EVAL_FIELD if meta["command"] == "train" else int(meta.get("first_field", EVAL_FIELD))
+        game = Game(task, seed, batch=1, first_field=first)
+        return task, entry, agents, POLICY_EXTERNAL, game, {"seed": seed, "first_field": first, "path": "python",
+                                                             "trained": str(src)}
+    task = TaskSpec.from_mapping(cfg["task"])
+    entry, agent_cfg = resolve_algorithm(cfg, learner=False)
+    agents = [entry.agent_cls(task.keepers, task.takers, agent_cfg, seed=seed * 1000 + k) for k in range(task.keepers)]
+    native = getattr(entry.agent_cls, "native_policy", POLICY_EXTERNAL)
+    path = meta.get("path", "native" if cfg.get("native", True) and native != POLICY_EXTERNAL else "python")
+    policy = native if path == "native" else POLICY_EXTERNAL
+    if path == "native" and native == POLICY_EXTERNAL:
+        raise ConfigError(f"run: {str(run_dir)!r} records the native path, which {entry.name!r} does not have")
+    native_params = agents[0].native_params() if hasattr(agents[0], "native_params") else {}
+    prm = prm_mod.build(task, **native_params)
+    first = int(meta.get("first_field", 0))
+    game = Game(task, seed, batch=1, first_field=first, prm=prm)
+    return task, entry, agents, policy, game, {"seed": seed, "first_field": first, "path": path}
+
+
+def _decide(game: Game, agents: list, t: int, decisions: list[Decision]) -> None:
+    """The pending keepers' actions, exactly as Game.run's Python agent loop takes them."""
+    n = game.n
+    while game.pending.any():
+        d = game.begin(np.flatnonzero(game.pending.any(axis=1)))
+        acts = np.empty(len(d.fields), dtype=np.int64)
+        for i, k in enumerate(d.keeper):
+            agent = agents[int(k)]
+            a = agent.start_episode(d.obs[i]) if d.first[i] else agent.step(float(d.keeper_reward[i]), d.obs[i])
+            acts[i] = _as_action(a, n, int(k))
+            decisions.append(Decision(t, int(k), int(acts[i])))
+        game.act(d.fields, d.keeper, acts)
+
+
+def _play(game: Game, agents: list, policy: int, episode: int):
+    """Run to episode ``episode`` of field 0 and capture it cycle by cycle."""
+    w = game.world
+    fi = w.fi[0]
+    if episode > 1:  # the episodes before, at full speed, as the run played them
+        game.run([agents] if policy == POLICY_EXTERNAL else None, policy, lambda ep: ep.number < episode - 1)
+    if int(fi[EP_NUMBER]) != episode or int(fi[CYCLE]) != int(fi[EP_START]):
+        raise RuntimeError(f"replay: expected the start of episode {episode}, got episode {int(fi[EP_NUMBER])} "
+                           f"at cycle {int(fi[CYCLE])}")
+    cycles: list[int] = []
+    players: list[np.ndarray] = []
+    ball: list[np.ndarray] = []
+    decisions: list[Decision] = []
+    while True:
+        t = int(fi[CYCLE])
+        if not cycles or cycles[-1] != t:
+            cycles.append(t)
+            players.append(w.players[0].copy())
+            ball.append(w.ball[0].copy())
+        if policy == POLICY_EXTERNAL:
+            game.advance(until=t + 1)
+            if game.pending.any():  # decisions of cycle t; the next advance steps
+                _decide(game, agents, t, decisions)
+                continue
+            ended = bool(game.ended[0])
+            if ended:
+                for k in np.flatnonzero(game.keeper_decided[0]):
+                    agents[int(k)].end_episode(float(game.final_keeper[0, k]))
+        else:
+            w.actions[0, :] = -1  # read only for deciding keepers, which the native policy writes first
+            engine.advance(w, policy, parallel=game.parallel, until=t + 1)
+            for k in np.flatnonzero(w.actions[0] >= 0):
+                decisions.append(Decision(t, int(k), int(w.actions[0, k])))
+            ended = int(fi[EVENT]) == EV_END
+        # the receivers the pass decisions of cycle t fixed in this step (§17, Q9); a reset clears them
+        for i in range(len(decisions)):
+            d = decisions[i]
+            if d.cycle == t and d.action > 0 and d.receiver < 0 and not ended:
+                decisions[i] = Decision(d.cycle, d.keeper, d.action, int(w.kbook[0, d.keeper, PASS_TARGET]))
+        if ended:
+            return _ended_episode(w, 0), np.array(cycles, dtype=np.int64), np.array(players), np.array(ball), decisions
+
+
+def capture(run_dir: str | Path, episode: int = 1) -> Replay:
+    """Episode ``episode`` (1-based) of the run folder ``run_dir``, re-simulated (module docstring). For an eval
+    run the captured episode must be row ``episode`` of its episodes.parquet, else ConfigError."""
+    run_dir = Path(run_dir)
+    meta = read_run(run_dir)
+    record = _episode_row(run_dir, meta, episode)
+    task, entry, agents, policy, game, how = _setup(run_dir, meta)
+    with base.torch_threads(entry):
+        ep, cycles, players, ball, decisions = _play(game, agents, policy, int(episode))
+    if record is not None and (int(record["start"]), int(record["end"]), str(record["reason"])) != (
+            ep.start, ep.end, ep.reason):
+        raise ConfigError(f"run: episode {episode} replays as cycles {ep.start}..{ep.end} ({ep.reason}), but the run "
+                          f"recorded {record['start']}..{record['end']} ({record['reason']}); the simulator or the "
+                          f"policy changed since the run (its git commit {meta.get('git_commit')})")
+    source = {"run": str(run_dir), "command": meta["command"], "algorithm": meta.get("algorithm", entry.name), **how}
+    return Replay(task, ep, cycles, players, ball, decisions, source, record)
