@@ -5,6 +5,7 @@
     keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
     keepaway-bench bench [cycles=300000] [batch=64] [compile=true]
     keepaway-bench leaderboard results/ [threshold=handcoded] [last_hours=5] [out=results/leaderboard]
+    keepaway-bench plot results/ out=results/plots [kind=all] [window=1000]
     keepaway-bench render run=<run folder> [episode=1] out=<file.gif|file.html> [fps=10]
 """
 
@@ -35,6 +36,9 @@ commands:
   leaderboard  a table per task x algorithm from run folders (Markdown on stdout; out=<prefix> also writes
           <prefix>.md and <prefix>.csv)
           e.g. keepaway-bench leaderboard results/ threshold=handcoded last_hours=5 out=results/leaderboard
+  plot    figures from run folders into out=<folder>: curves.png (learning curves), histograms.png (episode
+          durations of eval runs), summary.png (leaderboard scores); kind=all|curves|histograms|summary
+          e.g. keepaway-bench plot results/sarsa_3v2_200h results/fidelity out=results/plots window=1000
   render  replay an episode of an eval or train run folder (re-simulated) as an animated GIF or a
           self-contained HTML player
           e.g. keepaway-bench render run=outputs/eval/3v2-20x20/handcoded/<time> episode=2 out=ep2.html
@@ -103,6 +107,12 @@ def cmd_leaderboard(args: list[str]) -> int:
     return leaderboard_main(args)
 
 
+def cmd_plot(args: list[str]) -> int:
+    from .analysis.plots import main as plot_main
+
+    return plot_main(args)
+
+
 def cmd_render(args: list[str]) -> int:
     from .render import main as render_main
 
@@ -110,7 +120,7 @@ def cmd_render(args: list[str]) -> int:
 
 
 COMMANDS = {"eval": cmd_eval, "train": cmd_train, "bench": cmd_bench, "leaderboard": cmd_leaderboard,
-            "render": cmd_render}
+            "plot": cmd_plot, "render": cmd_render}
 
 
 def main(argv: list[str] | None = None) -> int:
