@@ -199,6 +199,13 @@ class _TorchRLLearner:
         with torch.no_grad():
             return int(self.net(torch.from_numpy(obs)).argmax())
 
+    @classmethod
+    def learn(cls, task: TaskSpec, config: Any, seed: int, session: Any) -> "_TorchRLLearner":
+        """Train until the session's budget is spent (the subclass's ``_learn``), torch seeded."""
+        config.check()
+        with _training_context(seed):
+            return cls._learn(task, config, seed, session)
+
     def agents(self) -> list[ScaledPolicy]:
         policy = ScaledPolicy(self._greedy, feature_scale(self.task))
         return [policy] * self.task.keepers
@@ -243,12 +250,6 @@ class TorchRLDQN(_TorchRLLearner):
 
     KIND = "torchrl_dqn"
     ACTIVATION = "ReLU"  # SB3's DQN MlpPolicy
-
-    @classmethod
-    def learn(cls, task: TaskSpec, config: TorchRLDQNConfig, seed: int, session: Any) -> "TorchRLDQN":
-        config.check()
-        with _training_context(seed):
-            return cls._learn(task, config, seed, session)
 
     @classmethod
     def _learn(cls, task: TaskSpec, c: TorchRLDQNConfig, seed: int, session: Any) -> "TorchRLDQN":
@@ -309,12 +310,6 @@ class TorchRLPPO(_TorchRLLearner):
 
     KIND = "torchrl_ppo"
     ACTIVATION = "Tanh"  # SB3's PPO MlpPolicy and TorchRL's MLP default
-
-    @classmethod
-    def learn(cls, task: TaskSpec, config: TorchRLPPOConfig, seed: int, session: Any) -> "TorchRLPPO":
-        config.check()
-        with _training_context(seed):
-            return cls._learn(task, config, seed, session)
 
     @classmethod
     def _learn(cls, task: TaskSpec, c: TorchRLPPOConfig, seed: int, session: Any) -> "TorchRLPPO":
