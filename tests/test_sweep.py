@@ -2,6 +2,7 @@
 configs of configs/study/ at tiny budgets, with the leaderboard built from their folders."""
 
 import json
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -92,7 +93,8 @@ def test_the_ray_launcher_runs_a_sweep_on_a_local_ray_cluster(tmp_path, monkeypa
     import shutil
     import subprocess
 
-    ray = shutil.which("ray")
+    beside = Path(sys.executable).parent / "ray"  # the venv's own, also when the venv is not activated
+    ray = str(beside) if beside.exists() else shutil.which("ray")
     assert ray is not None, "the ray command (keepaway-bench[cluster]) is not installed"
     port = _free_port()
     monkeypatch.setenv("RAY_AUTH_TOKEN", secrets.token_hex(16))
