@@ -140,6 +140,11 @@ def test_frozen_evaluations_nested_in_train_runs_are_their_own_rows(tmp_path):
     assert sorted(zip(df["algorithm"], df["kind"])) == [("sarsa", "train"), ("sarsa (frozen eval)", "eval")]
     df2, _, _ = board(tmp_path, train, threshold=5.0)  # the same folders twice: read once
     assert df2["seeds"].tolist() == [1, 1]
+    # frozen evaluations of two different trained runs all play evaluation seed 0: not "a seed twice"
+    other = make_run(tmp_path / "sarsa" / "seed1", [100] * 10, seed=1)
+    make_run(other / "eval", [170] * 10, command="eval", trained={"run": str(other)})
+    df3, _, _ = board(tmp_path, threshold=5.0, last_hours=0.01)
+    assert df3["seeds"].tolist() == [2, 2] and not df3.attrs["warnings"]
 
 
 def test_missing_folder_and_bad_options_exit_2(tmp_path, capsys):

@@ -219,7 +219,8 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
         version = _version_label(keys)
         if len(set(keys)) > 1:
             warnings.append(f"row {task} / {alg} / {kind}: mixed versions {version.replace('+', ', ')}")
-        seeds = [r.meta["seed"] for r in rs]
+        # a frozen evaluation is identified by the run it evaluates (they all play the evaluation seed)
+        seeds = [r.meta["trained"].get("run") if r.algorithm.endswith(FROZEN) else r.meta["seed"] for r in rs]
         twice = sorted({str(s) for s in seeds if seeds.count(s) > 1})
         if twice:
             warnings.append(f"row {task} / {alg} / {kind}: seed {', '.join(twice)} in more than one of its "
