@@ -199,3 +199,15 @@ def test_runs_of_different_budgets_are_different_rows(tmp_path):
     df, _, _ = board(tmp_path, threshold=1.0, last_hours=0.1)
     assert df["budget"].tolist() == ["200 h", "40 h"] and df["seeds"].tolist() == [1, 2]
     assert df["final"].tolist() == [30.0, 14.0] and not df.attrs["warnings"]  # no "seed twice" across budgets
+
+
+def test_runs_of_one_algorithm_with_different_settings_are_different_rows(tmp_path):
+    for widths, k in (("keepaway06", 0), ("keepaway06", 1), ("linear", 0)):
+        run = make_run(tmp_path / widths / f"seed{k}", [100] * 50, seed=k)
+        meta = json.loads((run / "run.json").read_text())
+        meta["config"] = {"algorithm": {"name": "sarsa", "alpha": 0.125, "tile_widths": widths}}
+        (run / "run.json").write_text(json.dumps(meta))
+    df, _, _ = board(tmp_path, threshold=1.0, last_hours=0.01)
+    assert sorted(zip(df["algorithm"], df["seeds"])) == [("sarsa (tile_widths=keepaway06)", 2),
+                                                         ("sarsa (tile_widths=linear)", 1)]
+    assert not df.attrs["warnings"]  # alpha is the same everywhere, so it is not in the names

@@ -189,7 +189,30 @@ def collect(paths: Sequence[str | os.PathLike]) -> tuple[list[Run], list[tuple[s
             run = _read_run(folder, excluded, warnings)
             if run is not None:
                 runs.append(run)
+    _label_variants(runs)
     return runs, excluded, warnings
+
+
+def _label_variants(runs: list[Run]) -> None:
+    """Runs of one algorithm with different settings (e.g. sarsa with two tile widths in the scaling study)
+    are different rows: the settings that differ among an algorithm's runs are added to its name,
+    ``sarsa (tile_widths=linear)``. A frozen evaluation takes the settings of the run it evaluates."""
+    def settings(r: Run) -> dict[str, Any]:
+        alg = (r.meta.get("config") or {}).get("algorithm")
+        return {k: v for k, v in alg.items() if k != "name"} if isinstance(alg, dict) else {}
+
+    by_name: dict[str, list[Run]] = {}
+    for r in runs:
+        by_name.setdefault(r.algorithm, []).append(r)
+    for rs in by_name.values():
+        seen = [settings(r) for r in rs]
+        keys = sorted({k for cfg in seen for k in cfg if any(c.get(k) != cfg.get(k) for c in seen)})
+        if not keys:
+            continue
+        for r, cfg in zip(rs, seen):
+            variant = ", ".join(f"{k}={cfg.get(k)}" for k in keys)
+            name, frozen = (r.algorithm[:-len(FROZEN)], FROZEN) if r.algorithm.endswith(FROZEN) else (r.algorithm, "")
+            r.algorithm = f"{name} ({variant}){frozen}"
 
 
 def _version_label(keys: list[tuple[str, str | None]]) -> str:
