@@ -85,19 +85,18 @@ def resolve_algorithm(cfg: dict[str, Any], learner: bool) -> tuple[base.Algorith
 
 
 def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
-    """Everything that can be checked before a run folder is created."""
+    """The task and the benchmark policy of an eval config (run_eval checks the counts first)."""
     task = TaskSpec.from_mapping(cfg["task"])
     entry, agent_cfg = resolve_algorithm(cfg, learner=False)
-    check_counts(cfg)
     return task, entry, agent_cfg
 
 
 def check_eval(cfg: dict[str, Any]) -> None:
     """What run_eval checks before a run folder is made (with ``run``: the saved agents load)."""
+    check_counts(cfg)
     if cfg.get("run"):
         from .train import load_agents
 
-        check_counts(cfg)
         load_agents(Path(cfg["run"]))
     else:
         validate(cfg)

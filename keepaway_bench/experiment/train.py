@@ -133,8 +133,6 @@ class Trainer:
         self.task, self.entry, agent_cfg = validate(cfg)
         self.out = out
         seed = int(cfg["seed"])
-        n, m = self.task.keepers, self.task.takers
-        seeds = [seed * 1000 + k for k in range(n)]
         self.agents = make_team(self.entry, self.task, agent_cfg, seed, self.entry.sharing(cfg.get("agents")))
         self.game = Game(self.task, seed)
         self.rows: list[tuple] = []  # episodes_frame rows (restored from a checkpoint, then Records')
