@@ -1,4 +1,4 @@
-"""Benchmark keeper policies: random, always_hold, handcoded (spec §11).
+"""Benchmark keeper policies: random, always_hold, handcoded, handcoded_tuned (spec §11).
 
 Each policy is a numba kernel on the state vector (used by the native runner in
 ``keepaway_bench.sim.engine``) wrapped in an agent class with the protocol of ``base.Agent``.
@@ -6,11 +6,15 @@ Each policy is a numba kernel on the state vector (used by the native runner in
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from importlib import resources
+from typing import Any
 
 import numpy as np
+from omegaconf import OmegaConf
 from numba import njit
 
+from ..task import ConfigError, TaskSpec
 from .base import register
 
 # native policy codes understood by keepaway_bench.sim.engine.advance
@@ -73,6 +77,33 @@ class HandCodedAgent:
         return None
 
 
+def tuned_table() -> dict[str, dict[str, float]]:
+    """The installed results of ``keepaway-bench tune``: configuration name -> parameters
+    (configs/algorithm/handcoded_tuned.yaml, written from the tune folders under results/tuning/)."""
+    text = (resources.files("keepaway_bench.configs") / "algorithm" / "handcoded_tuned.yaml").read_text("utf-8")
+    return dict(OmegaConf.to_container(OmegaConf.create(text))["params"])  # type: ignore[index]
+
+
+@dataclass
+class HandCodedTunedConfig:
+    """``handcoded_tuned`` (spec §11): the hand-coded rule with parameters chosen per configuration
+    (``<task>/<profile>/<perception>``) by the project's tuning sweep."""
+
+    params: dict = field(default_factory=tuned_table)  # configuration name -> the three parameters
+
+    def for_task(self, task: TaskSpec) -> HandCodedConfig:
+        """The tuned parameters of ``task``'s configuration; a one-line error where it was not tuned."""
+        p: Any = self.params.get(task.name)
+        if p is None:
+            raise ConfigError(f"algorithm.params: {task.name!r} has no tuned parameters; tuned: "
+                              f"{', '.join(sorted(self.params)) or 'none'} (keepaway-bench tune task=... makes them)")
+        try:
+            return HandCodedConfig(float(p["hold_distance"]), float(p["dist_weight"]), float(p["hold_score"]))
+        except (KeyError, TypeError, ValueError):
+            raise ConfigError(f"algorithm.params.{task.name}: {p!r} is not allowed; expected hold_distance, "
+                              "dist_weight and hold_score numbers") from None
+
+
 @dataclass
 class NoConfig:
     """A policy without parameters."""
@@ -122,3 +153,4 @@ class RandomAgent:
 register("random", RandomAgent, NoConfig)
 register("always_hold", AlwaysHoldAgent, NoConfig)
 register("handcoded", HandCodedAgent, HandCodedConfig)
+register("handcoded_tuned", HandCodedAgent, HandCodedTunedConfig)

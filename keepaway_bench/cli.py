@@ -3,6 +3,7 @@
     keepaway-bench eval task=3v2 algorithm=handcoded episodes=1000 seed=0
     keepaway-bench eval run=<train run folder> episodes=1000
     keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
+    keepaway-bench tune task.perception=full
     keepaway-bench bench [cycles=300000] [batch=64] [compile=true]
     keepaway-bench leaderboard results/ [threshold=handcoded] [last_hours=5] [out=results/leaderboard]
     keepaway-bench plot results/ out=results/plots [kind=all] [window=1000]
@@ -28,7 +29,11 @@ commands:
   train   train one learner per keeper for a budget of simulated hours; writes a run folder with
           checkpoints (resume=<run folder> continues one)
           e.g. keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
-  eval -m, train -m  a sweep (Hydra multirun): one run folder per job in the sweep folder
+  tune    the tuning sweep of the hand-coded keepers for one configuration (spec §11: 343 settings x 1000
+          episodes, the 5 best x 5000, the selected one x 10000); writes a tune folder and prints the line
+          for configs/algorithm/handcoded_tuned.yaml
+          e.g. keepaway-bench tune task=3v2 task.perception=unrestricted
+  eval -m, train -m, tune -m  a sweep (Hydra multirun): one run folder per job in the sweep folder
           e.g. keepaway-bench train -m seed=0,1,2 task.perception=full,unrestricted
                keepaway-bench train -m +study=vision
   bench   print simulated cycles per second per perception mode (3v2, hand-coded keepers)
@@ -95,6 +100,27 @@ def cmd_train(args: list[str]) -> int:
     return _run("train", args, run_train, ", last {n} episodes")
 
 
+def cmd_tune(args: list[str]) -> int:
+    from .experiment.tune import run_tuning, validate
+
+    multirun, args = _multirun(args)
+    if multirun:
+        from .experiment.sweep import run_multirun
+
+        return run_multirun("tune", "tune", args, run_tuning, validate)
+    from .experiment.config import compose_config, to_container
+    from .experiment.tune import yaml_entry
+
+    out, summary = run_tuning(to_container(compose_config("tune", args)))
+    meta = json.loads((Path(out) / "run.json").read_text())
+    print(f"{meta['label']} on {summary.task}: {meta['selected']}")
+    print(f"final evaluation, {summary.line()}")
+    print(f"tune folder: {out}")
+    print("configs/algorithm/handcoded_tuned.yaml, under params:")
+    print(yaml_entry(summary.task, meta["selected"], Path(out)))
+    return 0
+
+
 def cmd_bench(args: list[str]) -> int:
     from .bench import main as bench_main
 
@@ -119,7 +145,7 @@ def cmd_render(args: list[str]) -> int:
     return render_main(args)
 
 
-COMMANDS = {"eval": cmd_eval, "train": cmd_train, "bench": cmd_bench, "leaderboard": cmd_leaderboard,
+COMMANDS = {"eval": cmd_eval, "train": cmd_train, "tune": cmd_tune, "bench": cmd_bench, "leaderboard": cmd_leaderboard,
             "plot": cmd_plot, "render": cmd_render}
 
 

@@ -9,7 +9,9 @@ directory with a run.json; ``checkpoint/`` directories are skipped), e.g. ``resu
 their own, algorithm ``<algorithm> (frozen eval)``). Arguments with '=' are options, the others folders.
 
 Rows: (task configuration name, algorithm, kind); kind ``train`` (learning runs) or ``eval`` (benchmark
-policies and frozen evaluations of saved agents). Only complete runs count; running and failed runs, and
+policies, frozen evaluations of saved agents, and the final evaluation of a ``keepaway-bench tune``
+folder, algorithm ``handcoded_tuned (<selected parameters>)``: "hand-coded, tuned by keepaway-bench
+sweep", spec §11). Only complete runs count; running and failed runs, and
 runs whose files cannot be read, are listed below the table as excluded.
 
 Score of a run, in seconds: train, the mean episode duration over the episodes of its last ``last_hours``
@@ -61,6 +63,11 @@ class Run:
         self.kind = "train" if self.meta["command"] == "train" else "eval"
         frozen = self.kind == "eval" and isinstance(self.meta.get("trained"), dict)
         self.algorithm = str(self.meta["algorithm"]) + (FROZEN if frozen else "")
+        if self.meta["command"] == "tune":  # the final evaluation of a tuning sweep (spec §11, step 4)
+            chosen = self.meta.get("selected") or {}
+            order = ["hold_distance", "dist_weight", "hold_score"]  # spec §11's order
+            keys = sorted(chosen, key=lambda k: order.index(k) if k in order else len(order))
+            self.algorithm += " (" + ", ".join(f"{k}={chosen[k]:g}" for k in keys) + ")"
 
     @property
     def budget(self) -> str:
@@ -145,8 +152,8 @@ def _read_run(path: Path, excluded: list[tuple[str, str]], warnings: list[str]) 
         warnings.append(f"{meta_file}: lacks {', '.join(missing)}; run skipped")
         excluded.append((str(path), "invalid run.json"))
         return None
-    if meta["command"] not in ("train", "eval"):
-        warnings.append(f"{meta_file}: command {meta['command']!r} is neither train nor eval; run skipped")
+    if meta["command"] not in ("train", "eval", "tune"):
+        warnings.append(f"{meta_file}: command {meta['command']!r} is not train, eval or tune; run skipped")
         excluded.append((str(path), f"command {meta['command']}"))
         return None
     if meta["status"] != "complete":
@@ -354,7 +361,9 @@ def _notes(df: pd.DataFrame, last_hours: float, bootstrap: int, seed: int, thres
             f"bootstrap interval over runs (B={bootstrap}, seed={seed}); iqm: interquartile mean of the run "
             f"scores; hours_to_threshold: median over the runs that reach it (reached: k/n) of the first "
             f"simulated hour at which the {WINDOW}-episode window mean reaches the threshold ({where}; "
-            f"{per_task or 'no tasks'}).\n")
+            f"{per_task or 'no tasks'})."
+            + (" handcoded_tuned: hand-coded, tuned by keepaway-bench sweep (spec §11), with the selected "
+               "parameters." if df["algorithm"].str.startswith("handcoded_tuned").any() else "") + "\n")
 
 
 def main(args: list[str]) -> int:

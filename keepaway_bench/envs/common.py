@@ -84,5 +84,7 @@ def make_teammates(spec: Any, task: TaskSpec, seed: int) -> list:
     if isinstance(spec, str):
         entry = base.get(spec)
         cfg = entry.config_cls()
+        if hasattr(cfg, "for_task"):  # handcoded_tuned: the parameters tuned for this configuration
+            cfg = cfg.for_task(task)
         return [entry.agent_cls(task.keepers, task.takers, cfg, seed=seed * 1000 + k) for k in range(task.keepers)]
     return list(spec)

@@ -64,11 +64,36 @@ class TrainConfig:
     eval_episodes: int = 100  # episodes per frozen evaluation, on fixed evaluation fields
 
 
+@dataclass
+class TuneGrid:
+    """The settings of the tuning sweep (spec §11, step 1): every combination is screened."""
+
+    hold_distance: list = field(default_factory=lambda: [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0])
+    dist_weight: list = field(default_factory=lambda: [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0])
+    hold_score: list = field(default_factory=lambda: [45.0, 60.0, 75.0, 90.0, 105.0, 120.0, 150.0])
+
+
+@dataclass
+class TuneConfig:
+    """`keepaway-bench tune`: the hand-coded keepers' tuning sweep for one configuration (spec §11)."""
+
+    task: TaskConfig = field(default_factory=TaskConfig)
+    grid: TuneGrid = field(default_factory=TuneGrid)
+    screen_episodes: int = 1000  # per setting, the same episodes for every setting (step 2)
+    top: int = 5  # settings re-evaluated (step 3)
+    select_episodes: int = 5000  # per re-evaluated setting, fresh episodes (step 3)
+    final_episodes: int = 10000  # the selected setting's independent evaluation (step 4)
+    seed: int = 0
+    out: Optional[str] = None  # tune folder; default outputs/tune/<task>/<perception>/<time>
+    progress: bool = True
+
+
 def store_schemas() -> None:
     """The structured configs (schemas) in Hydra's ConfigStore."""
     cs = ConfigStore.instance()
     cs.store(name="eval_schema", node=EvalConfig)
     cs.store(name="train_schema", node=TrainConfig)
+    cs.store(name="tune_schema", node=TuneConfig)
     cs.store(group="task", name="task_schema", node=TaskConfig)
 
 

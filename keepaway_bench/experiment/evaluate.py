@@ -55,9 +55,10 @@ class Summary:
                 + f", {self.sim_hours:.2f} simulated h")
 
 
-def make_agent_config(entry: base.AlgorithmEntry, cfg: dict[str, Any]) -> Any:
+def make_agent_config(entry: base.AlgorithmEntry, cfg: dict[str, Any], task: TaskSpec | None = None) -> Any:
     """The algorithm's config dataclass from its YAML section; unknown keys are refused, and so are bad
-    values where the config has a ``check()``."""
+    values where the config has a ``check()``. A config with ``for_task(task)`` (handcoded_tuned's table
+    of tuned parameters) gives the config of ``task``."""
     data = {k: v for k, v in cfg.items() if k != "name"}
     allowed = {f.name for f in dataclasses.fields(entry.config_cls)}
     for k in data:
@@ -66,12 +67,14 @@ def make_agent_config(entry: base.AlgorithmEntry, cfg: dict[str, Any]) -> Any:
     config = entry.config_cls(**data)
     if hasattr(config, "check"):  # value checks before any run folder is made
         config.check()
+    if task is not None and hasattr(config, "for_task"):
+        config = config.for_task(task)
     return config
 
 
-def resolve_algorithm(cfg: dict[str, Any], learner: bool) -> tuple[base.AlgorithmEntry, Any]:
-    """The registered algorithm of cfg['algorithm'] and its config; ``learner`` says which kind the
-    command needs (train: learners; eval: fixed policies)."""
+def resolve_algorithm(cfg: dict[str, Any], learner: bool, task: TaskSpec | None = None) -> tuple[base.AlgorithmEntry, Any]:
+    """The registered algorithm of cfg['algorithm'] and its config (of ``task``: make_agent_config);
+    ``learner`` says which kind the command needs (train: learners; eval: fixed policies)."""
     alg = cfg.get("algorithm") or {}
     name = alg.get("name")
     try:
@@ -81,13 +84,13 @@ def resolve_algorithm(cfg: dict[str, Any], learner: bool) -> tuple[base.Algorith
     if entry.learner != learner:
         raise ConfigError(f"algorithm: {name!r} learns; train it with keepaway-bench train" if entry.learner
                           else f"algorithm: {name!r} does not learn; evaluate it with keepaway-bench eval")
-    return entry, make_agent_config(entry, alg)
+    return entry, make_agent_config(entry, alg, task)
 
 
 def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
     """The task and the benchmark policy of an eval config (run_eval checks the counts first)."""
     task = TaskSpec.from_mapping(cfg["task"])
-    entry, agent_cfg = resolve_algorithm(cfg, learner=False)
+    entry, agent_cfg = resolve_algorithm(cfg, learner=False, task=task)
     return task, entry, agent_cfg
 
 

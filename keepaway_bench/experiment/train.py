@@ -52,7 +52,7 @@ _WORLD_ARRAYS = ("players", "ball", "fi", "ff", "kbook", "mem", "rng", "decide",
 def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
     """Everything that can be checked before a run folder is created."""
     task = TaskSpec.from_mapping(cfg["task"])
-    entry, agent_cfg = resolve_algorithm(cfg, learner=True)
+    entry, agent_cfg = resolve_algorithm(cfg, learner=True, task=task)
     budget = cfg["budget"]
     hours, episodes = budget.get("sim_hours"), budget.get("episodes")
     if hours is None and episodes is None:

@@ -136,7 +136,7 @@ def _setup(run_dir: Path, meta: dict[str, Any]) -> tuple[TaskSpec, base.Algorith
         return task, entry, agents, POLICY_EXTERNAL, game, {"seed": seed, "first_field": first, "path": "python",
                                                              "trained": str(src)}
     task = TaskSpec.from_mapping(cfg["task"])
-    entry, agent_cfg = resolve_algorithm(cfg, learner=False)
+    entry, agent_cfg = resolve_algorithm(cfg, learner=False, task=task)
     agents = [entry.agent_cls(task.keepers, task.takers, agent_cfg, seed=seed * 1000 + k) for k in range(task.keepers)]
     native = getattr(entry.agent_cls, "native_policy", POLICY_EXTERNAL)
     path = meta.get("path", "native" if cfg.get("native", True) and native != POLICY_EXTERNAL else "python")
