@@ -14,6 +14,7 @@ from numba import njit
 
 from .sim.geom import angle_between, norm
 from .sim.skills import usable
+from .task import ConfigError
 
 
 @njit(cache=True, error_model="numpy")
@@ -87,6 +88,42 @@ def feature_names(n: int, m: int) -> list[str]:
     names += [f"minD(K{i})" for i in range(2, n + 1)]
     names += [f"minA(K{i})" for i in range(2, n + 1)]
     return names
+
+
+def feature_groups(n: int, m: int) -> dict[str, list[int]]:
+    """The 7 groups of state variables of §10's table, by name, with their indices (spec §15.2 S4)."""
+    k, t = list(range(n - 1)), list(range(m))
+    return {"k1_center": [0],
+            "k1_keepers": [1 + i for i in k],
+            "k1_takers": [n + j for j in t],
+            "keepers_center": [n + m + i for i in k],
+            "takers_center": [2 * n + m - 1 + j for j in t],
+            "lane_dist": [2 * n + 2 * m - 2 + i for i in k],
+            "lane_angle": [3 * n + 2 * m - 3 + i for i in k]}
+
+
+RANDOM_INPUT = -1  # an input of select_state_vars that is an irrelevant variable drawn at every decision
+
+
+def select_state_vars(n: int, m: int, spec: str) -> np.ndarray:
+    """The inputs of a learner's state-variable subset (spec §15.2 S4), as indices into the §10 vector,
+    RANDOM_INPUT for an irrelevant variable: ``all``; ``handcoded5`` (the hand-coded policy's d(K1,T1),
+    minD(Ki), minA(Ki): 1 + 2(n - 1) variables); ``drop:<group>`` (all but one group of
+    :func:`feature_groups`); ``all+rand<k>`` (all and k irrelevant variables)."""
+    groups = feature_groups(n, m)
+    everything = list(range(4 * n + 2 * m - 3))
+    allowed = f"all, handcoded5, drop:<group> ({', '.join(groups)}), all+rand<k> (k >= 1)"
+    if spec == "all":
+        inputs = everything
+    elif spec == "handcoded5":
+        inputs = [n] + groups["lane_dist"] + groups["lane_angle"]
+    elif isinstance(spec, str) and spec.startswith("drop:") and spec[5:] in groups:
+        inputs = [i for i in everything if i not in groups[spec[5:]]]
+    elif isinstance(spec, str) and spec.startswith("all+rand") and spec[8:].isdigit() and int(spec[8:]) >= 1:
+        inputs = everything + [RANDOM_INPUT] * int(spec[8:])
+    else:
+        raise ConfigError(f"state_vars: {spec!r} is not allowed; allowed: {allowed}")
+    return np.array(inputs, dtype=np.int64)
 
 
 def state_of_positions(keepers: np.ndarray, takers: np.ndarray, k: int = 0) -> np.ndarray:

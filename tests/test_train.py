@@ -127,14 +127,17 @@ def test_resume_refuses_bad_folders_and_changed_settings_and_overwrites_nothing(
     assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == before
 
 
-@pytest.mark.parametrize("mode", ["full", "unrestricted"])
-def test_fused_path_equals_the_generic_path(tmp_path, mode):
+@pytest.mark.parametrize("mode, state_vars", [("full", "all"), ("unrestricted", "all"), ("full", "all+rand2"),
+                                               ("unrestricted", "drop:lane_dist")])
+def test_fused_path_equals_the_generic_path(tmp_path, mode, state_vars):
     """§13: the fused simulator+Sarsa loop makes the same decisions, rewards and updates as the Python
-    interface: identical episodes and identical learner state (weights, hash table, traces, streams)."""
+    interface: identical episodes and identical learner state (weights, hash table, traces, streams),
+    also with a subset of the state variables or irrelevant random ones (§15.2 S4)."""
     runs = {}
     for fused in ("true", "false"):
         out = tmp_path / fused
-        args = [a for a in TINY if not a.startswith("task.")] + [f"task.perception={mode}", f"fused={fused}", f"out={out}"]
+        args = [a for a in TINY if not a.startswith("task.")] + [f"task.perception={mode}", f"fused={fused}", f"out={out}",
+                                                                 f"algorithm.state_vars={state_vars}"]
         assert main(["train", *args]) == 0
         runs[fused] = out
     assert (runs["true"] / "episodes.kwy").read_bytes() == (runs["false"] / "episodes.kwy").read_bytes()

@@ -16,13 +16,14 @@ Weights are saved with numpy's npz format and loaded without pickle.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Union
+from typing import Optional, Union
 
 import numpy as np
 from numba import njit
 
+from keepaway_bench.features import RANDOM_INPUT, select_state_vars
 from keepaway_bench.sim.world import field_seeds, stream_states, uniform
 from keepaway_bench.task import ConfigError, TaskSpec
 
@@ -46,12 +47,41 @@ class SarsaConfig:
     tilings: int = TILINGS
     tile_widths: Union[str, list] = "keepaway06"  # keepaway06 | linear | explicit list
     learning: bool = True  # false: greedy (epsilon 0), no updates (frozen evaluation)
+    state_vars: str = "all"  # the inputs (§15.2 S4): all | handcoded5 | drop:<group> | all+rand<k>
+    random_range: Optional[float] = None  # all+rand<k>: the irrelevant inputs are U(0, this); null: the region length L
+
+    def for_task(self, task: TaskSpec) -> "SarsaConfig":
+        """The config of ``task``: random_range null becomes the region length (§15.2 S4)."""
+        return replace(self, random_range=task.length) if self.random_range is None else self
+
+
+RANDOM_WIDTH = 3.0  # tile width of an irrelevant input (§15.2 S4)
+
+
+def config_key(c: SarsaConfig) -> str:
+    """The configuration a weights file is saved for. Inputs that a file can have been saved without
+    (state_vars all, random_range without random inputs) are left out, so earlier files still load."""
+    items = asdict(c)
+    if c.state_vars == "all":
+        del items["state_vars"]
+    if "+rand" not in str(c.state_vars):
+        del items["random_range"]
+    return repr(sorted(items.items()))
 
 
 # learner state scalars, st[...] (float64) and ist[...] (int64)
 ST_ALPHA, ST_GAMMA, ST_LAMBDA, ST_EPS, ST_CUTOFF, ST_LEARN = range(6)
 IST_LAST, IST_NTRACES = range(2)
 AGENT_STREAMS = 2**40  # field index of the agents' random streams: apart from every simulator field (§2.3)
+
+
+@njit(cache=True)
+def select_inputs(s, inputs, span, rng, x):
+    """x = the learner's inputs of state vector s: s[inputs[v]], or U(0, span) where inputs[v] < 0 (an
+    irrelevant variable, drawn from the keeper's own stream; §15.2 S4)."""
+    for v in range(inputs.shape[0]):
+        i = inputs[v]
+        x[v] = s[i] if i >= 0 else uniform(rng, 0, 0, 0.0, span)
 
 
 @njit(cache=True)
@@ -204,10 +234,17 @@ class SarsaAgent:
         self.config = c
         self.n_actions = n_keepers
         try:
-            self.widths = tile_widths(TaskSpec(keepers=n_keepers, takers=n_takers), c.tile_widths)
+            widths = tile_widths(TaskSpec(keepers=n_keepers, takers=n_takers), c.tile_widths)
+            self.inputs = select_state_vars(n_keepers, n_takers, c.state_vars)
         except ConfigError as e:
             raise ConfigError(f"algorithm.{e}") from None
+        self.widths = np.where(self.inputs >= 0, widths[np.maximum(self.inputs, 0)], RANDOM_WIDTH)
+        if c.random_range is None and (self.inputs == RANDOM_INPUT).any():
+            raise ConfigError(f"algorithm.random_range: null needs the task's region length; give a number > 0 "
+                              f"for state_vars={c.state_vars} (the runners pass the task: SarsaConfig.for_task)")
+        self.span = float(c.random_range or 0.0)
         V = len(self.widths)
+        self.x = np.zeros(V)  # the inputs of the current decision
         self.n_tiles = V * c.tilings  # N, active tiles per action (416 for 3v2)
         if c.max_traces < self.n_tiles:
             raise ConfigError(f"algorithm.max_traces: {c.max_traces} is out of range; allowed: integers >= "
@@ -241,14 +278,18 @@ class SarsaAgent:
         return agents
 
     # -- the agent protocol (DESIGN.md §4) --------------------------------------------------
+    def _inputs(self, obs: np.ndarray) -> np.ndarray:
+        select_inputs(np.asarray(obs, dtype=np.float64), self.inputs, self.span, self.rng, self.x)
+        return self.x
+
     def start_episode(self, obs: np.ndarray) -> int:
-        a = sarsa_start(np.asarray(obs, dtype=np.float64), self.widths, self.config.tilings, self.table,
+        a = sarsa_start(self._inputs(obs), self.widths, self.config.tilings, self.table,
                         self.hash_seed, self.used, self.theta, self.e, self.trace_idx, self.st, self.ist, self.tiles, self.q,
                         self.q_last, self.rng)
         return self._checked(a)
 
     def step(self, reward: float, obs: np.ndarray) -> int:
-        a = sarsa_step(float(reward), np.asarray(obs, dtype=np.float64), self.widths, self.config.tilings,
+        a = sarsa_step(float(reward), self._inputs(obs), self.widths, self.config.tilings,
                        self.table, self.hash_seed, self.used, self.theta, self.e, self.trace_idx, self.st, self.ist,
                        self.tiles, self.q, self.q_last, self.rng)
         return self._checked(a)
@@ -277,12 +318,12 @@ class SarsaAgent:
         """All learner state (weights, hash table, traces, counters, random stream) as an npz file."""
         arrays = {k: getattr(self, k) for k in self._ARRAYS}
         np.savez(path, hash_seed=np.array([self.hash_seed], dtype=np.uint64), widths=self.widths,
-                 config=np.array(repr(sorted(asdict(self.config).items()))), **arrays)
+                 config=np.array(config_key(self.config)), **arrays)
 
     def load(self, path: str | Path) -> None:
         """Load a file written by save() for the same task and config; a mismatch is an error."""
         with np.load(path, allow_pickle=False) as f:
-            if str(f["config"]) != repr(sorted(asdict(self.config).items())) or not np.array_equal(f["widths"], self.widths):
+            if str(f["config"]) != config_key(self.config) or not np.array_equal(f["widths"], self.widths):
                 raise ValueError(f"{path}: saved for another sarsa configuration or task")
             for k in self._ARRAYS:
                 if f[k].shape != getattr(self, k).shape or f[k].dtype != getattr(self, k).dtype:
@@ -308,7 +349,9 @@ def _check(c: SarsaConfig) -> None:
              ("max_traces", integer(c.max_traces) and c.max_traces >= 1, "integers >= 1"),
              ("memory", integer(c.memory) and c.memory >= 1024, "integers >= 1024"),
              ("tilings", integer(c.tilings) and 1 <= c.tilings <= 64, "integers 1..64"),
-             ("learning", isinstance(c.learning, bool), "true, false")]
+             ("learning", isinstance(c.learning, bool), "true, false"),
+             ("random_range", c.random_range is None or (number(c.random_range) and c.random_range > 0),
+              "a number > 0, or null (the region length)")]
     for name, ok, allowed in rules:
         if not ok:
             raise ConfigError(f"algorithm.{name}: {getattr(c, name)!r} is out of range; allowed: {allowed}")

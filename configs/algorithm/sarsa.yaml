@@ -10,3 +10,6 @@ memory: 1048576       # 2^20 weights per keeper; a full memory stops the run (§
 tilings: 32           # per state variable
 tile_widths: keepaway06  # keepaway06 (upstream integer division) | linear | a list of widths
 learning: true        # false: greedy actions, no updates
+state_vars: all       # inputs (§15.2 S4): all | handcoded5 | drop:<group> | all+rand<k>; groups: k1_center,
+                      # k1_keepers, k1_takers, keepers_center, takers_center, lane_dist, lane_angle
+random_range: null    # all+rand<k>: irrelevant inputs drawn U(0, random_range) each decision; null: region length
