@@ -98,8 +98,8 @@ def feature_groups(n: int, m: int) -> dict[str, list[int]]:
             "k1_takers": [n + j for j in t],
             "keepers_center": [n + m + i for i in k],
             "takers_center": [2 * n + m - 1 + j for j in t],
-            "lane_dist": [2 * n + 2 * m - 2 + i for i in k],
-            "lane_angle": [3 * n + 2 * m - 3 + i for i in k]}
+            "lane_dist": [2 * n + 2 * m - 1 + i for i in k],
+            "lane_angle": [3 * n + 2 * m - 2 + i for i in k]}
 
 
 RANDOM_INPUT = -1  # an input of select_state_vars that is an irrelevant variable drawn at every decision

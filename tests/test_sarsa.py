@@ -19,7 +19,7 @@ from keepaway_bench.algorithms.sarsa.agent import (
     SarsaConfig,
 )
 from keepaway_bench.algorithms.sarsa.tiles import active_tiles, slot_of, tile_key, tile_widths
-from keepaway_bench.task import TaskSpec
+from keepaway_bench.task import ConfigError, TaskSpec
 
 T = 32  # tilings per variable (§12.1)
 ALPHA = 0.125
@@ -699,3 +699,54 @@ def test_shared_team_shares_weights_and_keeps_own_traces():
     assert np.count_nonzero(team[1].e) == 416 and np.count_nonzero(team[0].e) == 416
     independent = SarsaAgent.team(3, 2, SarsaConfig(), seeds=[0, 1, 2])
     assert not np.shares_memory(independent[0].theta, independent[1].theta)
+
+
+# -- state-variable subsets (spec §15.2 S4) -------------------------------------------------------
+def test_state_var_subsets_3v2():
+    """§10's groups and §15.2 S4's input sets, by index into the 13 variables of 3v2."""
+    from keepaway_bench.features import RANDOM_INPUT, feature_groups, select_state_vars
+
+    groups = feature_groups(3, 2)
+    assert sum(len(g) for g in groups.values()) == 13 and sorted(i for g in groups.values() for i in g) == list(range(13))
+    assert groups["lane_dist"] == [9, 10] and groups["lane_angle"] == [11, 12] and groups["k1_takers"] == [3, 4]
+    assert select_state_vars(3, 2, "handcoded5").tolist() == [3, 9, 10, 11, 12]  # §10: the hand-coded policy's 5
+    assert select_state_vars(3, 2, "drop:takers_center").tolist() == [0, 1, 2, 3, 4, 5, 6, 9, 10, 11, 12]
+    assert select_state_vars(3, 2, "all+rand2").tolist() == list(range(13)) + [RANDOM_INPUT] * 2
+    assert len(select_state_vars(5, 4, "handcoded5")) == 9  # 1 + 2(n - 1)
+    for n, m in ((4, 3), (5, 4)):  # the groups partition the 4n + 2m - 3 variables in §10's order
+        assert [i for g in feature_groups(n, m).values() for i in g] == list(range(4 * n + 2 * m - 3))
+    for bad in ("some", "drop:lanes", "all+rand0", "all+randx"):
+        with pytest.raises(ConfigError, match=r"^state_vars: .* is not allowed; allowed: all, handcoded5, drop:<group> "):
+            select_state_vars(3, 2, bad)
+
+
+def test_agent_inputs_and_random_variables():
+    """The agent tiles only its inputs (widths of the chosen variables, 3 m for irrelevant ones) and draws
+    each irrelevant variable U(0, L) at every decision from its own stream."""
+    cfg = SarsaConfig(state_vars="handcoded5")
+    ag = SarsaAgent(3, 2, cfg, seed=0)
+    assert ag.widths.tolist() == tile_widths(TaskSpec(), "keepaway06")[[3, 9, 10, 11, 12]].tolist()
+    assert ag.n_tiles == 5 * 32
+    s = np.arange(13, dtype=np.float64)
+    assert ag._inputs(s).tolist() == [3.0, 9.0, 10.0, 11.0, 12.0]
+    rnd = SarsaAgent(3, 2, SarsaConfig(state_vars="all+rand5").for_task(TaskSpec(length=25.0, width=25.0)), seed=0)
+    assert rnd.widths[13:].tolist() == [3.0] * 5 and rnd.span == 25.0
+    draws = np.array([rnd._inputs(s)[13:].copy() for _ in range(400)])
+    assert (draws >= 0).all() and (draws <= 25.0).all()
+    assert draws.std() > 5 and len(np.unique(draws)) == draws.size  # fresh draws every decision
+    with pytest.raises(ConfigError, match="^algorithm.random_range: null needs the task's region length"):
+        SarsaAgent(3, 2, SarsaConfig(state_vars="all+rand2"))
+    with pytest.raises(ConfigError, match="^algorithm.state_vars: 'drop:x' is not allowed"):
+        SarsaAgent(3, 2, SarsaConfig(state_vars="drop:x"))
+
+
+def test_weights_files_of_the_full_input_set_keep_their_key():
+    """Files saved before state_vars existed load: the key of the default inputs is the old key."""
+    from dataclasses import asdict
+
+    from keepaway_bench.algorithms.sarsa.agent import config_key
+
+    c = SarsaConfig().for_task(TaskSpec())
+    old = {k: v for k, v in asdict(c).items() if k not in ("state_vars", "random_range")}
+    assert config_key(c) == repr(sorted(old.items()))
+    assert config_key(SarsaConfig(state_vars="drop:lane_dist")) != config_key(c)

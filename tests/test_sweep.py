@@ -11,10 +11,12 @@ import pytest
 from keepaway_bench.cli import main
 
 STUDIES = sorted(p.stem for p in (Path(__file__).parent.parent / "configs" / "study").glob("*.yaml"))
-TINY = {  # one seed and a few minutes of simulated time per job (benchmarks is an eval study)
+TINY = {  # one seed and a few minutes of simulated time per job (benchmarks is an eval study, handcoded_tuning tune)
     "benchmarks": ["episodes=5"],
-    "learners": ["budget.sim_hours=0.003", "seed=0"],
+    "handcoded_tuning": ["grid.hold_distance=[4,5]", "grid.dist_weight=[4]", "grid.hold_score=[90]",
+                         "screen_episodes=5", "top=1", "select_episodes=5", "final_episodes=6"],
 }
+COMMAND = {"benchmarks": "eval", "handcoded_tuning": "tune"}
 
 
 def _jobs(sweep: Path) -> list[dict]:
@@ -59,12 +61,13 @@ def test_a_failing_job_is_reported_and_the_others_complete(tmp_path, capsys):
 @pytest.mark.parametrize("study", STUDIES)
 def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds(tmp_path, capsys, study):
     sweep = tmp_path / study
-    command = "eval" if study == "benchmarks" else "train"
+    command = COMMAND.get(study, "train")
     extra = TINY.get(study, ["budget.sim_hours=0.003", "seed=0"])
     assert main([command, "-m", f"+study={study}", *extra, f"hydra.sweep.dir={sweep}"]) == 0
     jobs = _jobs(sweep)
     assert jobs and all(j["status"] == "complete" and j["command"] == command for j in jobs)
-    expected = {"vision": 3, "field_size": 3, "scaling": 6, "learners": 5, "benchmarks": 9}[study]
+    expected = {"vision": 3, "field_size": 3, "scaling": 6, "learners": 5, "benchmarks": 9, "state_vars": 11,
+                "handcoded_tuning": 3}[study]
     assert len(jobs) == expected
     capsys.readouterr()
     assert main(["leaderboard", str(sweep), f"out={tmp_path / 'lb'}"]) == 0
@@ -77,6 +80,11 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
         assert sorted(board["task"].str.split("/").str[0]) == ["3v2-15x15", "3v2-20x20", "3v2-25x25"]
     if study == "learners":
         assert sorted(board["algorithm"]) == ["dqn", "ppo", "sarsa", "torchrl_dqn", "torchrl_ppo"]
+    if study == "state_vars":  # one row per input set, named by it
+        assert len(board) == 11 and "sarsa (state_vars=drop:lane_angle)" in set(board["algorithm"])
+    if study == "handcoded_tuning":
+        assert len(board) == 3 and board["algorithm"].str.startswith("handcoded_tuned (hold_distance=").all()
+        assert all(len(pd.read_parquet(sweep / str(k) / "episodes.parquet")) == 6 for k in range(3))
 
 
 def _free_port() -> int:
