@@ -9,6 +9,9 @@ budget:
   sim_hours: 40.0   # simulated hours (cycles / 36000, spec §3.2); the paper's 3v2 protocol (§15.1)
   episodes: null    # or a number of episodes; the first budget reached stops the run
 agents: null        # independent (one learner per keeper) | shared (one for all keepers); null: the learner's default
+teammates: null     # null: every keeper learns. Else keeper 1 learns beside fixed keepers 2..n (§15.2 S6): a benchmark
+                    # policy (handcoded, ...), pretrained:<hours> (this config with every keeper learning for <hours>,
+                    # trained first into <run>/teammates/, then frozen), or a train run folder (its saved agents, frozen)
 seed: 0
 out: null           # run folder; default outputs/train/<task id>/<algorithm>/<date>_<time>
 progress: true

@@ -67,12 +67,13 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
     jobs = _jobs(sweep)
     assert jobs and all(j["status"] == "complete" and j["command"] == command for j in jobs)
     expected = {"vision": 3, "field_size": 3, "scaling": 6, "learners": 5, "benchmarks": 9, "state_vars": 11,
-                "handcoded_tuning": 3}[study]
+                "handcoded_tuning": 3, "pretrained_teammates": 2}[study]
     assert len(jobs) == expected
     capsys.readouterr()
     assert main(["leaderboard", str(sweep), f"out={tmp_path / 'lb'}"]) == 0
     board = pd.read_csv(tmp_path / "lb.csv")
-    assert board["seeds"].sum() == expected
+    nested = 1 if study == "pretrained_teammates" else 0  # condition (a): the job's teammates/ run
+    assert board["seeds"].sum() == expected + nested
     if study == "vision":
         assert sorted(board["task"]) == ["3v2-20x20/classic/full", "3v2-20x20/classic/narrow",
                                          "3v2-20x20/classic/unrestricted"]
@@ -82,6 +83,9 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
         assert sorted(board["algorithm"]) == ["dqn", "ppo", "sarsa", "torchrl_dqn", "torchrl_ppo"]
     if study == "state_vars":  # one row per input set, named by it
         assert len(board) == 11 and "sarsa (state_vars=drop:lane_angle)" in set(board["algorithm"])
+    if study == "pretrained_teammates":
+        assert sorted(board["algorithm"].str.split(" after").str[0]) == [
+            "sarsa", "sarsa (teammates=frozen sarsa", "sarsa (teammates=handcoded)"]
     if study == "handcoded_tuning":
         assert len(board) == 3 and board["algorithm"].str.startswith("handcoded_tuned (hold_distance=").all()
         assert all(len(pd.read_parquet(sweep / str(k) / "episodes.parquet")) == 6 for k in range(3))

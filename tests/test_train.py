@@ -208,3 +208,68 @@ def test_resume_refuses_a_truncated_learner_file(tmp_path, capsys):
     assert main(["train", f"resume={run}", "progress=false"]) == 2
     assert "is missing or corrupt (BadZipFile" in capsys.readouterr().err
     assert (run / "run.json").read_bytes() == meta_before
+
+
+# -- fixed teammates (spec §15.2 S6) --------------------------------------------------------------
+PT = ["task.perception=full", "algorithm=sarsa", "budget.sim_hours=0.02", "seed=2", "progress=false"]
+
+
+def test_one_learner_beside_pretrained_frozen_teammates(tmp_path):
+    """teammates=pretrained:<h>: the teammates' run (every keeper learning, same config and seed) is
+    trained first into teammates/, the same run as a standalone one; then keeper 1 learns from scratch
+    beside its frozen keepers 2 and 3, in the fused path as in the generic one."""
+    runs = {}
+    for fused in ("true", "false"):
+        runs[fused] = tmp_path / fused
+        assert main(["train", *PT, "teammates=pretrained:0.02", f"fused={fused}", f"out={runs[fused]}"]) == 0
+    alone = tmp_path / "alone"
+    assert main(["train", *PT, f"out={alone}"]) == 0
+    out = runs["true"]
+    assert (out / "teammates" / "episodes.kwy").read_bytes() == (alone / "episodes.kwy").read_bytes()
+    assert (out / "episodes.kwy").read_bytes() == (runs["false"] / "episodes.kwy").read_bytes()
+    assert (out / "episodes.kwy").read_bytes() != (alone / "episodes.kwy").read_bytes()
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["status"] == "complete" and meta["teammates"].startswith("frozen sarsa after 0.02")
+    assert sorted(p.name for p in (out / "checkpoint").iterdir()) == ["game.npz", "keeper_1.npz", "state.json"]
+    with np.load(out / "checkpoint" / "keeper_1.npz") as a, np.load(alone / "checkpoint" / "keeper_1.npz") as b:
+        assert not np.array_equal(a["theta"], b["theta"])
+    task, _, agents, _ = train_mod.load_agents(out)  # keeper 1 from the run, keepers 2-3 from teammates/
+    _, _, pre, _ = train_mod.load_agents(out / "teammates")
+    for k in (1, 2):
+        assert np.array_equal(agents[k].theta, pre[k].theta) and agents[k].st[5] == 0.0  # frozen: learning off
+
+
+def test_one_learner_beside_handcoded_teammates_and_its_frozen_eval(tmp_path):
+    out = tmp_path / "run"
+    assert main(["train", *PT, "teammates=handcoded", f"out={out}"]) == 0
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["teammates"] == "handcoded" and meta["config"]["teammates"] == "handcoded"
+    _, _, agents, _ = train_mod.load_agents(out)
+    assert type(agents[0]).__name__ == "SarsaAgent" and [type(a).__name__ for a in agents[1:]] == ["HandCodedAgent"] * 2
+    ev = tmp_path / "eval"
+    assert main(["eval", f"run={out}", "episodes=5", "progress=false", f"out={ev}"]) == 0
+    assert len(pd.read_parquet(ev / "episodes.parquet")) == 5
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["teammates=sarsa"], "teammates: 'sarsa' learns; allowed: null, a benchmark policy (always_hold, handcoded"),
+    (["teammates=pretrained:x"], "teammates: 'pretrained:x' is not allowed; allowed: pretrained:<hours> with hours > 0"),
+    (["teammates=no/such/run"], "teammates: 'no/such/run' is not allowed; allowed: null, a benchmark policy"),
+    (["teammates=handcoded", "agents=shared"], "agents: shared weights and fixed teammates exclude each other"),
+    (["teammates=handcoded", "algorithm=dqn"], "teammates: 'dqn' trains inside its framework"),
+])
+def test_bad_teammates_are_one_line_and_no_folder(tmp_path, capsys, extra, message):
+    out = tmp_path / "run"
+    args = [a for a in PT if not (a.startswith("algorithm=") and any(e.startswith("algorithm=") for e in extra))]
+    assert main(["train", *args, *extra, f"out={out}"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {message}") and err.count("\n") == 1 and not out.exists()
+
+
+def test_teammates_of_another_task_are_refused(tmp_path, capsys):
+    source = tmp_path / "src"
+    assert main(["train", *PT, "budget.sim_hours=0.005", f"out={source}"]) == 0
+    capsys.readouterr()
+    assert main(["train", *PT, "task.perception=narrow", f"teammates={source}", f"out={tmp_path / 'run'}"]) == 2
+    assert capsys.readouterr().err == (f"error: teammates: '{source}' was trained on 3v2-20x20/classic/full; this run "
+                                       "is 3v2-20x20/classic/narrow\n")

@@ -206,7 +206,10 @@ def _label_variants(runs: list[Run]) -> None:
     ``sarsa (tile_widths=linear)``. A frozen evaluation takes the settings of the run it evaluates."""
     def settings(r: Run) -> dict[str, Any]:
         alg = (r.meta.get("config") or {}).get("algorithm")
-        return {k: v for k, v in alg.items() if k != "name"} if isinstance(alg, dict) else {}
+        out = {k: v for k, v in alg.items() if k != "name"} if isinstance(alg, dict) else {}
+        if r.meta.get("teammates"):  # a learner beside fixed teammates (train teammates=..., §15.2 S6)
+            out["teammates"] = r.meta["teammates"]
+        return out
 
     by_name: dict[str, list[Run]] = {}
     for r in runs:

@@ -54,6 +54,7 @@ class TrainConfig:
     algorithm: Any = None
     budget: BudgetConfig = field(default_factory=BudgetConfig)
     agents: Optional[str] = None  # independent | shared; null: the learner's default (registry flags)
+    teammates: Optional[str] = None  # null: every keeper learns; else keeper 1 learns beside fixed keepers 2..n
     seed: int = 0
     out: Optional[str] = None  # run folder; default outputs/train/<task>/<algorithm>/<time>
     progress: bool = True

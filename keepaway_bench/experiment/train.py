@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import shutil
 import sys
@@ -74,7 +75,82 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
         raise ConfigError(f"seed: {cfg['seed']!r} is not allowed; allowed: integers >= 0")
     entry.sharing(cfg.get("agents"))
     entry.check_installed()
+    check_teammates(cfg, task, entry)
     return task, entry, agent_cfg
+
+
+PRETRAINED = "pretrained:"  # teammates=pretrained:<hours> (§15.2 S6 (b))
+
+
+def check_teammates(cfg: dict[str, Any], task: TaskSpec, entry: base.AlgorithmEntry) -> None:
+    """``teammates`` (§15.2 S6): null; a benchmark policy; pretrained:<hours>; or a train run folder of
+    this task whose saved agents load. Only a protocol learner with independent keepers trains beside them."""
+    spec = cfg.get("teammates")
+    if spec is None:
+        return
+    registry = base.load_all()
+    policies = ", ".join(sorted(name for name, e in registry.items() if not e.learner))
+    allowed = f"null, a benchmark policy ({policies}), {PRETRAINED}<hours>, or a train run folder"
+    if not isinstance(spec, str) or not spec:
+        raise ConfigError(f"teammates: {spec!r} is not allowed; allowed: {allowed}")
+    if entry.owns_loop:
+        raise ConfigError(f"teammates: {entry.name!r} trains inside its framework; fixed teammates need a protocol "
+                          "learner (sarsa or a plugin)")
+    if entry.sharing(cfg.get("agents")) == "shared":
+        raise ConfigError("agents: shared weights and fixed teammates exclude each other; use agents=independent")
+    if spec.startswith(PRETRAINED):
+        hours = spec[len(PRETRAINED):]
+        try:
+            ok = float(hours) > 0 and math.isfinite(float(hours))
+        except ValueError:
+            ok = False
+        if not ok:
+            raise ConfigError(f"teammates: {spec!r} is not allowed; allowed: {PRETRAINED}<hours> with hours > 0")
+        return
+    if spec in registry:
+        if registry[spec].learner:
+            raise ConfigError(f"teammates: {spec!r} learns; allowed: {allowed}")
+        return
+    if not (Path(spec) / "run.json").is_file():
+        raise ConfigError(f"teammates: {spec!r} is not allowed; allowed: {allowed}")
+    source_task = load_agents(Path(spec))[0]
+    if source_task.name != task.name:
+        raise ConfigError(f"teammates: {spec!r} was trained on {source_task.name}; this run is {task.name}")
+
+
+def make_run_team(cfg: dict[str, Any], task: TaskSpec, entry: base.AlgorithmEntry, agent_cfg: Any,
+                  out: Path) -> tuple[list, int, str | None]:
+    """The keepers of a protocol run: its learners (all keepers, or keeper 1 with ``teammates``) then the
+    fixed teammates; returns (agents, number of learners, teammates label). With pretrained:<hours> the
+    teammates are trained first into out/teammates/ (a complete train run folder: every keeper learning,
+    the same config and seed), unless that folder holds a complete run already (a resumed run)."""
+    seed = int(cfg["seed"])
+    agents = make_team(entry, task, agent_cfg, seed, entry.sharing(cfg.get("agents")))
+    spec = cfg.get("teammates")
+    if spec is None:
+        return agents, len(agents), None
+    if spec in base.load_all():
+        from ..envs.common import make_teammates
+
+        return agents[:1] + make_teammates(spec, task, seed)[1:], 1, spec
+    if spec.startswith(PRETRAINED):
+        source = out / "teammates"
+        if _run_status(source) != "complete":
+            if source.exists():
+                shutil.rmtree(source)  # a pretraining that was cut off starts again
+            run_train({**cfg, "teammates": None, "resume": None, "out": str(source),
+                       "budget": {"sim_hours": float(spec[len(PRETRAINED):]), "episodes": None}})
+    else:
+        source = Path(spec)
+    _, source_entry, frozen, info = load_agents(source)
+    return agents[:1] + frozen[1:], 1, f"frozen {source_entry.name} after {info['sim_hours']:.3g} h"
+
+
+def _run_status(folder: Path) -> str | None:
+    try:
+        return json.loads((folder / "run.json").read_text()).get("status")
+    except (OSError, ValueError):
+        return None
 
 
 class Records:
@@ -133,7 +209,8 @@ class Trainer:
         self.task, self.entry, agent_cfg = validate(cfg)
         self.out = out
         seed = int(cfg["seed"])
-        self.agents = make_team(self.entry, self.task, agent_cfg, seed, self.entry.sharing(cfg.get("agents")))
+        self.agents, n_learners, self.teammates = make_run_team(cfg, self.task, self.entry, agent_cfg, out)
+        self.learners = self.agents[:n_learners]  # saved, loaded and switched for evaluations; the rest are fixed
         self.game = Game(self.task, seed)
         self.rows: list[tuple] = []  # episodes_frame rows (restored from a checkpoint, then Records')
         self.cycles = 0
@@ -172,11 +249,20 @@ class Trainer:
             return True
 
         if not budget_spent(self.cfg, rec):
-            if self.cfg.get("fused", True) and getattr(self.entry.agent_cls, "fused", False):
+            if self.cfg.get("fused", True) and self._fusable():
                 self._run_fused(on_episode)
             else:
                 self.game.run([self.agents], POLICY_EXTERNAL, on_episode)
         self.wall_before = rec.wall_s
+
+    def _fusable(self) -> bool:
+        """The fused loop runs keepers of one Sarsa input set and tiling (frozen teammates of the same
+        config included); other teams take the generic path."""
+        if not getattr(self.entry.agent_cls, "fused", False):
+            return False
+        a0 = self.agents[0]
+        return all(type(a) is type(a0) and np.array_equal(a.inputs, a0.inputs) and np.array_equal(a.widths, a0.widths)
+                   and a.config.tilings == a0.config.tilings for a in self.agents)
 
     def _run_fused(self, on_episode: Any) -> None:
         from ..algorithms.sarsa.fused import share_storage, train_fused
@@ -197,12 +283,12 @@ class Trainer:
         training field's). Every learner is saved before and loaded back after (with its exploration
         stream), so training goes on exactly as without the evaluation."""
         with tempfile.TemporaryDirectory() as tmp:
-            files = [Path(tmp) / f"keeper_{k + 1}.npz" for k in range(len(self.agents))]
-            for a, f in zip(self.agents, files):
+            files = [Path(tmp) / f"keeper_{k + 1}.npz" for k in range(len(self.learners))]
+            for a, f in zip(self.learners, files):
                 a.save(f)
                 a.set_learning(False)
             eps = evaluate_agents(self.task, int(self.cfg["seed"]), self.agents, int(self.cfg.get("eval_episodes", 100)))
-            for a, f in zip(self.agents, files):
+            for a, f in zip(self.learners, files):
                 a.load(f)
         add_evaluation(self.eval_rows, self.sim_hours, eps)
 
@@ -212,7 +298,7 @@ class Trainer:
         write_checkpoint(self.out, self._fill_checkpoint)
 
     def _fill_checkpoint(self, tmp: Path) -> None:
-        for k, agent in enumerate(self.agents):
+        for k, agent in enumerate(self.learners):
             agent.save(tmp / f"keeper_{k + 1}.npz")
         w = self.game.world
         df = episodes_frame(self.rows)
@@ -237,7 +323,7 @@ class Trainer:
             state = json.loads((ck / "state.json").read_text())
             if state["config"] != self.cfg or state["task"] != self.task.name:
                 raise ConfigError(f"resume: {ck} was written for another configuration")
-            for k, agent in enumerate(self.agents):
+            for k, agent in enumerate(self.learners):
                 agent.load(ck / f"keeper_{k + 1}.npz")
             with np.load(ck / "game.npz", allow_pickle=False) as f:
                 w = self.game.world
@@ -326,8 +412,8 @@ def load_agents(run_dir: Path) -> tuple[TaskSpec, base.AlgorithmEntry, list, dic
     if entry.owns_loop:
         agents = entry.agent_cls.load(ck, task, agent_cfg).agents()
     else:
-        agents = make_team(entry, task, agent_cfg, int(cfg["seed"]), entry.sharing(cfg.get("agents")))
-        for k, a in enumerate(agents):
+        agents, n_learners, _ = make_run_team(cfg, task, entry, agent_cfg, run_dir)
+        for k, a in enumerate(agents[:n_learners]):
             try:
                 a.load(ck / f"keeper_{k + 1}.npz")
             except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as e:
@@ -480,9 +566,13 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         task, entry, _ = validate(cfg)
         out = Path(cfg["out"]) if cfg.get("out") else default_out(task, entry.name)
         cfg = {**cfg, "out": str(out)}
-        trainer = FrameworkTrainer(cfg, out) if entry.owns_loop else Trainer(cfg, out)
-        run = RunFolder(out, {"command": "train", "config": cfg, "task": trainer.task.name,
-                              "task_id": trainer.task.task_id, "algorithm": trainer.entry.name, "seed": cfg["seed"]})
+        run = RunFolder(out, {"command": "train", "config": cfg, "task": task.name, "task_id": task.task_id,
+                              "algorithm": entry.name, "seed": cfg["seed"]})
+        try:  # with teammates=pretrained:<hours> this trains the teammates first
+            trainer = FrameworkTrainer(cfg, out) if entry.owns_loop else Trainer(cfg, out)
+        except BaseException as e:
+            run.finish("failed", error=f"{type(e).__name__}: {e}")
+            raise
         kwy = KwyWriter(out / "episodes.kwy", trainer.task)
     budget = cfg["budget"]
     total = budget.get("sim_hours")
@@ -511,6 +601,7 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
                last_evaluation=None if last_eval is None else {
                    "sim_hours": float(last_eval["sim_hours"].iloc[0]), "episodes": len(last_eval),
                    "mean_s": float(last_eval["duration"].mean() / 10.0)},
+               teammates=getattr(trainer, "teammates", None),
                sim_hours=trainer.sim_hours, cycles_per_s=round(trainer.cycles / max(trainer.wall_before, 1e-9), 1),
                decisions=trainer.decisions, decisions_per_s=round(trainer.decisions / max(trainer.wall_before, 1e-9), 1))
     return out, s
