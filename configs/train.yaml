@@ -12,6 +12,9 @@ agents: null        # independent (one learner per keeper) | shared (one for all
 teammates: null     # null: every keeper learns. Else keeper 1 learns beside fixed keepers 2..n (§15.2 S6): a benchmark
                     # policy (handcoded, ...), pretrained:<hours> (this config with every keeper learning for <hours>,
                     # trained first into <run>/teammates/, then frozen), or a train run folder (its saved agents, frozen)
+init_from: null     # null: learn from scratch. Else start from another task's learners (§15.2 S7 mapping, sarsa): a train
+                    # run folder, or <task>:<hours> (this config on configs/task/<task>.yaml's players and region for
+                    # <hours>, trained first into <run>/source/); each variable takes its source variable's tile width
 seed: 0
 out: null           # run folder; default outputs/train/<task id>/<algorithm>/<date>_<time>
 progress: true

@@ -102,6 +102,18 @@ def feature_groups(n: int, m: int) -> dict[str, list[int]]:
             "lane_angle": [3 * n + 2 * m - 2 + i for i in k]}
 
 
+def transfer_variable_map(source: tuple[int, int], target: tuple[int, int]) -> np.ndarray:
+    """Spec §15.2 S7: for each state variable of the target task (n, m), the source task's variable of
+    the same group whose weights it takes; the index within a group is min(index, the source group's
+    last index) (K4 -> K3, T3 -> T2)."""
+    src, tgt = feature_groups(*source), feature_groups(*target)
+    out = np.zeros(4 * target[0] + 2 * target[1] - 3, dtype=np.int64)
+    for name, indices in tgt.items():
+        for i, v in enumerate(indices):
+            out[v] = src[name][min(i, len(src[name]) - 1)]
+    return out
+
+
 RANDOM_INPUT = -1  # an input of select_state_vars that is an irrelevant variable drawn at every decision
 
 

@@ -750,3 +750,45 @@ def test_weights_files_of_the_full_input_set_keep_their_key():
     old = {k: v for k, v in asdict(c).items() if k not in ("state_vars", "random_range")}
     assert config_key(c) == repr(sorted(old.items()))
     assert config_key(SarsaConfig(state_vars="drop:lane_dist")) != config_key(c)
+
+
+# -- transfer between tasks (spec §15.2 S7) -------------------------------------------------------
+def test_transfer_variable_map_3v2_to_4v3():
+    """Each 4v3 variable takes the 3v2 variable of its group, index min(i, last): K4 -> K3, T3 -> T2."""
+    from keepaway_bench.features import transfer_variable_map
+
+    assert transfer_variable_map((3, 2), (4, 3)).tolist() == [0, 1, 2, 2, 3, 4, 4, 5, 6, 6, 7, 8, 8, 9, 10, 10, 11, 12, 12]
+    assert transfer_variable_map((3, 2), (3, 2)).tolist() == list(range(13))
+
+
+def test_transferred_weights_are_the_source_tiles_scaled():
+    """Q of the 4v3 learner = 13/19 x the sum over its variables of the source weights of the same
+    tile (same coordinate and tiling, the source variable of the group) for action min(a, 2); every
+    variable has its source variable's tile width."""
+    from keepaway_bench.algorithms.sarsa.agent import _q_values
+    from keepaway_bench.features import transfer_variable_map
+
+    rng = np.random.default_rng(5)
+    src = SarsaAgent(3, 2, SarsaConfig(), seed=1)
+    for _ in range(30):  # store tiles of some states, then give every weight its own value
+        src.start_episode(random_state(rng))
+    src.theta[:] = rng.normal(size=src.theta.shape)
+    vmap = transfer_variable_map((3, 2), (4, 3))
+    dst = SarsaAgent(4, 3, SarsaConfig(), seed=2)
+    dst.transfer_from(src, vmap)
+    assert dst.widths.tolist() == src.widths[vmap].tolist() and dst.tiles_used > 0
+    slot_of_key = {int(k): i for i, k in enumerate(src.table) if k != 0}
+    for _ in range(5):
+        s_src = random_state(rng)
+        s = s_src[vmap]  # a 4v3 state whose variables equal their source variables
+        q = np.zeros(4)
+        tiles = np.zeros(19 * T, dtype=np.int64)
+        assert _q_values(s, dst.widths, T, dst.table, dst.hash_seed, dst.used, dst.theta, tiles, q)
+        expected = np.zeros(4)
+        for c, j, v in ref_tiles(s, dst.widths):
+            slot = slot_of_key.get(int(tile_key(c, j, vmap[v])))
+            for a in range(4):
+                expected[a] += 0.0 if slot is None else src.theta[slot * 3 + min(a, 2)]
+        assert np.allclose(q, expected * 13 / 19)
+    with pytest.raises(ConfigError, match="^init_from: transfer needs state_vars=all"):
+        SarsaAgent(4, 3, SarsaConfig(state_vars="handcoded5"), seed=0).transfer_from(src, vmap)

@@ -16,6 +16,7 @@ TINY = {  # one seed and a few minutes of simulated time per job (benchmarks is 
     "handcoded_tuning": ["grid.hold_distance=[4,5]", "grid.dist_weight=[4]", "grid.hold_score=[90]",
                          "screen_episodes=5", "top=1", "select_episodes=5", "final_episodes=6"],
 }
+TINY["transfer"] = ["budget.sim_hours=0.003", "seed=0", "init_from=null,3v2:0.003"]  # the study's source: 40 h
 COMMAND = {"benchmarks": "eval", "handcoded_tuning": "tune"}
 
 
@@ -67,12 +68,12 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
     jobs = _jobs(sweep)
     assert jobs and all(j["status"] == "complete" and j["command"] == command for j in jobs)
     expected = {"vision": 3, "field_size": 3, "scaling": 6, "learners": 5, "benchmarks": 9, "state_vars": 11,
-                "handcoded_tuning": 3, "pretrained_teammates": 2}[study]
+                "handcoded_tuning": 3, "pretrained_teammates": 2, "transfer": 2}[study]
     assert len(jobs) == expected
     capsys.readouterr()
     assert main(["leaderboard", str(sweep), f"out={tmp_path / 'lb'}"]) == 0
     board = pd.read_csv(tmp_path / "lb.csv")
-    nested = 1 if study == "pretrained_teammates" else 0  # condition (a): the job's teammates/ run
+    nested = 1 if study in ("pretrained_teammates", "transfer") else 0  # a job's teammates/ or source/ run
     assert board["seeds"].sum() == expected + nested
     if study == "vision":
         assert sorted(board["task"]) == ["3v2-20x20/classic/full", "3v2-20x20/classic/narrow",
@@ -85,7 +86,10 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
         assert len(board) == 11 and "sarsa (state_vars=drop:lane_angle)" in set(board["algorithm"])
     if study == "pretrained_teammates":
         assert sorted(board["algorithm"].str.split(" after").str[0]) == [
-            "sarsa", "sarsa (teammates=frozen sarsa", "sarsa (teammates=handcoded)"]
+            "sarsa (teammates=frozen sarsa", "sarsa (teammates=handcoded)", "sarsa (teammates=null)"]
+    if study == "transfer":
+        rows = sorted(board["task"].str[:3] + " " + board["algorithm"].str.split(" after").str[0])
+        assert rows == ["3v2 sarsa (init=null)", "4v3 sarsa (init=3v2-20x20 sarsa", "4v3 sarsa (init=null)"]
     if study == "handcoded_tuning":
         assert len(board) == 3 and board["algorithm"].str.startswith("handcoded_tuned (hold_distance=").all()
         assert all(len(pd.read_parquet(sweep / str(k) / "episodes.parquet")) == 6 for k in range(3))

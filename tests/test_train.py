@@ -273,3 +273,43 @@ def test_teammates_of_another_task_are_refused(tmp_path, capsys):
     assert main(["train", *PT, "task.perception=narrow", f"teammates={source}", f"out={tmp_path / 'run'}"]) == 2
     assert capsys.readouterr().err == (f"error: teammates: '{source}' was trained on 3v2-20x20/classic/full; this run "
                                        "is 3v2-20x20/classic/narrow\n")
+
+
+# -- transfer from another task (spec §15.2 S7) ---------------------------------------------------
+TR = ["task=4v3", "task.perception=full", "algorithm=sarsa", "budget.sim_hours=0.02", "seed=1", "progress=false"]
+
+
+def test_init_from_a_3v2_source_trained_first(tmp_path):
+    """init_from=3v2:<h>: the source (this config on 3v2 20x20) is trained into source/, the same run as a
+    standalone one; the 4v3 learners start from its weights, and the run's saved agents load for eval."""
+    out = tmp_path / "run"
+    assert main(["train", *TR, "init_from=3v2:0.02", f"out={out}"]) == 0
+    alone = tmp_path / "alone"
+    assert main(["train", "task.perception=full", "budget.sim_hours=0.02", "seed=1", "progress=false", f"out={alone}"]) == 0
+    assert (out / "source" / "episodes.kwy").read_bytes() == (alone / "episodes.kwy").read_bytes()
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["status"] == "complete" and meta["init"].startswith("3v2-20x20 sarsa after 0.02")
+    scratch = tmp_path / "scratch"
+    assert main(["train", *TR, f"out={scratch}"]) == 0
+    assert (out / "episodes.kwy").read_bytes() != (scratch / "episodes.kwy").read_bytes()
+    _, _, agents, _ = train_mod.load_agents(out)
+    with np.load(out / "checkpoint" / "keeper_4.npz") as f:
+        assert np.array_equal(agents[3].theta, f["theta"]) and f["widths"].tolist() == agents[3].widths.tolist()
+    assert agents[3].widths.tolist() == [2, 2, 3, 3, 2, 3, 3, 2, 3, 3, 3, 3, 3, 4, 4, 4, 10, 10, 10]
+    ev = tmp_path / "eval"
+    assert main(["eval", f"run={out}", "episodes=4", "progress=false", f"out={ev}"]) == 0
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["init_from=9v9:4"], "init_from: '9v9:4' is not allowed; allowed: <task>:<hours> (e.g. 3v2:40) or a train run folder"),
+    (["init_from=3v2:0"], "init_from: '3v2:0' is not allowed; allowed: <task>:<hours> (e.g. 3v2:40) or a train run "
+                          "folder with hours > 0"),
+    (["init_from=3v2:40", "teammates=handcoded"], "init_from: a transferred team and fixed teammates exclude each other"),
+    (["init_from=3v2:40", "algorithm=dqn"], "init_from: 'dqn' has no mapping between tasks; allowed with sarsa"),
+])
+def test_bad_init_from_is_one_line_and_no_folder(tmp_path, capsys, extra, message):
+    out = tmp_path / "run"
+    args = [a for a in TR if not (a.startswith("algorithm=") and any(e.startswith("algorithm=") for e in extra))]
+    assert main(["train", *args, *extra, f"out={out}"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {message}") and err.count("\n") == 1 and not out.exists()

@@ -28,7 +28,7 @@ from keepaway_bench.sim.world import field_seeds, stream_states, uniform
 from keepaway_bench.task import ConfigError, TaskSpec
 
 from ..base import register
-from .tiles import active_tiles, tile_widths
+from .tiles import active_tiles, copy_tiles, tile_widths
 
 TILINGS = 32
 
@@ -301,6 +301,26 @@ class SarsaAgent:
     def set_learning(self, on: bool) -> None:
         """Learning off: greedy actions (epsilon 0) and no updates (§12.2 evaluation mode)."""
         self.st[ST_LEARN] = 1.0 if on else 0.0
+
+    # -- transfer between tasks (spec §15.2 S7) ------------------------------------------------
+    def transfer_from(self, source: "SarsaAgent", variable_map: np.ndarray) -> None:
+        """Initialise from a learner of another task (S7): each variable takes its source variable's tile
+        width, the weights are copied tile by tile through ``variable_map``
+        (features.transfer_variable_map), actions beyond the source's take its last pass, and weights
+        are scaled by V_source / V_target (13/19 for 3v2 -> 4v3: the magnitude of Q)."""
+        for who in (self, source):
+            if who.config.state_vars != "all":
+                raise ConfigError(f"init_from: transfer needs state_vars=all, not {who.config.state_vars!r}")
+        if source.config.tilings != self.config.tilings:
+            raise ConfigError(f"init_from: the source has {source.config.tilings} tilings, this learner {self.config.tilings}")
+        self.widths = source.widths[variable_map].copy()
+        scale = len(source.widths) / len(self.widths)
+        self.table[:] = 0
+        self.theta[:] = 0.0
+        self.used[0] = 0
+        if not copy_tiles(source.table, source.theta, source.n_actions, self.table, self.theta, self.n_actions,
+                          self.hash_seed, self.used, np.asarray(variable_map, dtype=np.int64), scale):
+            raise MemoryFullError(f"sarsa: the tile-coding memory of {self.config.memory} weights is full (§12.1)")
 
     @property
     def tiles_used(self) -> int:

@@ -67,6 +67,30 @@ def active_tiles(s, widths, tilings, table, hash_seed, used, out):
     return True
 
 
+@njit(cache=True)
+def copy_tiles(src_table, src_theta, a_src, dst_table, dst_theta, a_dst, hash_seed, used, var_map, scale):
+    """Spec §15.2 S7: every stored tile (c, j, v) of the source becomes tile (c, j, v') of each target
+    variable v' with var_map[v'] == v (same coordinate and tiling), and target action a takes the
+    source's action min(a, a_src - 1), scaled by ``scale``. False if the target memory fills up."""
+    for slot in range(src_table.shape[0]):
+        key = src_table[slot]
+        if key == EMPTY:
+            continue
+        k = key - 1  # tile_key's inverse
+        v = k % 64
+        j = (k // 64) % 64
+        c = k // 4096 - _KEY_OFFSET
+        for vt in range(var_map.shape[0]):
+            if var_map[vt] != v:
+                continue
+            t = slot_of(dst_table, tile_key(c, j, vt), hash_seed, used)
+            if t < 0:
+                return False
+            for a in range(a_dst):
+                dst_theta[t * a_dst + a] = scale * src_theta[slot * a_src + min(a, a_src - 1)]
+    return True
+
+
 def tile_widths(task: TaskSpec, rule: str | list = "keepaway06") -> np.ndarray:
     """Tile widths of the 4n+2m-3 state variables (§12.1), in the §10 order.
 

@@ -207,8 +207,9 @@ def _label_variants(runs: list[Run]) -> None:
     def settings(r: Run) -> dict[str, Any]:
         alg = (r.meta.get("config") or {}).get("algorithm")
         out = {k: v for k, v in alg.items() if k != "name"} if isinstance(alg, dict) else {}
-        if r.meta.get("teammates"):  # a learner beside fixed teammates (train teammates=..., §15.2 S6)
-            out["teammates"] = r.meta["teammates"]
+        for key in ("teammates", "init"):  # fixed teammates (§15.2 S6), a transferred start (S7)
+            if r.meta.get(key):
+                out[key] = r.meta[key]
         return out
 
     by_name: dict[str, list[Run]] = {}
@@ -220,7 +221,7 @@ def _label_variants(runs: list[Run]) -> None:
         if not keys:
             continue
         for r, cfg in zip(rs, seen):
-            variant = ", ".join(f"{k}={cfg.get(k)}" for k in keys)
+            variant = ", ".join(f"{k}={'null' if cfg.get(k) is None else cfg.get(k)}" for k in keys)
             name, frozen = (r.algorithm[:-len(FROZEN)], FROZEN) if r.algorithm.endswith(FROZEN) else (r.algorithm, "")
             r.algorithm = f"{name} ({variant}){frozen}"
 

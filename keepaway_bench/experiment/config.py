@@ -55,6 +55,7 @@ class TrainConfig:
     budget: BudgetConfig = field(default_factory=BudgetConfig)
     agents: Optional[str] = None  # independent | shared; null: the learner's default (registry flags)
     teammates: Optional[str] = None  # null: every keeper learns; else keeper 1 learns beside fixed keepers 2..n
+    init_from: Optional[str] = None  # null: from scratch; <task>:<hours> or a train run folder: transfer (§15.2 S7)
     seed: int = 0
     out: Optional[str] = None  # run folder; default outputs/train/<task>/<algorithm>/<time>
     progress: bool = True

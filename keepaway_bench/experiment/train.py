@@ -20,11 +20,13 @@ import sys
 import tempfile
 import time
 import zipfile
+from importlib import resources
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 import pandas as pd
+from omegaconf import OmegaConf
 from tqdm import tqdm
 
 from ..algorithms import base
@@ -76,7 +78,44 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
     entry.sharing(cfg.get("agents"))
     entry.check_installed()
     check_teammates(cfg, task, entry)
+    if cfg.get("init_from") is not None:
+        if not hasattr(entry.agent_cls, "transfer_from"):
+            raise ConfigError(f"init_from: {entry.name!r} has no mapping between tasks; allowed with sarsa (§15.2 S7)")
+        if cfg.get("teammates") is not None:
+            raise ConfigError("init_from: a transferred team and fixed teammates exclude each other; use teammates=null")
+        transfer_source(cfg, task)
     return task, entry, agent_cfg
+
+
+def transfer_source(cfg: dict[str, Any], task: TaskSpec) -> tuple[dict[str, Any], Path | None]:
+    """``init_from`` (§15.2 S7): a train run folder (its config and the folder), or <task>:<hours>: the config
+    of the source run to train first (this run's config on configs/task/<task>.yaml's players and region,
+    with this run's other task settings, for <hours>; folder None)."""
+    spec = cfg["init_from"]
+    allowed = "<task>:<hours> (e.g. 3v2:40) or a train run folder"
+    if not isinstance(spec, str) or not spec:
+        raise ConfigError(f"init_from: {spec!r} is not allowed; allowed: {allowed}")
+    name, _, hours = spec.partition(":")
+    groups = resources.files("keepaway_bench.configs") / "task"
+    tasks = sorted(p.name[:-5] for p in groups.iterdir() if p.name.endswith(".yaml"))
+    if hours and name in tasks:
+        try:
+            h = float(hours)
+        except ValueError:
+            h = -1.0
+        if not (h > 0 and math.isfinite(h)):
+            raise ConfigError(f"init_from: {spec!r} is not allowed; allowed: {allowed} with hours > 0")
+        players = OmegaConf.create((groups / f"{name}.yaml").read_text("utf-8"))  # read, not composed: also in a sweep job
+        source_task = {**cfg["task"], **{k: players[k] for k in ("keepers", "takers", "length", "width")}}
+        return {**cfg, "task": source_task, "init_from": None, "teammates": None, "resume": None,
+                "budget": {"sim_hours": h, "episodes": None}}, None
+    folder = Path(spec)
+    if not (folder / "run.json").is_file():
+        raise ConfigError(f"init_from: {spec!r} is not allowed; allowed: {allowed} ({', '.join(tasks)})")
+    meta = read_train_run(folder, "init_from")
+    if meta["algorithm"] != cfg["algorithm"]["name"]:
+        raise ConfigError(f"init_from: {spec!r} trained {meta['algorithm']!r}; this run trains {cfg['algorithm']['name']!r}")
+    return meta["config"], folder
 
 
 PRETRAINED = "pretrained:"  # teammates=pretrained:<hours> (§15.2 S6 (b))
@@ -119,20 +158,23 @@ def check_teammates(cfg: dict[str, Any], task: TaskSpec, entry: base.AlgorithmEn
 
 
 def make_run_team(cfg: dict[str, Any], task: TaskSpec, entry: base.AlgorithmEntry, agent_cfg: Any,
-                  out: Path) -> tuple[list, int, str | None]:
+                  out: Path) -> tuple[list, int, dict[str, str]]:
     """The keepers of a protocol run: its learners (all keepers, or keeper 1 with ``teammates``) then the
-    fixed teammates; returns (agents, number of learners, teammates label). With pretrained:<hours> the
+    fixed teammates; returns (agents, number of learners, labels of run.json: ``teammates`` and ``init``,
+    where set). With init_from the learners start from another run's (transfer_into). With pretrained:<hours> the
     teammates are trained first into out/teammates/ (a complete train run folder: every keeper learning,
     the same config and seed), unless that folder holds a complete run already (a resumed run)."""
     seed = int(cfg["seed"])
     agents = make_team(entry, task, agent_cfg, seed, entry.sharing(cfg.get("agents")))
+    if cfg.get("init_from") is not None:
+        return agents, len(agents), {"init": transfer_into(agents, cfg, task, out)}
     spec = cfg.get("teammates")
     if spec is None:
-        return agents, len(agents), None
+        return agents, len(agents), {}
     if spec in base.load_all():
         from ..envs.common import make_teammates
 
-        return agents[:1] + make_teammates(spec, task, seed)[1:], 1, spec
+        return agents[:1] + make_teammates(spec, task, seed)[1:], 1, {"teammates": spec}
     if spec.startswith(PRETRAINED):
         source = out / "teammates"
         if _run_status(source) != "complete":
@@ -143,7 +185,27 @@ def make_run_team(cfg: dict[str, Any], task: TaskSpec, entry: base.AlgorithmEntr
     else:
         source = Path(spec)
     _, source_entry, frozen, info = load_agents(source)
-    return agents[:1] + frozen[1:], 1, f"frozen {source_entry.name} after {info['sim_hours']:.3g} h"
+    return agents[:1] + frozen[1:], 1, {"teammates": f"frozen {source_entry.name} after {info['sim_hours']:.3g} h"}
+
+
+def transfer_into(agents: list, cfg: dict[str, Any], task: TaskSpec, out: Path) -> str:
+    """Initialise ``agents`` from the learners of ``init_from`` (§15.2 S7; a <task>:<hours> source is trained
+    first into out/source/, unless that holds a complete run): keeper k takes source keeper min(k, n_source)'s
+    weights through features.transfer_variable_map. Returns the label of the source."""
+    from ..features import transfer_variable_map
+
+    source_cfg, folder = transfer_source(cfg, task)
+    if folder is None:
+        folder = out / "source"
+        if _run_status(folder) != "complete":
+            if folder.exists():
+                shutil.rmtree(folder)  # a source run that was cut off starts again
+            run_train({**source_cfg, "out": str(folder)})
+    source_task, source_entry, sources, info = load_agents(folder)
+    vmap = transfer_variable_map((source_task.keepers, source_task.takers), (task.keepers, task.takers))
+    for k, agent in enumerate(agents):
+        agent.transfer_from(sources[min(k, len(sources) - 1)], vmap)
+    return f"{source_task.task_id} {source_entry.name} after {info['sim_hours']:.3g} h"
 
 
 def _run_status(folder: Path) -> str | None:
@@ -209,7 +271,7 @@ class Trainer:
         self.task, self.entry, agent_cfg = validate(cfg)
         self.out = out
         seed = int(cfg["seed"])
-        self.agents, n_learners, self.teammates = make_run_team(cfg, self.task, self.entry, agent_cfg, out)
+        self.agents, n_learners, self.labels = make_run_team(cfg, self.task, self.entry, agent_cfg, out)
         self.learners = self.agents[:n_learners]  # saved, loaded and switched for evaluations; the rest are fixed
         self.game = Game(self.task, seed)
         self.rows: list[tuple] = []  # episodes_frame rows (restored from a checkpoint, then Records')
@@ -601,7 +663,7 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
                last_evaluation=None if last_eval is None else {
                    "sim_hours": float(last_eval["sim_hours"].iloc[0]), "episodes": len(last_eval),
                    "mean_s": float(last_eval["duration"].mean() / 10.0)},
-               teammates=getattr(trainer, "teammates", None),
+               **getattr(trainer, "labels", {}),
                sim_hours=trainer.sim_hours, cycles_per_s=round(trainer.cycles / max(trainer.wall_before, 1e-9), 1),
                decisions=trainer.decisions, decisions_per_s=round(trainer.decisions / max(trainer.wall_before, 1e-9), 1))
     return out, s
