@@ -178,7 +178,7 @@ def test_cli_writes_markdown_and_csv_matching_the_table(tmp_path, capsys):
     assert list(got.columns) == list(expected.columns) and len(got) == len(expected) == 4
     assert got[["task", "algorithm", "kind"]].values.tolist() == expected[["task", "algorithm", "kind"]].values.tolist()
     assert expected["algorithm"].tolist()[:3] == ["handcoded", "random", "sarsa"]  # task, kind, final desc
-    for c in ["seeds", "final", "ci_low", "ci_high", "iqm", "hours_to_threshold", "wall_s", "cycles_per_s"]:
+    for c in ["seeds", "start", "final", "ci_low", "ci_high", "iqm", "hours_to_threshold", "wall_s", "cycles_per_s"]:
         assert np.allclose(got[c].to_numpy(float), expected[c].to_numpy(float), equal_nan=True), c
     assert got["reached"].fillna("").tolist() == expected["reached"].tolist() == ["", "", "3/3", ""]
     assert expected["budget"].tolist() == ["", "", "?", ""]  # synthetic train runs have no configured budget
@@ -187,7 +187,7 @@ def test_cli_writes_markdown_and_csv_matching_the_table(tmp_path, capsys):
     for line, (_, row) in zip(table[2:], expected.iterrows()):
         cells = [c.strip() for c in line.strip("|").split("|")]
         assert cells[:5] == [row["task"], row["algorithm"], row["kind"], row["budget"], str(row["seeds"])]
-        assert cells[5] == f"{row['final']:.2f}"
+        assert cells[6] == f"{row['final']:.2f}" and cells[5] == ("" if np.isnan(row["start"]) else f"{row['start']:.2f}")
 
 
 def test_runs_of_different_budgets_are_different_rows(tmp_path):
@@ -211,3 +211,13 @@ def test_runs_of_one_algorithm_with_different_settings_are_different_rows(tmp_pa
     assert sorted(zip(df["algorithm"], df["seeds"])) == [("sarsa (tile_widths=keepaway06)", 2),
                                                          ("sarsa (tile_widths=linear)", 1)]
     assert not df.attrs["warnings"]  # alpha is the same everywhere, so it is not in the names
+
+
+def test_start_is_the_mean_of_the_first_1000_episodes_of_train_rows(tmp_path):
+    """start: the jumpstart measure of §15.2 S7 (first 1000 episodes), per run, then averaged."""
+    for k in range(2):
+        make_run(tmp_path / "sarsa" / f"seed{k}", [50 + 10 * k] * 1000 + [300] * 500, seed=k)
+    make_run(tmp_path / "hc", [70] * 20, command="eval", algorithm="handcoded")
+    df, _, _ = board(tmp_path)
+    rows = df.set_index("algorithm")
+    assert rows.loc["sarsa", "start"] == pytest.approx(5.5) and np.isnan(rows.loc["handcoded", "start"])

@@ -16,7 +16,8 @@ runs whose files cannot be read, are listed below the table as excluded.
 
 Score of a run, in seconds: train, the mean episode duration over the episodes of its last ``last_hours``
 simulated hours; eval, the mean duration of all its episodes. Columns: ``seeds`` (complete runs),
-``final`` (mean score over runs), ``ci_low``/``ci_high`` (95% percentile bootstrap interval of that mean),
+``start`` (train rows: mean over runs of the mean duration of the first 1000 episodes, the jumpstart
+of a transferred learner, §15.2 S7), ``final`` (mean score over runs), ``ci_low``/``ci_high`` (95% percentile bootstrap interval of that mean),
 ``iqm`` (interquartile mean of the scores), ``hours_to_threshold`` (train rows: median over the runs that
 reach it of the first simulated hour at which the 1000-episode window mean reaches the threshold) with
 ``reached`` ("k/n" runs), ``wall_s`` and ``cycles_per_s`` (means), ``version`` (keepaway_bench version).
@@ -43,7 +44,7 @@ from .curves import WINDOW, learning_curve
 
 DEFAULTS = {"threshold": "handcoded", "last_hours": "5", "bootstrap": "10000", "seed": "0", "out": ""}
 REQUIRED_KEYS = ("command", "status", "task", "algorithm", "seed")
-COLUMNS = ["task", "algorithm", "kind", "budget", "seeds", "final", "ci_low", "ci_high", "iqm", "hours_to_threshold",
+COLUMNS = ["task", "algorithm", "kind", "budget", "seeds", "start", "final", "ci_low", "ci_high", "iqm", "hours_to_threshold",
            "reached", "wall_s", "cycles_per_s", "version"]
 FROZEN = " (frozen eval)"
 
@@ -263,7 +264,9 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
             if kind == "train" and r.sim_hours[-1] < last_hours:
                 warnings.append(f"{r.path}: {r.sim_hours[-1]:.2f} simulated hours < last_hours={last_hours:g}; "
                                 "its score is the mean of all its episodes")
-        rows.append({"task": task, "algorithm": alg, "kind": kind, "budget": budget, "seeds": len(rs), "final": float(np.mean(scores)),
+        start = float(np.mean([r.durations[:WINDOW].mean() / 10.0 for r in rs])) if kind == "train" else float("nan")
+        rows.append({"task": task, "algorithm": alg, "kind": kind, "budget": budget, "seeds": len(rs), "start": start,
+                     "final": float(np.mean(scores)),
                      "ci_low": lo, "ci_high": hi, "iqm": trim_mean(scores, 0.25),
                      "wall_s": _mean(r.meta.get("wall_s") for r in rs),
                      "cycles_per_s": _mean(r.meta.get("cycles_per_s") for r in rs), "version": version,
@@ -360,7 +363,7 @@ def _notes(df: pd.DataFrame, last_hours: float, bootstrap: int, seed: int, thres
     thr = df.attrs.get("thresholds", {})
     where = "threshold given" if threshold is not None else "final of the task's handcoded eval row"
     per_task = "; ".join(f"{t}: {v:.2f} s" if v is not None else f"{t}: none" for t, v in thr.items())
-    return (f"Seconds. final: mean over runs of each run's score (train: mean episode duration over its last "
+    return (f"Seconds. start (train rows): mean over runs of the mean of the first {WINDOW} episodes; final: mean over runs of each run's score (train: mean episode duration over its last "
             f"{last_hours:g} simulated hours; eval: over all its episodes); ci_low/ci_high: 95% percentile "
             f"bootstrap interval over runs (B={bootstrap}, seed={seed}); iqm: interquartile mean of the run "
             f"scores; hours_to_threshold: median over the runs that reach it (reached: k/n) of the first "
