@@ -35,7 +35,7 @@ def sb3_runs(tmp_path_factory):
 def test_the_registry_lists_every_learner_with_its_flags():
     reg = base.load_all()
     assert {"random", "always_hold", "handcoded", "sarsa", "dqn", "ppo"} <= set(reg)
-    assert [n for n, e in sorted(reg.items()) if not e.learner][:3] == ["always_hold", "handcoded", "random"]
+    assert [n for n, e in sorted(reg.items()) if not e.learner][:4] == ["always_hold", "handcoded", "handcoded_tuned", "random"]
     assert reg["sarsa"].independent and reg["sarsa"].shared and not reg["sarsa"].needs_torch
     for name in ("dqn", "ppo"):
         e = reg[name]
@@ -45,7 +45,7 @@ def test_the_registry_lists_every_learner_with_its_flags():
 
 
 def test_an_unknown_algorithm_lists_the_registered_ones():
-    with pytest.raises(KeyError, match="'nope' is unknown; registered: always_hold, dqn, handcoded, ppo, random, sarsa"):
+    with pytest.raises(KeyError, match="'nope' is unknown; registered: always_hold, dqn, handcoded, handcoded_tuned, ppo, random, sarsa"):
         base.get("nope")
 
 

@@ -75,8 +75,10 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
         raise ConfigError(f"eval_episodes: {n_ev!r} is not allowed; allowed: integers >= 1")
     if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
         raise ConfigError(f"seed: {cfg['seed']!r} is not allowed; allowed: integers >= 0")
-    entry.sharing(cfg.get("agents"))
+    sharing = entry.sharing(cfg.get("agents"))
     entry.check_installed()
+    if not entry.owns_loop:  # the agents' own checks (e.g. sarsa's), before a run folder exists
+        make_team(entry, task, agent_cfg, 0, sharing)
     check_teammates(cfg, task, entry)
     if cfg.get("init_from") is not None:
         if not hasattr(entry.agent_cls, "transfer_from"):
