@@ -473,6 +473,7 @@ def test_sb3_ppo_trains_on_the_batched_env_and_logs_episode_durations():
     """SB3's episode record on the batched adapter: t = the keepaway duration in seconds (D/10, §3.2),
     r = the team return = duration - cycles before the first decision (§13)."""
     import stable_baselines3 as sb3
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.callbacks import BaseCallback
 
     class DoneLog(BaseCallback):
@@ -493,6 +494,7 @@ def test_sb3_ppo_trains_on_the_batched_env_and_logs_episode_durations():
     venv = KeepawaySB3VecEnv(KeepawayVectorEnv(4, perception="full"))
     venv.seed(0)
     model = sb3.PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.set_logger(Logger(folder=None, output_formats=[]))  # SB3's default makes a /tmp/SB3-<time> folder
     log = DoneLog()
     model.learn(256, callback=log)
     assert model.num_timesteps == 256
@@ -513,9 +515,11 @@ def test_sb3_dqn_trains_on_the_single_env():
     """SB3 wraps a single env in Monitor, whose episode record lives in info["episode"]; the env's
     info must not put anything else there."""
     import stable_baselines3 as sb3
+    from stable_baselines3.common.logger import Logger
 
     model = sb3.DQN("MlpPolicy", KeepawayEnv(perception="full"), learning_starts=50, buffer_size=1000,
                     train_freq=4, seed=0, device="cpu")
+    model.set_logger(Logger(folder=None, output_formats=[]))
     model.learn(300)
     assert model.num_timesteps == 300
     assert len(model.ep_info_buffer) >= 1 and all(isinstance(e, dict) and "r" in e for e in model.ep_info_buffer)
