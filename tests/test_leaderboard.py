@@ -221,3 +221,27 @@ def test_start_is_the_mean_of_the_first_1000_episodes_of_train_rows(tmp_path):
     df, _, _ = board(tmp_path)
     rows = df.set_index("algorithm")
     assert rows.loc["sarsa", "start"] == pytest.approx(5.5) and np.isnan(rows.loc["handcoded", "start"])
+
+
+def _with_algorithm(run, **settings):
+    meta = json.loads((run / "run.json").read_text())
+    meta["config"] = {"algorithm": {"name": meta["algorithm"], **settings}}
+    (run / "run.json").write_text(json.dumps(meta))
+
+
+def test_a_setting_a_run_predates_takes_its_default_in_the_row_name(tmp_path):
+    """A run written before a config field existed (no state_vars) is a run with its default value."""
+    old = make_run(tmp_path / "old", [100] * 50, seed=0)
+    _with_algorithm(old, alpha=0.125)
+    for k, inputs in ((1, "all"), (2, "handcoded5")):
+        _with_algorithm(make_run(tmp_path / inputs, [100] * 50, seed=k), alpha=0.125, state_vars=inputs)
+    df, _, _ = board(tmp_path, threshold=1.0, last_hours=0.1)
+    assert dict(zip(df["algorithm"], df["seeds"])) == {"sarsa (state_vars=all)": 2, "sarsa (state_vars=handcoded5)": 1}
+
+
+def test_nested_false_skips_the_runs_inside_a_run(tmp_path, capsys):
+    outer = make_run(tmp_path / "job", [100] * 50, seed=0)
+    make_run(outer / "teammates", [200] * 50, seed=0)
+    assert len(collect([tmp_path])[0]) == 2 and len(collect([tmp_path], nested=False)[0]) == 1
+    assert main([str(tmp_path), "nested=maybe"]) == 2
+    assert capsys.readouterr().err == "error: leaderboard: nested='maybe' is not allowed; allowed: true, false\n"

@@ -1,10 +1,11 @@
 """A leaderboard of run folders: one row per task x algorithm x kind, in Markdown and CSV.
 
     keepaway-bench leaderboard <folder> [<folder> ...] [threshold=handcoded|<seconds>] [last_hours=5]
-        [bootstrap=10000] [seed=0] [out=<path prefix>]
+        [bootstrap=10000] [seed=0] [nested=true] [out=<path prefix>]
 
 Each folder is a run folder (it has run.json) or a folder searched recursively for run folders (every
-directory with a run.json; ``checkpoint/`` directories are skipped), e.g. ``results/`` or
+directory with a run.json; ``checkpoint/`` directories are skipped; ``nested=false`` also skips the run folders inside a run folder,
+e.g. the ``teammates/`` and ``source/`` runs of §15.2 S6 / S7 jobs, where they repeat other folders' runs), e.g. ``results/`` or
 ``results/compare_3v2_full`` (whose ``<learner>/seed<k>/eval/`` evaluations of saved agents are rows of
 their own, algorithm ``<algorithm> (frozen eval)``). Arguments with '=' are options, the others folders.
 
@@ -28,6 +29,7 @@ The table goes to stdout; with ``out=<prefix>`` also to ``<prefix>.md`` and ``<p
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -42,7 +44,7 @@ import pandas as pd
 from ..task import ConfigError, parse_options
 from .curves import WINDOW, learning_curve
 
-DEFAULTS = {"threshold": "handcoded", "last_hours": "5", "bootstrap": "10000", "seed": "0", "out": ""}
+DEFAULTS = {"threshold": "handcoded", "last_hours": "5", "bootstrap": "10000", "seed": "0", "out": "", "nested": "true"}
 REQUIRED_KEYS = ("command", "status", "task", "algorithm", "seed")
 COLUMNS = ["task", "algorithm", "kind", "budget", "seeds", "start", "final", "ci_low", "ci_high", "iqm", "hours_to_threshold",
            "reached", "wall_s", "cycles_per_s", "version"]
@@ -129,14 +131,17 @@ def hours_to(run: Run, threshold: float) -> float | None:
     return float(x[hit[0]]) if len(hit) else None
 
 
-def _run_folders(root: Path) -> list[Path]:
+def _run_folders(root: Path, nested: bool = True) -> list[Path]:
     """``root`` itself if it has a run.json, and every directory below it that has one, outside
-    ``checkpoint/`` directories, in sorted order."""
+    ``checkpoint/`` directories, in sorted order. ``nested`` False: not the run folders inside a run
+    folder (a train run's ``teammates/`` or ``source/`` run, §15.2 S6 / S7)."""
     found = []
     for dirpath, dirnames, filenames in os.walk(root):
         dirnames[:] = sorted(d for d in dirnames if d != "checkpoint")
         if "run.json" in filenames:
             found.append(Path(dirpath))
+            if not nested:
+                dirnames[:] = []
     return found
 
 
@@ -176,7 +181,7 @@ def _read_run(path: Path, excluded: list[tuple[str, str]], warnings: list[str]) 
     return Run(path, meta, durations, hours)
 
 
-def collect(paths: Sequence[str | os.PathLike]) -> tuple[list[Run], list[tuple[str, str]], list[str]]:
+def collect(paths: Sequence[str | os.PathLike], nested: bool = True) -> tuple[list[Run], list[tuple[str, str]], list[str]]:
     """The complete runs under ``paths``, the excluded ones as (folder, why) and warnings (one line each,
     without the ``warning: `` prefix). A path that is not a run folder and contains none is a
     ConfigError. A folder reached through two paths is read once."""
@@ -186,7 +191,7 @@ def collect(paths: Sequence[str | os.PathLike]) -> tuple[list[Run], list[tuple[s
     seen: set[Path] = set()
     for p in paths:
         root = Path(p)
-        folders = _run_folders(root) if root.is_dir() else []
+        folders = _run_folders(root, nested) if root.is_dir() else []
         if not folders:
             raise ConfigError(f"leaderboard: {p} is not a run folder and contains none")
         for folder in folders:
@@ -208,6 +213,7 @@ def _label_variants(runs: list[Run]) -> None:
     def settings(r: Run) -> dict[str, Any]:
         alg = (r.meta.get("config") or {}).get("algorithm")
         out = {k: v for k, v in alg.items() if k != "name"} if isinstance(alg, dict) else {}
+        out = {**_config_defaults(str(r.meta["algorithm"])), **out}  # a field a run predates has its default
         for key in ("teammates", "init"):  # fixed teammates (§15.2 S6), a transferred start (S7)
             if r.meta.get(key):
                 out[key] = r.meta[key]
@@ -225,6 +231,16 @@ def _label_variants(runs: list[Run]) -> None:
             variant = ", ".join(f"{k}={'null' if cfg.get(k) is None else cfg.get(k)}" for k in keys)
             name, frozen = (r.algorithm[:-len(FROZEN)], FROZEN) if r.algorithm.endswith(FROZEN) else (r.algorithm, "")
             r.algorithm = f"{name} ({variant}){frozen}"
+
+
+def _config_defaults(name: str) -> dict[str, Any]:
+    """The registered algorithm's config defaults (none for one that is not installed)."""
+    try:
+        from ..algorithms import base
+
+        return dataclasses.asdict(base.get(name).config_cls())
+    except Exception:  # not registered here, or a config without defaults
+        return {}
 
 
 def _version_label(keys: list[tuple[str, str | None]]) -> str:
@@ -328,7 +344,7 @@ def _write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def _options(args: list[str]) -> tuple[list[str], float | None, float, int, int, str]:
+def _options(args: list[str]) -> tuple[list[str], float | None, float, int, int, str, bool]:
     folders = [a for a in args if "=" not in a]
     opts = parse_options([a for a in args if "=" in a], DEFAULTS, "leaderboard")
     if not folders:
@@ -356,7 +372,9 @@ def _options(args: list[str]) -> tuple[list[str], float | None, float, int, int,
         raise ConfigError(f"leaderboard: bootstrap={bootstrap} is not allowed; allowed: integers >= 100")
     if seed < 0:
         raise ConfigError(f"leaderboard: seed={seed} is not allowed; allowed: integers >= 0")
-    return folders, threshold, last_hours, bootstrap, seed, opts["out"]
+    if opts["nested"] not in ("true", "false"):
+        raise ConfigError(f"leaderboard: nested={opts['nested']!r} is not allowed; allowed: true, false")
+    return folders, threshold, last_hours, bootstrap, seed, opts["out"], opts["nested"] == "true"
 
 
 def _notes(df: pd.DataFrame, last_hours: float, bootstrap: int, seed: int, threshold: float | None) -> str:
@@ -376,8 +394,8 @@ def _notes(df: pd.DataFrame, last_hours: float, bootstrap: int, seed: int, thres
 def main(args: list[str]) -> int:
     """The command: 0 on success, 2 (one line on stderr) for a bad option or folder."""
     try:
-        folders, threshold, last_hours, bootstrap, seed, out = _options(args)
-        runs, excluded, warnings = collect(folders)
+        folders, threshold, last_hours, bootstrap, seed, out, nested = _options(args)
+        runs, excluded, warnings = collect(folders, nested)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
