@@ -79,7 +79,7 @@ class HandCodedAgent:
 
 def tuned_table() -> dict[str, dict[str, float]]:
     """The installed results of ``keepaway-bench tune``: configuration name -> parameters
-    (configs/algorithm/handcoded_tuned.yaml, written from the tune folders under results/tuning/)."""
+    (configs/algorithm/handcoded_tuned.yaml, written from the tune folders under results/study/handcoded_tuning/)."""
     text = (resources.files("keepaway_bench.configs") / "algorithm" / "handcoded_tuned.yaml").read_text("utf-8")
     return dict(OmegaConf.to_container(OmegaConf.create(text))["params"])  # type: ignore[index]
 

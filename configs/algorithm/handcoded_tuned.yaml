@@ -1,5 +1,7 @@
 # The hand-coded keepers (spec §11) with parameters chosen per configuration by the project's tuning sweep
 # ("hand-coded, tuned by keepaway-bench sweep"). Each line is the `selected` of a tune folder under
-# results/tuning/, made by the command in results/tuning/README.md; `keepaway-bench tune` prints the line.
+# results/study/handcoded_tuning/ (results/study/README.md gives the command); `keepaway-bench tune` prints the line.
 name: handcoded_tuned
-params: {}
+params:
+  3v2-20x20/classic/full: {hold_distance: 4, dist_weight: 8, hold_score: 120}  # results/study/handcoded_tuning/0
+  3v2-20x20/classic/unrestricted: {hold_distance: 3, dist_weight: 5, hold_score: 60}  # results/study/handcoded_tuning/1
