@@ -113,3 +113,17 @@ def _task_of(name: str) -> dict:
     length, width = region.split("x")
     return {"keepers": int(n), "takers": int(m), "length": float(length), "width": float(width), "profile": profile,
             "perception": perception}
+
+
+def test_the_installed_table_is_the_committed_tuning_results():
+    """configs/algorithm/handcoded_tuned.yaml holds, per configuration, the `selected` parameters of the
+    tune folder committed for it in results/study/handcoded_tuning/."""
+    from pathlib import Path
+
+    folders = sorted((Path(__file__).parent.parent / "results" / "study" / "handcoded_tuning").glob("*/run.json"))
+    assert len(folders) == 3  # full, unrestricted, narrow
+    table = tuned_table()
+    for f in folders:
+        meta = json.loads(f.read_text())
+        assert meta["status"] == "complete" and meta["command"] == "tune"
+        assert {k: float(v) for k, v in table[meta["task"]].items()} == meta["selected"], meta["task"]
