@@ -208,7 +208,7 @@ def test_runs_of_one_algorithm_with_different_settings_are_different_rows(tmp_pa
         meta["config"] = {"algorithm": {"name": "sarsa", "alpha": 0.125, "tile_widths": widths}}
         (run / "run.json").write_text(json.dumps(meta))
     df, _, _ = board(tmp_path, threshold=1.0, last_hours=0.01)
-    assert sorted(zip(df["algorithm"], df["seeds"])) == [("sarsa (tile_widths=keepaway06)", 2),
+    assert sorted(zip(df["algorithm"], df["seeds"])) == [("sarsa", 2),  # keepaway06 is the default: not named
                                                          ("sarsa (tile_widths=linear)", 1)]
     assert not df.attrs["warnings"]  # alpha is the same everywhere, so it is not in the names
 
@@ -230,13 +230,14 @@ def _with_algorithm(run, **settings):
 
 
 def test_a_setting_a_run_predates_takes_its_default_in_the_row_name(tmp_path):
-    """A run written before a config field existed (no state_vars) is a run with its default value."""
+    """A run written before a config field existed (no state_vars) is a run with its default value; a
+    default value is not named."""
     old = make_run(tmp_path / "old", [100] * 50, seed=0)
     _with_algorithm(old, alpha=0.125)
     for k, inputs in ((1, "all"), (2, "handcoded5")):
         _with_algorithm(make_run(tmp_path / inputs, [100] * 50, seed=k), alpha=0.125, state_vars=inputs)
     df, _, _ = board(tmp_path, threshold=1.0, last_hours=0.1)
-    assert dict(zip(df["algorithm"], df["seeds"])) == {"sarsa (state_vars=all)": 2, "sarsa (state_vars=handcoded5)": 1}
+    assert dict(zip(df["algorithm"], df["seeds"])) == {"sarsa": 2, "sarsa (state_vars=handcoded5)": 1}
 
 
 def test_nested_false_skips_the_runs_inside_a_run(tmp_path, capsys):

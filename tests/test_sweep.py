@@ -86,10 +86,10 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
         assert len(board) == 11 and "sarsa (state_vars=drop:lane_angle)" in set(board["algorithm"])
     if study == "pretrained_teammates":
         assert sorted(board["algorithm"].str.split(" after").str[0]) == [
-            "sarsa (teammates=frozen sarsa", "sarsa (teammates=handcoded)", "sarsa (teammates=null)"]
+            "sarsa", "sarsa (teammates=frozen sarsa", "sarsa (teammates=handcoded)"]
     if study == "transfer":
         rows = sorted(board["task"].str[:3] + " " + board["algorithm"].str.split(" after").str[0])
-        assert rows == ["3v2 sarsa (init=null)", "4v3 sarsa (init=3v2-20x20 sarsa", "4v3 sarsa (init=null)"]
+        assert rows == ["3v2 sarsa", "4v3 sarsa", "4v3 sarsa (init=3v2-20x20 sarsa"]
     if study == "handcoded_tuning":
         assert len(board) == 3 and board["algorithm"].str.startswith("handcoded_tuned (hold_distance=").all()
         assert all(len(pd.read_parquet(sweep / str(k) / "episodes.parquet")) == 6 for k in range(3))

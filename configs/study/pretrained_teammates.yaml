@@ -5,7 +5,7 @@
 # scratch beside keepers 2 and 3 that are
 #   (b) teammates=pretrained:40: frozen greedy Sarsa keepers of condition (a), all keepers learning from
 #       scratch for 40 h with the same seed, trained first into each job's teammates/ folder (these nested
-#       runs are condition (a): the leaderboard's `sarsa (teammates=null)` rows);
+#       runs are condition (a): the leaderboard's plain `sarsa` rows);
 #   (c) teammates=handcoded: the hand-coded keepers (§11).
 defaults:
   - override /hydra/launcher: local
