@@ -233,7 +233,7 @@ def test_a_setting_a_run_predates_takes_its_default_in_the_row_name(tmp_path):
     """A run written before a config field existed (no state_vars) is a run with its default value; a
     default value is not named."""
     old = make_run(tmp_path / "old", [100] * 50, seed=0)
-    _with_algorithm(old, alpha=0.125)
+    _with_algorithm(old, alpha=0.125, shared_weights=False)  # a field sarsa's config no longer has
     for k, inputs in ((1, "all"), (2, "handcoded5")):
         _with_algorithm(make_run(tmp_path / inputs, [100] * 50, seed=k), alpha=0.125, state_vars=inputs)
     df, _, _ = board(tmp_path, threshold=1.0, last_hours=0.1)

@@ -209,8 +209,9 @@ def collect(paths: Sequence[str | os.PathLike], nested: bool = True) -> tuple[li
 def _label_variants(runs: list[Run]) -> None:
     """Runs of one algorithm with different settings (e.g. sarsa with two tile widths in the scaling study)
     are different rows: the settings that differ among an algorithm's runs, where a run's value is not
-    the registered default, are added to its name, ``sarsa (tile_widths=linear)`` beside ``sarsa``. A
-    frozen evaluation takes the settings of the run it evaluates."""
+    the registered default, are added to its name, ``sarsa (tile_widths=linear)`` beside ``sarsa``
+    (fields the registered config no longer has are left out). A frozen evaluation takes the settings
+    of the run it evaluates."""
     def settings(r: Run) -> dict[str, Any]:
         alg = (r.meta.get("config") or {}).get("algorithm")
         out = {k: v for k, v in alg.items() if k != "name"} if isinstance(alg, dict) else {}
@@ -226,7 +227,10 @@ def _label_variants(runs: list[Run]) -> None:
     for rs in by_name.values():
         seen = [settings(r) for r in rs]
         keys = sorted({k for cfg in seen for k in cfg if any(c.get(k) != cfg.get(k) for c in seen)})
-        defaults = {**_config_defaults(str(rs[0].meta["algorithm"])), "teammates": None, "init": None}
+        fields = _config_defaults(str(rs[0].meta["algorithm"]))
+        defaults = {**fields, "teammates": None, "init": None}
+        if fields:  # a field the registered config no longer has (e.g. sarsa's old shared_weights) is not named
+            keys = [k for k in keys if k in defaults]
         for r, cfg in zip(rs, seen):
             shown = [k for k in keys if k not in defaults or cfg.get(k) != defaults[k]]
             if not shown:
