@@ -5,7 +5,7 @@
     keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
     keepaway-bench tune task.perception=full
     keepaway-bench bench [cycles=300000] [batch=64] [compile=true]
-    keepaway-bench leaderboard results/ [threshold=handcoded] [last_hours=5] [out=results/leaderboard]
+    keepaway-bench leaderboard results/ [threshold=handcoded] [last_hours=5] [nested=true] [out=results/leaderboard]
     keepaway-bench plot results/ out=results/plots [kind=all] [window=1000]
     keepaway-bench render run=<run folder> [episode=1] out=<file.gif|file.html> [fps=10]
 """
@@ -39,7 +39,7 @@ commands:
   bench   print simulated cycles per second per perception mode (3v2, hand-coded keepers)
           e.g. keepaway-bench bench cycles=300000 batch=64
   leaderboard  a table per task x algorithm from run folders (Markdown on stdout; out=<prefix> also writes
-          <prefix>.md and <prefix>.csv)
+          <prefix>.md and <prefix>.csv; nested=false skips the runs inside a run)
           e.g. keepaway-bench leaderboard results/ threshold=handcoded last_hours=5 out=results/leaderboard
   plot    figures from run folders into out=<folder>: curves.png (learning curves), histograms.png (episode
           durations of eval runs), summary.png (leaderboard scores); kind=all|curves|histograms|summary
