@@ -75,6 +75,8 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
     board = pd.read_csv(tmp_path / "lb.csv")
     nested = 1 if study in ("pretrained_teammates", "transfer") else 0  # a job's teammates/ or source/ run
     assert board["seeds"].sum() == expected + nested
+    assert main(["plot", str(sweep), f"out={tmp_path / 'fig'}"]) == 0  # the figures build from it too
+    assert (tmp_path / "fig" / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     if study == "vision":
         assert sorted(board["task"]) == ["3v2-20x20/classic/full", "3v2-20x20/classic/narrow",
                                          "3v2-20x20/classic/unrestricted"]
