@@ -259,8 +259,14 @@ def test_one_learner_beside_handcoded_teammates_and_its_frozen_eval(tmp_path):
     (["teammates=handcoded", "algorithm=dqn"], "teammates: 'dqn' trains inside its framework"),
 ])
 def test_bad_teammates_are_one_line_and_no_folder(tmp_path, capsys, extra, message):
+    _assert_refused(tmp_path, capsys, PT, extra, message)
+
+
+def _assert_refused(tmp_path, capsys, base, extra, message):
+    """train with ``base`` (its algorithm replaced by one in ``extra``) and ``extra``: exit 2, one line
+    starting with ``message``, no run folder."""
     out = tmp_path / "run"
-    args = [a for a in PT if not (a.startswith("algorithm=") and any(e.startswith("algorithm=") for e in extra))]
+    args = [a for a in base if not (a.startswith("algorithm=") and any(e.startswith("algorithm=") for e in extra))]
     assert main(["train", *args, *extra, f"out={out}"]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"error: {message}") and err.count("\n") == 1 and not out.exists()
@@ -308,8 +314,4 @@ def test_init_from_a_3v2_source_trained_first(tmp_path):
     (["init_from=3v2:40", "algorithm=dqn"], "init_from: 'dqn' has no mapping between tasks; allowed with sarsa"),
 ])
 def test_bad_init_from_is_one_line_and_no_folder(tmp_path, capsys, extra, message):
-    out = tmp_path / "run"
-    args = [a for a in TR if not (a.startswith("algorithm=") and any(e.startswith("algorithm=") for e in extra))]
-    assert main(["train", *args, *extra, f"out={out}"]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith(f"error: {message}") and err.count("\n") == 1 and not out.exists()
+    _assert_refused(tmp_path, capsys, TR, extra, message)

@@ -101,16 +101,12 @@ def transfer_source(cfg: dict[str, Any], task: TaskSpec) -> tuple[dict[str, Any]
     groups = resources.files("keepaway_bench.configs") / "task"
     tasks = sorted(p.name[:-5] for p in groups.iterdir() if p.name.endswith(".yaml"))
     if hours and name in tasks:
-        try:
-            h = float(hours)
-        except ValueError:
-            h = -1.0
-        if not (h > 0 and math.isfinite(h)):
+        h = _positive_hours(hours)
+        if h is None:
             raise ConfigError(f"init_from: {spec!r} is not allowed; allowed: {allowed} with hours > 0")
         players = OmegaConf.create((groups / f"{name}.yaml").read_text("utf-8"))  # read, not composed: also in a sweep job
         source_task = {**cfg["task"], **{k: players[k] for k in ("keepers", "takers", "length", "width")}}
-        return {**cfg, "task": source_task, "init_from": None, "teammates": None, "resume": None,
-                "budget": {"sim_hours": h, "episodes": None}}, None
+        return _source_config(cfg, h, task=source_task), None
     folder = Path(spec)
     if not (folder / "run.json").is_file():
         raise ConfigError(f"init_from: {spec!r} is not allowed; allowed: {allowed} ({', '.join(tasks)})")
@@ -140,12 +136,7 @@ def check_teammates(cfg: dict[str, Any], task: TaskSpec, entry: base.AlgorithmEn
     if entry.sharing(cfg.get("agents")) == "shared":
         raise ConfigError("agents: shared weights and fixed teammates exclude each other; use agents=independent")
     if spec.startswith(PRETRAINED):
-        hours = spec[len(PRETRAINED):]
-        try:
-            ok = float(hours) > 0 and math.isfinite(float(hours))
-        except ValueError:
-            ok = False
-        if not ok:
+        if _positive_hours(spec[len(PRETRAINED):]) is None:
             raise ConfigError(f"teammates: {spec!r} is not allowed; allowed: {PRETRAINED}<hours> with hours > 0")
         return
     if spec in registry:
@@ -178,12 +169,7 @@ def make_run_team(cfg: dict[str, Any], task: TaskSpec, entry: base.AlgorithmEntr
 
         return agents[:1] + make_teammates(spec, task, seed)[1:], 1, {"teammates": spec}
     if spec.startswith(PRETRAINED):
-        source = out / "teammates"
-        if _run_status(source) != "complete":
-            if source.exists():
-                shutil.rmtree(source)  # a pretraining that was cut off starts again
-            run_train({**cfg, "teammates": None, "resume": None, "out": str(source),
-                       "budget": {"sim_hours": float(spec[len(PRETRAINED):]), "episodes": None}})
+        source = _nested_run(_source_config(cfg, float(spec[len(PRETRAINED):])), out / "teammates")
     else:
         source = Path(spec)
     _, source_entry, frozen, info = load_agents(source)
@@ -198,11 +184,7 @@ def transfer_into(agents: list, cfg: dict[str, Any], task: TaskSpec, out: Path) 
 
     source_cfg, folder = transfer_source(cfg, task)
     if folder is None:
-        folder = out / "source"
-        if _run_status(folder) != "complete":
-            if folder.exists():
-                shutil.rmtree(folder)  # a source run that was cut off starts again
-            run_train({**source_cfg, "out": str(folder)})
+        folder = _nested_run(source_cfg, out / "source")
     source_task, source_entry, sources, info = load_agents(folder)
     vmap = transfer_variable_map((source_task.keepers, source_task.takers), (task.keepers, task.takers))
     for k, agent in enumerate(agents):
@@ -210,11 +192,34 @@ def transfer_into(agents: list, cfg: dict[str, Any], task: TaskSpec, out: Path) 
     return f"{source_task.task_id} {source_entry.name} after {info['sim_hours']:.3g} h"
 
 
-def _run_status(folder: Path) -> str | None:
+def _positive_hours(text: str) -> float | None:
+    """``text`` as a finite number of hours > 0, else None."""
     try:
-        return json.loads((folder / "run.json").read_text()).get("status")
-    except (OSError, ValueError):
+        h = float(text)
+    except ValueError:
         return None
+    return h if h > 0 and math.isfinite(h) else None
+
+
+def _source_config(cfg: dict[str, Any], hours: float, **changes: Any) -> dict[str, Any]:
+    """The config of a run that another run trains first (pretrained teammates, a transfer source): this
+    run's config, every keeper learning from scratch for ``hours``, with ``changes``."""
+    return {**cfg, "teammates": None, "init_from": None, "resume": None,
+            "budget": {"sim_hours": hours, "episodes": None}, **changes}
+
+
+def _nested_run(cfg: dict[str, Any], folder: Path) -> Path:
+    """``folder`` holding the complete train run of ``cfg``: trained now unless it is there already (a
+    resumed run); one that was cut off starts again."""
+    try:
+        status = json.loads((folder / "run.json").read_text()).get("status")
+    except (OSError, ValueError):
+        status = None
+    if status != "complete":
+        if folder.exists():
+            shutil.rmtree(folder)
+        run_train({**cfg, "out": str(folder)})
+    return folder
 
 
 class Records:
