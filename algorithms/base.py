@@ -54,6 +54,11 @@ class Agent(Protocol):
         """The episode ended; reward = end cycle - cycle of this agent's last decision."""
         ...
 
+    # Optional: ``for_field(field) -> Agent``, a frozen agent for evaluation field ``field`` that shares
+    # this one's weights and has its own per-episode state and random stream, drawn from its own and
+    # ``field`` (the stateless policies return themselves). Evaluations play many fields in one batch
+    # (DESIGN.md §5); an agent without it is evaluated one field after another, the same object on each.
+
 
 @dataclass(frozen=True)
 class AlgorithmEntry:

@@ -76,6 +76,10 @@ class HandCodedAgent:
     def end_episode(self, reward: float) -> None:
         return None
 
+    def for_field(self, field: int) -> "HandCodedAgent":
+        """Itself: the policy keeps no state between decisions (base.py, Agent.for_field)."""
+        return self
+
 
 def tuned_table() -> dict[str, dict[str, float]]:
     """The installed results of ``keepaway-bench tune``: configuration name -> parameters
@@ -126,6 +130,10 @@ class AlwaysHoldAgent:
     def end_episode(self, reward: float) -> None:
         return None
 
+    def for_field(self, field: int) -> "AlwaysHoldAgent":
+        """Itself: the policy keeps no state between decisions (base.py, Agent.for_field)."""
+        return self
+
 
 class RandomAgent:
     """Uniform over hold and the n - 1 passes (HandCodedAgent::random).
@@ -137,8 +145,15 @@ class RandomAgent:
     native_policy = POLICY_RANDOM
 
     def __init__(self, n_keepers: int, n_takers: int, config: NoConfig | None = None, seed: int = 0) -> None:
-        self.n = n_keepers
+        self.n, self.m, self.seed = n_keepers, n_takers, seed
         self.rng = np.random.default_rng(seed)
+
+    def for_field(self, field: int) -> "RandomAgent":
+        """An agent for evaluation field ``field`` with its own stream, seeded by (seed, field) (base.py,
+        Agent.for_field), so a field plays the same episodes alone or in any batch."""
+        twin = RandomAgent(self.n, self.m, seed=self.seed)
+        twin.rng = np.random.default_rng([self.seed, int(field)])
+        return twin
 
     def start_episode(self, obs: np.ndarray) -> int:
         return int(self.rng.integers(self.n))

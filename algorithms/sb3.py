@@ -49,6 +49,10 @@ class ScaledPolicy:
     def act(self, obs: np.ndarray) -> int:
         return int(self._predict(np.asarray(obs, dtype=np.float32) / self._scale))
 
+    def for_field(self, field: int) -> "ScaledPolicy":
+        """Itself: the greedy network keeps no state between decisions (base.py, Agent.for_field)."""
+        return self
+
     def start_episode(self, obs: np.ndarray) -> int:
         return self.act(obs)
 

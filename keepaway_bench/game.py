@@ -182,31 +182,33 @@ class Game:
 
     # -- agents -------------------------------------------------------------------------------
     def run(self, agents: Sequence[Sequence] | None, policy: int, on_episode: Callable[[Episode], bool]) -> None:
-        """Advance until ``on_episode`` returns False for an ended episode.
+        """Advance each field until ``on_episode`` returns False for one of its ended episodes; that field
+        then stops (it is not advanced again), and the call returns when every field has stopped.
 
         agents: for each field a sequence of n agents (keeper 1..n) with POLICY_EXTERNAL, or None
         with a native policy code from ``keepaway_bench.algorithms.baselines``. An agent gets the
-        cycles since its own previous decision (§9.2).
+        cycles since its own previous decision (§9.2). Fields are independent (§2.3), so a field plays
+        the same episodes whichever other fields run beside it.
         """
         w = self.world
         n = self.n
         if policy == POLICY_EXTERNAL and (agents is None or len(agents) != w.B or any(len(a) != n for a in agents)):
             raise ValueError(f"agents: expected {w.B} sequence(s) of {n} agents (one per keeper) with POLICY_EXTERNAL")
-        keep_going = True
-        while keep_going:
+        active = np.ones(w.B, dtype=np.bool_)
+        while active.any():
             if policy != POLICY_EXTERNAL:
-                engine.advance(w, policy, parallel=self.parallel)
-                for b in range(w.B):
-                    ep = _ended_episode(w, b)
+                engine.advance(w, policy, parallel=self.parallel, fields=active)
+                for b in np.flatnonzero(active):
+                    ep = _ended_episode(w, int(b))
                     if self.on_episode_end is not None:
                         self.on_episode_end(ep)
-                    keep_going = on_episode(ep) and keep_going
+                    active[b] = on_episode(ep)
                 continue
-            self.advance()
+            self.advance(fields=active & self.waiting())
             for b in np.flatnonzero(self.ended):
                 for k in np.flatnonzero(self.keeper_decided[b]):
                     agents[b][k].end_episode(float(self.final_keeper[b, k]))
-                keep_going = on_episode(self.episodes[b]) and keep_going
+                active[b] = on_episode(self.episodes[b])
             while self.pending.any():
                 d = self.begin(np.flatnonzero(self.pending.any(axis=1)))
                 acts = np.empty(len(d.fields), dtype=np.int64)

@@ -16,6 +16,7 @@ Weights are saved with numpy's npz format and loaded without pickle.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Optional, Union
@@ -85,14 +86,17 @@ def select_inputs(s, inputs, span, rng, x):
 
 
 @njit(cache=True)
-def _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q):
-    """tiles (V*T,) of state s and Q (A,) = sums of each action's weights over them; False if memory is full."""
-    if not active_tiles(s, widths, tilings, table, hash_seed, used, tiles):
+def _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q, learn):
+    """tiles (V*T,) of state s and Q (A,) = sums of each action's weights over them; False if memory is
+    full. Not learning, new tiles are not stored (slot -1, weights 0): the same Q, the table unchanged."""
+    if not active_tiles(s, widths, tilings, table, hash_seed, used, tiles, learn):
         return False
     A = q.shape[0]
     for a in range(A):
         q[a] = 0.0
     for i in range(tiles.shape[0]):
+        if tiles[i] < 0:
+            continue
         base = tiles[i] * A
         for a in range(A):
             q[a] += theta[base + a]
@@ -174,9 +178,9 @@ def sarsa_start(s, widths, tilings, table, hash_seed, used, theta, e, trace_idx,
     """start_episode (§12.2); q_last (1,) receives Q[a]; used (2,) = (tiles stored, capacity) of the
     table. -1 if the weight memory is full."""
     _clear_traces(e, trace_idx, ist)
-    if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q):
-        return -1
     learn = st[ST_LEARN] > 0.5
+    if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q, learn):
+        return -1
     a = _egreedy(q, st[ST_EPS] if learn else 0.0, rng)
     if learn:
         _replace_traces(e, trace_idx, ist, st, tiles, q.shape[0], a)
@@ -191,9 +195,9 @@ def sarsa_step(r, s, widths, tilings, table, hash_seed, used, theta, e, trace_id
     A = q.shape[0]
     N = tiles.shape[0]
     delta = r - q_last[0]
-    if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q):
-        return -1
     learn = st[ST_LEARN] > 0.5
+    if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q, learn):
+        return -1
     a2 = _egreedy(q, st[ST_EPS] if learn else 0.0, rng)
     if learn:
         delta += st[ST_GAMMA] * q[a2]
@@ -300,7 +304,27 @@ class SarsaAgent:
 
     def set_learning(self, on: bool) -> None:
         """Learning off: greedy actions (epsilon 0) and no updates (§12.2 evaluation mode)."""
+        if on and self._frozen_copy:
+            raise RuntimeError("sarsa: a field copy made by for_field is frozen; it cannot learn")
         self.st[ST_LEARN] = 1.0 if on else 0.0
+
+    _frozen_copy = False
+
+    def for_field(self, field: int) -> "SarsaAgent":
+        """A frozen copy of this learner for evaluation field ``field`` (base.py, Agent.for_field): it
+        reads this learner's weights and tile table (shared, never written: frozen lookups store no
+        tile), and has its own decision state and tie-break / random-input stream, drawn from this
+        learner's stream and ``field``, so a field plays the same episodes alone or in any batch."""
+        twin = copy.copy(self)
+        twin._frozen_copy = True
+        twin.st = self.st.copy()
+        twin.st[ST_LEARN] = 0.0
+        twin.ist = np.array([-1, 0], dtype=np.int64)  # no traces: frozen decisions never add any
+        twin.e = np.zeros(0)
+        twin.trace_idx = np.zeros(0, dtype=np.int64)
+        twin.x, twin.tiles, twin.q, twin.q_last = (a.copy() for a in (self.x, self.tiles, self.q, self.q_last))
+        twin.rng = stream_states(field_seeds(int(self.rng[0, 0]), 1, first=int(field)))[:, :1].copy()
+        return twin
 
     # -- transfer between tasks (spec §15.2 S7) ------------------------------------------------
     def transfer_from(self, source: "SarsaAgent", variable_map: np.ndarray) -> None:

@@ -32,9 +32,10 @@ def tile_key(c, j, v):
 
 
 @njit(cache=True)
-def slot_of(table, key, hash_seed, used):
+def slot_of(table, key, hash_seed, used, insert=True):
     """The table slot of ``key``, inserted if new (double hashing; the slot count is a power of 2).
-    used (2,) = (tiles stored, capacity); -1 if the key is new and the capacity is reached."""
+    used (2,) = (tiles stored, capacity); -1 if the key is new and the capacity is reached, or if it
+    is new and ``insert`` is False (a frozen learner only reads: a new tile's weights are 0)."""
     size = table.shape[0]
     h = mix64(np.uint64(key) ^ hash_seed)
     slot = np.int64(h & np.uint64(size - 1))
@@ -44,7 +45,7 @@ def slot_of(table, key, hash_seed, used):
         if k == key:
             return slot
         if k == EMPTY:
-            if used[0] >= used[1]:
+            if not insert or used[0] >= used[1]:
                 return -1
             table[slot] = key
             used[0] += 1
@@ -54,14 +55,16 @@ def slot_of(table, key, hash_seed, used):
 
 
 @njit(cache=True)
-def active_tiles(s, widths, tilings, table, hash_seed, used, out):
-    """Fill out (V * tilings,) with the slots of the active tiles of state s; False if memory is full."""
+def active_tiles(s, widths, tilings, table, hash_seed, used, out, insert=True):
+    """Fill out (V * tilings,) with the slots of the active tiles of state s; False if memory is full.
+    ``insert`` False (a frozen learner): a tile not in the table gets slot -1 (weights 0) and the
+    table is not changed, so learners that share a table read it in any order with the same result."""
     for v in range(s.shape[0]):
         q = np.int64(math.floor(tilings * (s[v] / widths[v])))
         for j in range(tilings):
             c = q - ((q - j) % tilings)
-            slot = slot_of(table, tile_key(c, j, v), hash_seed, used)
-            if slot < 0:
+            slot = slot_of(table, tile_key(c, j, v), hash_seed, used, insert)
+            if slot < 0 and insert:
                 return False
             out[v * tilings + j] = slot
     return True

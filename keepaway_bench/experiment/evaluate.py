@@ -7,25 +7,33 @@ import math
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from tqdm import tqdm
 
 from ..algorithms import base
 from ..algorithms.baselines import POLICY_EXTERNAL
-from ..analysis.curves import CYCLES_PER_HOUR
+from ..analysis.curves import CYCLES_PER_HOUR, t95
 from ..game import Episode, Game
+from ..sim.world import field_seeds
 from ..sim import params as prm_mod
 from ..task import ConfigError, TaskSpec
-from .records import KwyWriter, episodes_frame, write_parquet_atomic
+from .records import episodes_frame, write_kwy_atomic, write_parquet_atomic
 from .run_folder import RunFolder
 
 
 
+DEFAULT_FIELDS = 20  # fields of an evaluation (eval, train's frozen evaluations, tune, fidelity): see-phase draws
+
+
 @dataclasses.dataclass
 class Summary:
-    """Episode-duration statistics in seconds (§14.2): mean with a 95% normal-approximation CI."""
+    """Episode-duration statistics in seconds (§14.2) with a 95% interval for the mean.
+
+    Over several fields the interval is a Student t interval over the per-field means: the fields are
+    clusters (each keeps its see phases, §7.2), so the spread between fields counts. On one field
+    (a training trial) it is the per-episode normal interval, which does not count the phase draw."""
 
     task: str  # configuration name (§3.1)
     episodes: int
@@ -37,22 +45,107 @@ class Summary:
     frac_taken: float
     frac_truncated: float
     sim_hours: float
+    fields: int = 1
+    field_sd_s: float = math.nan  # sd of the per-field means (nan on one field)
+    interval: str = "episodes"  # "fields": t over the field means; "episodes": normal over the episodes
 
     @classmethod
-    def of(cls, task: str, durations_cycles: np.ndarray, reasons: np.ndarray) -> "Summary":
+    def of(cls, task: str, durations_cycles: np.ndarray, reasons: np.ndarray,
+           fields: np.ndarray | None = None) -> "Summary":
+        """The summary of episodes (durations in cycles, reasons 'o' / 't' / 'x'); ``fields``: each
+        episode's field index (None: one field)."""
         d = np.asarray(durations_cycles, dtype=np.float64) / 10.0
         n = len(d)
         sd = float(d.std(ddof=1)) if n > 1 else 0.0
-        return cls(task, n, float(d.mean()), 1.96 * sd / math.sqrt(n) if n > 1 else math.nan, float(np.median(d)), sd,
+        f = np.zeros(n, dtype=np.int64) if fields is None else np.asarray(fields)
+        means = np.array([d[f == k].mean() for k in np.unique(f)])
+        if len(means) > 1:
+            field_sd = float(means.std(ddof=1))
+            ci, interval = t95(len(means) - 1) * field_sd / math.sqrt(len(means)), "fields"
+        else:
+            field_sd, interval = math.nan, "episodes"
+            ci = 1.96 * sd / math.sqrt(n) if n > 1 else math.nan
+        return cls(task, n, float(d.mean()), ci, float(np.median(d)), sd,
                    float(np.mean(reasons == "o")), float(np.mean(reasons == "t")), float(np.mean(reasons == "x")),
-                   float(np.sum(durations_cycles)) / CYCLES_PER_HOUR)
+                   float(np.sum(durations_cycles)) / CYCLES_PER_HOUR, len(means), field_sd, interval)
+
+    def interval_text(self) -> str:
+        """What the interval counts, in words."""
+        if self.interval == "fields":
+            return f"t over {self.fields} field means, between-field sd {self.field_sd_s:.2f} s"
+        return "over episodes of one field: the see-phase draw is not counted"
 
     def line(self) -> str:
-        return (f"{self.episodes} episodes: mean {self.mean_s:.2f} s (95% CI ±{self.ci95_s:.2f}), "
+        return (f"{self.episodes} episodes on {self.fields} field{'s' if self.fields > 1 else ''}: "
+                f"mean {self.mean_s:.2f} s (95% CI ±{self.ci95_s:.2f}, {self.interval_text()}), "
                 f"median {self.median_s:.2f} s, sd {self.sd_s:.2f} s, "
                 f"out {100 * self.frac_out:.1f}% / taken {100 * self.frac_taken:.1f}%"
                 + (f" / truncated {100 * self.frac_truncated:.1f}%" if self.frac_truncated > 0 else "")
                 + f", {self.sim_hours:.2f} simulated h")
+
+
+def check_fields(fields: Any, episodes: int, name: str = "fields") -> int:
+    """``fields`` as an int in 1..episodes (each field plays at least one episode); else a one-line error."""
+    if isinstance(fields, bool) or not isinstance(fields, int) or not 1 <= fields <= episodes:
+        raise ConfigError(f"{name}: {fields!r} is not allowed; allowed: integers 1..{episodes} "
+                          "(at most one field per episode)")
+    return fields
+
+
+def field_quotas(episodes: int, fields: int) -> list[int]:
+    """Episodes per field: ``episodes`` split evenly, the first ``episodes % fields`` fields one more."""
+    base, extra = divmod(episodes, fields)
+    return [base + (f < extra) for f in range(fields)]
+
+
+def play_fields(task: TaskSpec, seed: int, episodes: int, fields: int, *, first_field: int = 0,
+                policy: int = POLICY_EXTERNAL, team: Sequence[Any] | None = None, prm: np.ndarray | None = None,
+                batch: int | None = None, parallel: bool = True,
+                on_episode: Callable[[int, Episode], None] | None = None) -> list[list[Episode]]:
+    """The episodes of an evaluation (DESIGN.md §5): field f (0-based) is field ``first_field + f`` of
+    ``seed`` (``world.field_seeds``) and plays ``field_quotas(episodes, fields)[f]`` episodes, exactly
+    as it would alone. ``policy``: a native code, or POLICY_EXTERNAL with ``team``, one agent per keeper,
+    whose ``for_field`` copies play each field (agents without it play the fields one after another).
+    ``batch`` fields run in one engine call (default: all), over the cores with ``parallel``; neither
+    changes an episode. ``on_episode(f, episode)`` sees each episode as it ends. Returns the episodes
+    of each field in order."""
+    quotas = field_quotas(episodes, fields)
+    per_field = policy != POLICY_EXTERNAL or all(hasattr(a, "for_field") for a in team or ())
+    batch = fields if batch is None else batch if per_field else 1
+    out: list[list[Episode]] = [[] for _ in range(fields)]
+    for g0 in range(0, fields, batch):
+        group = range(g0, min(fields, g0 + batch))
+        game = Game(task, seed, batch=len(group), first_field=first_field + g0, prm=prm,
+                    parallel=parallel and len(group) > 1)
+        teams = None
+        if policy == POLICY_EXTERNAL:
+            teams = [[a.for_field(first_field + f) for a in team] if per_field else list(team) for f in group]
+
+        def record(ep: Episode) -> bool:
+            f = g0 + ep.field
+            out[f].append(dataclasses.replace(ep, field=f))
+            if on_episode is not None:
+                on_episode(f, out[f][-1])
+            return len(out[f]) < quotas[f]
+
+        game.run(teams, policy, record)
+    return out
+
+
+def merged_rows(per_field: list[list[Episode]], wall_s: dict[tuple[int, int], float] | None = None) -> list[tuple]:
+    """episodes_frame rows with a leading field column (EVAL_EPISODE_COLUMNS): the fields one after
+    another, numbered 1.. on one merged clock (each episode starts where the previous one ended), so
+    the .kwy log of an evaluation stays a valid keepaway-0.6 log (§14.1)."""
+    rows: list[tuple] = []
+    cycles = 0
+    for f, eps in enumerate(per_field):
+        for ep in eps:
+            start = cycles
+            cycles += ep.duration
+            wall = (wall_s or {}).get((f, ep.number), math.nan)
+            rows.append((f, ep.number, len(rows) + 1, start, cycles, ep.duration, ep.reason,
+                         cycles / CYCLES_PER_HOUR, wall))
+    return rows
 
 
 def make_agent_config(entry: base.AlgorithmEntry, cfg: dict[str, Any], task: TaskSpec | None = None) -> Any:
@@ -110,18 +203,56 @@ def check_counts(cfg: dict[str, Any]) -> None:
         raise ConfigError(f"episodes: {cfg['episodes']!r} is not allowed; allowed: integers >= 1")
     if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
         raise ConfigError(f"seed: {cfg['seed']!r} is not allowed; allowed: integers >= 0")
+    check_fields(cfg.get("fields", DEFAULT_FIELDS), cfg["episodes"])
 
 
 def default_out(task: TaskSpec, name: str) -> Path:
     return Path("outputs") / "eval" / task.task_id / name / time.strftime("%Y-%m-%d_%H-%M-%S")
 
 
+def evaluate_into(out: Path, task: TaskSpec, seed: int, episodes: int, fields: int, *, first_field: int = 0,
+                  policy: int = POLICY_EXTERNAL, team: Sequence[Any] | None = None, prm: np.ndarray | None = None,
+                  desc: str = "eval", progress: bool = True) -> tuple[Summary, dict[str, Any]]:
+    """Play an evaluation (:func:`play_fields`) and write its episodes.parquet (with the field columns)
+    and episodes.kwy (one merged log: :func:`merged_rows`) into ``out``. Returns the summary and the
+    run.json entries: ``fields`` (each field's index, seed, episodes and mean), cycles, cycles/s."""
+    t0 = time.time()
+    ended: dict[tuple[int, int], float] = {}
+    cycles = 0
+    bar = tqdm(total=episodes, desc=desc, unit="ep", disable=not progress, file=sys.stderr, dynamic_ncols=True)
+
+    def on_episode(f: int, ep: Episode) -> None:
+        nonlocal cycles
+        cycles += ep.duration
+        ended[f, ep.number] = time.time() - t0
+        bar.update(1)
+        if len(ended) % 50 == 0:
+            bar.set_postfix(fields=fields, cyc_s=f"{cycles / max(time.time() - t0, 1e-9):,.0f}")
+
+    try:
+        per_field = play_fields(task, seed, episodes, fields, first_field=first_field, policy=policy, team=team,
+                                prm=prm, on_episode=on_episode)
+    finally:
+        bar.close()
+    wall = time.time() - t0
+    df = episodes_frame(merged_rows(per_field, ended), with_fields=True)
+    write_parquet_atomic(df, out / "episodes.parquet")
+    write_kwy_atomic(out / "episodes.kwy", task, df)
+    s = Summary.of(task.name, df["duration"].to_numpy(), df["reason"].to_numpy(), df["field"].to_numpy())
+    seeds = field_seeds(seed, fields, first=first_field)
+    per = [{"field": first_field + f, "seed": int(seeds[f]), "episodes": len(eps),
+            "mean_s": float(np.mean([e.duration for e in eps]) / 10.0)} for f, eps in enumerate(per_field)]
+    return s, {"summary": dataclasses.asdict(s), "fields": per, "cycles": int(cycles), "sim_hours": s.sim_hours,
+               "cycles_per_s": round(cycles / max(wall, 1e-9), 1)}
+
+
 def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
-    """Validate, then run cfg['episodes'] episodes on one field and write the run folder: a benchmark
-    policy (``algorithm``), or with ``run`` the saved agents of a train run folder, frozen (greedy, no
-    learning), on the evaluation fields of ``seed`` (the fields of train's frozen evaluations)."""
+    """Validate, then run cfg['episodes'] episodes on cfg['fields'] fields and write the run folder: a
+    benchmark policy (``algorithm``), or with ``run`` the saved agents of a train run folder, frozen
+    (greedy, no learning), on the evaluation fields of ``seed`` (the fields of train's frozen evaluations)."""
     check_counts(cfg)
     seed = int(cfg["seed"])
+    fields = int(cfg.get("fields", DEFAULT_FIELDS))
     first_field = 0
     if cfg.get("run"):
         from .train import EVAL_FIELD, load_agents
@@ -139,42 +270,16 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         prm = prm_mod.build(task, **native_params)
         source = {}
     out = Path(cfg["out"]) if cfg.get("out") else default_out(task, entry.name)
-    n_eps = int(cfg["episodes"])
     run = RunFolder(out, {"command": "eval", "config": cfg, "task": task.name, "task_id": task.task_id,
                           "algorithm": entry.name, "seed": seed, "first_field": first_field, **source,
                           "path": "python" if policy == POLICY_EXTERNAL else "native"})
-    kwy = KwyWriter(out / "episodes.kwy", task)
-    rows: list[tuple] = []
-    t0 = time.time()
-    cycles = 0
-    bar = tqdm(total=n_eps, desc=f"eval {entry.name} {task.name}", unit="ep", disable=not cfg.get("progress", True),
-               file=sys.stderr, dynamic_ncols=True)
-
-    def on_episode(ep: Episode) -> bool:
-        nonlocal cycles
-        cycles += ep.duration
-        kwy.write(ep.number, ep.start, ep.end, ep.reason)
-        rows.append((ep.number, ep.start, ep.end, ep.duration, ep.reason, cycles / CYCLES_PER_HOUR, time.time() - t0))
-        bar.update(1)
-        if len(rows) % 50 == 0:
-            d = np.array([r[3] for r in rows[-1000:]]) / 10.0
-            bar.set_postfix(mean_s=f"{d.mean():.2f}", cyc_s=f"{cycles / max(time.time() - t0, 1e-9):,.0f}")
-        return len(rows) < n_eps
-
     try:
-        game = Game(task, seed, batch=1, first_field=first_field, prm=prm)
         with base.torch_threads(entry):
-            game.run([agents] if policy == POLICY_EXTERNAL else None, policy, on_episode)
+            s, record = evaluate_into(out, task, seed, int(cfg["episodes"]), fields, first_field=first_field,
+                                      policy=policy, team=agents if policy == POLICY_EXTERNAL else None, prm=prm,
+                                      desc=f"eval {entry.name} {task.name}", progress=bool(cfg.get("progress", True)))
     except BaseException as e:
         run.finish("failed", error=f"{type(e).__name__}: {e}")
         raise
-    finally:
-        bar.close()
-        kwy.close()
-    df = episodes_frame(rows)
-    write_parquet_atomic(df, out / "episodes.parquet")
-    s = Summary.of(task.name, df["duration"].to_numpy(), df["reason"].to_numpy())
-    wall = time.time() - t0
-    run.finish("complete", summary=dataclasses.asdict(s), cycles=int(cycles), sim_hours=s.sim_hours,
-               cycles_per_s=round(cycles / max(wall, 1e-9), 1))
+    run.finish("complete", **record)
     return out, s

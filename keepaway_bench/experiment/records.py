@@ -23,6 +23,8 @@ KWY_FIELDS = (
     "#\n"
 )
 EPISODE_COLUMNS = ["episode", "start", "end", "duration", "reason", "sim_hours", "wall_s"]
+# an evaluation's episodes table: each row's field (0-based) and its episode number on that field first
+EVAL_EPISODE_COLUMNS = ["field", "field_episode", *EPISODE_COLUMNS]
 
 
 def kwy_header(task: TaskSpec) -> str:
@@ -104,11 +106,25 @@ def read_kwy(path: str | os.PathLike) -> KwyLog:
     return KwyLog(keepers, takers, region, df)
 
 
-def episodes_frame(rows: list[tuple]) -> pd.DataFrame:
-    """The episodes table of a run folder from rows in EPISODE_COLUMNS order."""
-    df = pd.DataFrame(rows, columns=EPISODE_COLUMNS)
-    return df.astype({"episode": np.int64, "start": np.int64, "end": np.int64, "duration": np.int64,
-                      "reason": str, "sim_hours": np.float64, "wall_s": np.float64})
+def episodes_frame(rows: list[tuple], with_fields: bool = False) -> pd.DataFrame:
+    """The episodes table of a run folder from rows in EPISODE_COLUMNS order, or with ``with_fields`` in
+    EVAL_EPISODE_COLUMNS order (an evaluation's)."""
+    df = pd.DataFrame(rows, columns=EVAL_EPISODE_COLUMNS if with_fields else EPISODE_COLUMNS)
+    types = {"episode": np.int64, "start": np.int64, "end": np.int64, "duration": np.int64,
+             "reason": str, "sim_hours": np.float64, "wall_s": np.float64}
+    if with_fields:
+        types = {"field": np.int64, "field_episode": np.int64, **types}
+    return df.astype(types)
+
+
+def write_kwy_atomic(path: Path, task: TaskSpec, df: pd.DataFrame) -> None:
+    """The .kwy log of a finished episodes table, written to a temporary file and renamed into place."""
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", encoding="ascii", newline="\n") as f:
+        f.write(kwy_header(task))
+        for r in df.itertuples(index=False):
+            f.write(f"{r.episode}\t{r.start}\t{r.end}\t{r.duration}\t{r.reason}\n")
+    os.replace(tmp, path)
 
 
 def write_parquet_atomic(df: pd.DataFrame, path: Path) -> None:

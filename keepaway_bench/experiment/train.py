@@ -34,19 +34,19 @@ from ..analysis.curves import CYCLES_PER_HOUR, WINDOW, learning_curve
 from ..algorithms.baselines import POLICY_EXTERNAL
 from ..game import Episode, Game
 from ..task import ConfigError, TaskSpec
-from .evaluate import Summary, resolve_algorithm
+from .evaluate import Summary, check_fields, play_fields, resolve_algorithm
 from .records import KwyWriter, episodes_frame, write_parquet_atomic
 from .run_folder import RunFolder, write_json_atomic
 
 EVAL_FIELD = 2**30  # field index of the evaluation episodes (seeded apart from the training field, §2.3)
-EVAL_COLUMNS = ["sim_hours", "evaluation", "episode", "duration", "reason"]
+EVAL_COLUMNS = ["sim_hours", "evaluation", "field", "episode", "duration", "reason"]
 
 
 def evaluations_frame(rows: list[tuple]) -> pd.DataFrame:
     """evaluations.parquet: one row per frozen evaluation episode, at the training hours it was run."""
     df = pd.DataFrame(rows, columns=EVAL_COLUMNS)
-    return df.astype({"sim_hours": np.float64, "evaluation": np.int64, "episode": np.int64, "duration": np.int64,
-                      "reason": str})
+    return df.astype({"sim_hours": np.float64, "evaluation": np.int64, "field": np.int64, "episode": np.int64,
+                      "duration": np.int64, "reason": str})
 _GAME_ARRAYS = ("t_dec", "t_team", "pending")
 _WORLD_ARRAYS = ("players", "ball", "fi", "ff", "kbook", "mem", "rng", "decide", "obs", "actions", "bpl", "bball",
                  "bage", "kpred", "msg", "seen", "phase")
@@ -73,6 +73,7 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
     n_ev = cfg.get("eval_episodes", 100)
     if isinstance(n_ev, bool) or not isinstance(n_ev, int) or n_ev < 1:
         raise ConfigError(f"eval_episodes: {n_ev!r} is not allowed; allowed: integers >= 1")
+    check_fields(eval_fields(cfg), n_ev, "eval_fields")
     if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
         raise ConfigError(f"seed: {cfg['seed']!r} is not allowed; allowed: integers >= 0")
     sharing = entry.sharing(cfg.get("agents"))
@@ -261,13 +262,17 @@ def budget_spent(cfg: dict[str, Any], records: Records) -> bool:
             or (b.get("episodes") is not None and len(records.rows) >= b["episodes"]))
 
 
-def evaluate_agents(task: TaskSpec, seed: int, agents: list, episodes: int) -> list[Episode]:
-    """``episodes`` frozen episodes of per-keeper ``agents`` on the evaluation fields of ``seed`` (field
-    EVAL_FIELD: the same episodes' random streams at every call, apart from every training field)."""
-    game = Game(task, seed, first_field=EVAL_FIELD)
-    eps: list[Episode] = []
-    game.run([agents], POLICY_EXTERNAL, lambda ep: (eps.append(ep), len(eps) < episodes)[1])
-    return eps
+def eval_fields(cfg: dict[str, Any]) -> int:
+    """The fields of a run's frozen evaluations; a run made before the option existed evaluated on one."""
+    return cfg.get("eval_fields", 1)
+
+
+def evaluate_agents(task: TaskSpec, seed: int, agents: list, episodes: int, fields: int) -> list[Episode]:
+    """``episodes`` frozen episodes of per-keeper ``agents`` on ``fields`` evaluation fields of ``seed``
+    (fields EVAL_FIELD.. : the same episodes' random streams at every call, apart from every training
+    field), field after field (``evaluate.play_fields``); each Episode's ``field`` is its field (0-based)."""
+    per_field = play_fields(task, seed, episodes, fields, first_field=EVAL_FIELD, team=agents)
+    return [ep for eps in per_field for ep in eps]
 
 
 class Trainer:
@@ -356,7 +361,8 @@ class Trainer:
             for a, f in zip(self.learners, files):
                 a.save(f)
                 a.set_learning(False)
-            eps = evaluate_agents(self.task, int(self.cfg["seed"]), self.agents, int(self.cfg.get("eval_episodes", 100)))
+            eps = evaluate_agents(self.task, int(self.cfg["seed"]), self.agents, int(self.cfg.get("eval_episodes", 100)),
+                                  eval_fields(self.cfg))
             for a, f in zip(self.learners, files):
                 a.load(f)
         add_evaluation(self.eval_rows, self.sim_hours, eps)
@@ -402,8 +408,11 @@ class Trainer:
                     _copy_into(getattr(self.game, k), f[f"game_{k}"], f"game {k}")
                 cols = [f[f"rows_{c}"] for c in ("episode", "start", "end", "duration", "reason", "sim_hours", "wall_s")]
                 self.rows = [(int(a), int(b), int(c), int(d), str(e), float(h), float(t)) for a, b, c, d, e, h, t in zip(*cols)]
-                ecols = [f[f"eval_{c}"] for c in EVAL_COLUMNS]
-                self.eval_rows = [(float(h), int(i), int(n), int(d), str(r)) for h, i, n, d, r in zip(*ecols)]
+                if "eval_field" not in f.files:  # a checkpoint of a run made before evaluations had fields: one
+                    ecols = [f[f"eval_{c}"] if c != "field" else np.zeros_like(f["eval_episode"]) for c in EVAL_COLUMNS]
+                else:
+                    ecols = [f[f"eval_{c}"] for c in EVAL_COLUMNS]
+                self.eval_rows = [(float(h), int(i), int(b), int(n), int(d), str(r)) for h, i, b, n, d, r in zip(*ecols)]
         except ConfigError:
             raise
         except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as e:  # JSONDecodeError is a ValueError
@@ -539,7 +548,8 @@ class Session:
             return False
         if self.sim_hours >= self.next_eval:
             n_eps = int(self.cfg.get("eval_episodes", 100))
-            add_evaluation(self.eval_rows, self.sim_hours, evaluate_agents(self.task, self.seed, learner.agents(), n_eps))
+            eps = evaluate_agents(self.task, self.seed, learner.agents(), n_eps, eval_fields(self.cfg))
+            add_evaluation(self.eval_rows, self.sim_hours, eps)
             self.next_eval += float(self.cfg["eval_every_sim_hours"])
         if self.sim_hours >= self.next_checkpoint:
             self.save(learner)
@@ -560,7 +570,7 @@ class Session:
 def add_evaluation(eval_rows: list[tuple], sim_hours: float, eps: list[Episode]) -> None:
     """Append one frozen evaluation's episodes (EVAL_COLUMNS rows), numbered after the previous one."""
     number = 1 + (eval_rows[-1][1] if eval_rows else 0)
-    eval_rows += [(sim_hours, number, ep.number, ep.duration, ep.reason) for ep in eps]
+    eval_rows += [(sim_hours, number, ep.field, ep.number, ep.duration, ep.reason) for ep in eps]
 
 
 def make_team(entry: base.AlgorithmEntry, task: TaskSpec, agent_cfg: Any, seed: int, sharing: str) -> list:
@@ -668,8 +678,9 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     last_eval = evals[evals["evaluation"] == evals["evaluation"].max()] if len(evals) else None
     run.finish("complete", summary_last_window=dataclasses.asdict(s), episodes=len(df), cycles=trainer.cycles,
                last_evaluation=None if last_eval is None else {
-                   "sim_hours": float(last_eval["sim_hours"].iloc[0]), "episodes": len(last_eval),
-                   "mean_s": float(last_eval["duration"].mean() / 10.0)},
+                   "sim_hours": float(last_eval["sim_hours"].iloc[0]),
+                   **dataclasses.asdict(Summary.of(trainer.task.name, last_eval["duration"].to_numpy(),
+                                                   last_eval["reason"].to_numpy(), last_eval["field"].to_numpy()))},
                **getattr(trainer, "labels", {}),
                sim_hours=trainer.sim_hours, cycles_per_s=round(trainer.cycles / max(trainer.wall_before, 1e-9), 1),
                decisions=trainer.decisions, decisions_per_s=round(trainer.decisions / max(trainer.wall_before, 1e-9), 1))

@@ -3,10 +3,14 @@
 For one configuration (``<task>/<profile>/<perception>``):
 
 1. screen every setting of the grid (hold_distance x dist_weight x hold_score, 343 by default) on
-   ``screen_episodes`` episodes with common random numbers: every setting plays field 0 of ``seed``;
-2. re-evaluate the ``top`` best settings on ``select_episodes`` fresh episodes each (field 1) and select
-   the best mean;
-3. evaluate the selected setting on ``final_episodes`` independent episodes (field 2).
+   ``screen_episodes`` episodes with common random numbers: every setting plays the same ``fields``
+   fields of ``seed``, the fields ``keepaway-bench eval seed=<seed> fields=<fields>`` plays;
+2. re-evaluate the ``top`` best settings on ``select_episodes`` fresh episodes each (``fields`` other
+   fields, the same for each of them) and select the best mean;
+3. evaluate the selected setting on ``final_episodes`` independent episodes (again other fields).
+
+Every stage splits its episodes over ``fields`` fields (see-phase draws, spec §7.2), so a setting is not
+chosen for one phase draw; the CIs in screen.csv and select.csv are t intervals over the field means.
 
 The tune folder is a run folder: run.json (status, the selected parameters, the label "hand-coded, tuned
 by keepaway-bench sweep"), screen.csv and select.csv (every setting's mean, sd and 95% CI), and the final
@@ -16,7 +20,6 @@ evaluation's episodes.kwy / episodes.parquet, which the leaderboard reads as an 
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import math
 import sys
@@ -29,17 +32,15 @@ import pandas as pd
 from tqdm import tqdm
 
 from ..algorithms.baselines import POLICY_HANDCODED
-from ..analysis.curves import CYCLES_PER_HOUR
-from ..game import Episode, Game
 from ..sim import params as prm_mod
 from ..task import ConfigError, TaskSpec
-from .evaluate import Summary
-from .records import KwyWriter, episodes_frame, write_parquet_atomic
+from .evaluate import DEFAULT_FIELDS, Summary, check_fields, evaluate_into, play_fields
 from .run_folder import RunFolder
 
 LABEL = "hand-coded, tuned by keepaway-bench sweep"  # spec §11, step 4
 PARAMETERS = ("hold_distance", "dist_weight", "hold_score")
-SCREEN_FIELD, SELECT_FIELD, FINAL_FIELD = 0, 1, 2  # one field stream per stage: fresh episodes in each
+# the first field of each stage: fresh episodes in each (a stage plays fields first..first + fields - 1)
+SCREEN_FIELD, SELECT_FIELD, FINAL_FIELD = 0, 2**20, 2**21
 
 
 def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, list[tuple[float, float, float]]]:
@@ -49,6 +50,8 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, list[tuple[float, float, fl
         v = cfg[name]
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ConfigError(f"{name}: {v!r} is not allowed; allowed: integers >= 1")
+    check_fields(cfg.get("fields", DEFAULT_FIELDS), min(cfg[n] for n in ("screen_episodes", "select_episodes",
+                                                                          "final_episodes")))
     if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
         raise ConfigError(f"seed: {cfg['seed']!r} is not allowed; allowed: integers >= 0")
     axes = []
@@ -66,35 +69,24 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, list[tuple[float, float, fl
     return task, settings
 
 
-def play(task: TaskSpec, setting: tuple[float, float, float], seed: int, field: int, episodes: int,
-         on_episode: Any = None) -> np.ndarray:
-    """(episodes, 2) durations in cycles and reason codes ('o' = 0, 't' = 1, 'x' = 2) of the hand-coded
-    keepers with ``setting`` on field ``field`` of ``seed`` (the native runner)."""
+def play(task: TaskSpec, setting: tuple[float, float, float], seed: int, first_field: int, episodes: int,
+         fields: int) -> np.ndarray:
+    """(episodes, 3) durations in cycles, reason codes ('o' = 0, 't' = 1, 'x' = 2) and fields (0-based) of
+    the hand-coded keepers with ``setting`` on fields first_field.. of ``seed`` (the native runner)."""
     prm = prm_mod.build(task, **dict(zip(PARAMETERS, setting)))
-    game = Game(task, seed, batch=1, first_field=field, prm=prm)
-    out = np.zeros((episodes, 2), dtype=np.int64)
-    count = 0
-
-    def record(ep: Episode) -> bool:
-        nonlocal count
-        out[count] = ep.duration, "otx".index(ep.reason)
-        count += 1
-        if on_episode is not None:
-            on_episode(ep)
-        return count < episodes
-
-    game.run(None, POLICY_HANDCODED, record)
-    return out
+    per_field = play_fields(task, seed, episodes, fields, first_field=first_field, policy=POLICY_HANDCODED, prm=prm)
+    return np.array([(ep.duration, "otx".index(ep.reason), f) for f, eps in enumerate(per_field) for ep in eps],
+                    dtype=np.int64)
 
 
-def scores(settings: list[tuple[float, float, float]], results: list[np.ndarray]) -> pd.DataFrame:
-    """One row per setting: its parameters, episodes, mean / sd / 95% CI of the duration in seconds."""
+def scores(task: TaskSpec, settings: list[tuple[float, float, float]], results: list[np.ndarray]) -> pd.DataFrame:
+    """One row per setting: its parameters, episodes, mean / sd of the duration in seconds and the 95% CI
+    half-width (``Summary``: a t interval over the field means)."""
     rows = []
     for s, r in zip(settings, results):
-        d = r[:, 0] / 10.0
-        sd = float(d.std(ddof=1)) if len(d) > 1 else 0.0
-        rows.append({**dict(zip(PARAMETERS, s)), "episodes": len(d), "mean_s": float(d.mean()), "sd_s": sd,
-                     "ci95_s": 1.96 * sd / math.sqrt(len(d)), "frac_out": float(np.mean(r[:, 1] == 0))})
+        sm = Summary.of(task.name, r[:, 0], np.array(list("otx"))[r[:, 1]], r[:, 2])
+        rows.append({**dict(zip(PARAMETERS, s)), "episodes": sm.episodes, "mean_s": sm.mean_s, "sd_s": sm.sd_s,
+                     "ci95_s": sm.ci95_s, "frac_out": sm.frac_out})
     return pd.DataFrame(rows)
 
 
@@ -112,52 +104,33 @@ def run_tuning(cfg: dict[str, Any]) -> tuple[Path, Summary]:
                           "algorithm": "handcoded_tuned", "seed": seed, "first_field": FINAL_FIELD,
                           "label": LABEL, "path": "native"})
     progress = bool(cfg.get("progress", True))
+    fields = int(cfg.get("fields", DEFAULT_FIELDS))
     t0 = time.time()
-    kwy = None
     try:
         bar = tqdm(settings, desc=f"tune {task.name}: screen", unit="setting", disable=not progress, file=sys.stderr,
                    dynamic_ncols=True)
-        screen = scores(settings, [play(task, s, seed, SCREEN_FIELD, cfg["screen_episodes"]) for s in bar])
+        screen = scores(task, settings, [play(task, s, seed, SCREEN_FIELD, cfg["screen_episodes"], fields) for s in bar])
         screen = screen.sort_values("mean_s", ascending=False, kind="stable")  # ties keep the grid order
         screen.to_csv(out / "screen.csv", index=False, float_format="%.6g")
         best = [tuple(float(r[p]) for p in PARAMETERS) for _, r in screen.head(cfg["top"]).iterrows()]
         bar = tqdm(best, desc=f"tune {task.name}: select", unit="setting", disable=not progress, file=sys.stderr,
                    dynamic_ncols=True)
-        select = scores(best, [play(task, s, seed, SELECT_FIELD, cfg["select_episodes"]) for s in bar])
+        select = scores(task, best, [play(task, s, seed, SELECT_FIELD, cfg["select_episodes"], fields) for s in bar])
         select = select.sort_values("mean_s", ascending=False, kind="stable")
         select.to_csv(out / "select.csv", index=False, float_format="%.6g")
         chosen = tuple(float(select.iloc[0][p]) for p in PARAMETERS)
-
-        kwy = KwyWriter(out / "episodes.kwy", task)
-        rows: list[tuple] = []
-        cycles = 0
-        t_final = time.time()
-
-        def record(ep: Episode) -> None:
-            nonlocal cycles
-            cycles += ep.duration
-            kwy.write(ep.number, ep.start, ep.end, ep.reason)
-            rows.append((ep.number, ep.start, ep.end, ep.duration, ep.reason, cycles / CYCLES_PER_HOUR,
-                         time.time() - t_final))
-
-        play(task, chosen, seed, FINAL_FIELD, cfg["final_episodes"], record)
+        prm = prm_mod.build(task, **dict(zip(PARAMETERS, chosen)))
+        s, record = evaluate_into(out, task, seed, cfg["final_episodes"], fields, first_field=FINAL_FIELD,
+                                  policy=POLICY_HANDCODED, prm=prm, desc=f"tune {task.name}: final", progress=progress)
     except BaseException as e:
         run.finish("failed", error=f"{type(e).__name__}: {e}")
         raise
-    finally:
-        if kwy is not None:
-            kwy.close()
-    df = episodes_frame(rows)
-    write_parquet_atomic(df, out / "episodes.parquet")
-    s = Summary.of(task.name, df["duration"].to_numpy(), df["reason"].to_numpy())
     selected = dict(zip(PARAMETERS, chosen))
     default = screen[(screen.hold_distance == 5.0) & (screen.dist_weight == 4.0) & (screen.hold_score == 90.0)]
-    run.finish("complete", summary=dataclasses.asdict(s), selected=selected, cycles=int(cycles),
-               sim_hours=s.sim_hours, settings=len(settings),
+    run.finish("complete", **record, selected=selected, settings=len(settings),
                screen_best_mean_s=float(screen.iloc[0].mean_s),
                screen_default_mean_s=float(default.iloc[0].mean_s) if len(default) else None,
-               tune_wall_s=round(time.time() - t0, 1),
-               cycles_per_s=round(cycles / max(time.time() - t_final, 1e-9), 1))
+               tune_wall_s=round(time.time() - t0, 1))
     return out, s
 
 
