@@ -23,4 +23,5 @@ resume: null        # a train run folder: continue from its checkpoint (its own 
 fused: true         # sarsa: simulator and learners in one numba loop (same episodes and weights as false)
 eval_every_sim_hours: null  # e.g. 5: frozen evaluation (greedy, no learning) every 5 simulated hours
 eval_episodes: 100  # episodes per evaluation, always on the same evaluation fields (evaluations.parquet)
-eval_fields: 20     # ... split over this many fields (see-phase draws); training itself is one field
+eval_fields: null   # ... split over this many fields (see-phase draws; null: 20, or eval_episodes if fewer);
+                    # training itself is one field

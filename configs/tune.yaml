@@ -14,7 +14,8 @@ screen_episodes: 1000 # step 2: every setting on the same 1000 episodes (common 
 top: 5                # step 3: the 5 best settings ...
 select_episodes: 5000 #   ... on 5000 fresh episodes each; the best mean is selected
 final_episodes: 10000 # step 4: the selected setting on 10 000 independent episodes
-fields: 20            # each stage's episodes split over 20 fields (see-phase draws), the same for every setting
+fields: null          # each stage's episodes split over this many fields (see-phase draws), the same for every
+                      # setting; null: 20, or the smallest stage's episodes if fewer
 seed: 0
 out: null             # tune folder; default outputs/tune/<task id>/<perception>/<date>_<time>
 progress: true

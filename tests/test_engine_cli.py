@@ -93,9 +93,10 @@ def test_python_agents_match_native_policy(cls, policy, mode):
 @pytest.mark.parametrize("policy", ["random", "always_hold", "handcoded"])
 def test_full_perception_reproduces_the_committed_fidelity_episodes(policy, tmp_path):
     """`full` stays exact and unchanged by the noisy modes: the first 300 episodes of the committed
-    fidelity run (results/fidelity/full, seed 0) come out byte for byte."""
+    fidelity run (results/fidelity/full, seed 0, 2000 episodes on 20 fields: 100 a field, in field
+    order on one merged clock) are its first 3 fields, which come out byte for byte."""
     out = tmp_path / policy
-    assert main(["eval", "task.perception=full", f"algorithm={policy}", "episodes=300", "seed=0",
+    assert main(["eval", "task.perception=full", f"algorithm={policy}", "episodes=300", "fields=3", "seed=0",
                  f"out={out}", "progress=false"]) == 0
     committed = (ROOT / "results" / "fidelity" / "full" / policy / "episodes.kwy").read_text().splitlines()
     header = sum(1 for line in committed if line.startswith("#"))

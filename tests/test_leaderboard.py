@@ -186,8 +186,9 @@ def test_cli_writes_markdown_and_csv_matching_the_table(tmp_path, capsys):
     assert len(table) == 2 + len(expected)
     for line, (_, row) in zip(table[2:], expected.iterrows()):
         cells = [c.strip() for c in line.strip("|").split("|")]
-        assert cells[:5] == [row["task"], row["algorithm"], row["kind"], row["budget"], str(row["seeds"])]
-        assert cells[6] == f"{row['final']:.2f}" and cells[5] == ("" if np.isnan(row["start"]) else f"{row['start']:.2f}")
+        assert cells[:6] == [row["task"], row["algorithm"], row["kind"], row["budget"], str(row["seeds"]),
+                             str(row["fields"])]
+        assert cells[7] == f"{row['final']:.2f}" and cells[6] == ("" if np.isnan(row["start"]) else f"{row['start']:.2f}")
 
 
 def test_runs_of_different_budgets_are_different_rows(tmp_path):

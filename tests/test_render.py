@@ -53,9 +53,10 @@ def test_capture_reproduces_the_recorded_episode(runs, name):
     r = capture(runs[name], 2)
     row = parquet_row(runs[name], 2)
     ep = r.episode
-    assert (ep.number, ep.start, ep.end, ep.duration, ep.reason) == (
-        2, row["start"], row["end"], row["duration"], row["reason"])
-    assert r.source["path"] == meta["path"]
+    # 3 episodes on 3 fields: episode 2 is field 1's first, replayed alone on that field's own clock
+    assert (row["field"], row["field_episode"]) == (1, 1)
+    assert (ep.number, ep.start, ep.duration, ep.reason) == (2, 0, row["duration"], row["reason"])
+    assert r.source["path"] == meta["path"] and r.source["first_field"] == meta["first_field"] + 1
     # frame i: the state at the start of cycle start + i (frame 0 the reset layout); no terminal frame
     assert r.frames == ep.duration
     assert np.array_equal(r.cycles, np.arange(ep.start, ep.end))
@@ -85,11 +86,16 @@ def test_native_and_python_paths_replay_the_same_frames(runs):
 
 
 def test_train_run_replays_its_agents_on_the_evaluation_fields(runs):
-    r = capture(runs["train"], 2)
-    row = parquet_row(runs["sarsa_trained"], 2)  # keepaway-bench eval run=<train folder>
-    assert (r.episode.start, r.episode.end, r.episode.reason) == (row["start"], row["end"], row["reason"])
+    # the train run's evaluations: eval_episodes=100 on 20 fields, 5 a field, so its episode 6 is field 1's
+    # first; so is episode 2 of `keepaway-bench eval run=<train folder> episodes=3` (3 fields, 1 a field)
+    r = capture(runs["train"], 6)
+    row = parquet_row(runs["sarsa_trained"], 2)
+    assert (r.episode.number, r.episode.duration, r.episode.reason) == (6, row["duration"], row["reason"])
     assert r.record is None and r.source["command"] == "train"
-    assert same(r, capture(runs["sarsa_trained"], 2))
+    e = capture(runs["sarsa_trained"], 2)
+    assert e.source["first_field"] == r.source["first_field"] == 2**30 + 1
+    assert (r.episode.start, r.episode.end) == (e.episode.start, e.episode.end)
+    assert np.array_equal(r.players, e.players) and np.array_equal(r.ball, e.ball) and r.decisions == e.decisions
 
 
 def test_a_changed_record_is_detected(runs, tmp_path):
@@ -97,6 +103,7 @@ def test_a_changed_record_is_detected(runs, tmp_path):
     shutil.copytree(runs["handcoded_full"], d)
     df = pd.read_parquet(d / "episodes.parquet")
     df.loc[1, "end"] += 1
+    df.loc[1, "duration"] += 1
     df.to_parquet(d / "episodes.parquet", index=False)
     with pytest.raises(ConfigError, match="episode 2 replays as"):
         capture(d, 2)
@@ -146,7 +153,7 @@ def test_html_is_self_contained_with_the_frames(runs, tmp_path):
     row = parquet_row(runs["handcoded_full"], 2)
     assert len(data["players"]) == len(data["ball"]) == len(data["cycles"]) == r.frames == row["duration"]
     assert (data["episode"]["start"], data["episode"]["end"], data["episode"]["reason"]) == (
-        row["start"], row["end"], row["reason"])
+        r.episode.start, r.episode.end, row["reason"])  # the field's own clock
     assert len(data["players"][0]) == 3 * (r.task.keepers + r.task.takers)
     assert len(data["decisions"]) == len(r.decisions)
 

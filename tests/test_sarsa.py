@@ -781,14 +781,17 @@ def test_transferred_weights_are_the_source_tiles_scaled():
     for _ in range(5):
         s_src = random_state(rng)
         s = s_src[vmap]  # a 4v3 state whose variables equal their source variables
-        q = np.zeros(4)
-        tiles = np.zeros(19 * T, dtype=np.int64)
-        assert _q_values(s, dst.widths, T, dst.table, dst.hash_seed, dst.used, dst.theta, tiles, q)
         expected = np.zeros(4)
         for c, j, v in ref_tiles(s, dst.widths):
             slot = slot_of_key.get(int(tile_key(c, j, vmap[v])))
             for a in range(4):
                 expected[a] += 0.0 if slot is None else src.theta[slot * 3 + min(a, 2)]
-        assert np.allclose(q, expected * 13 / 19)
+        for learning in (False, True):  # frozen: new tiles are read as 0 and not stored; learning: stored
+            q = np.zeros(4)
+            tiles = np.zeros(19 * T, dtype=np.int64)
+            used = int(dst.used[0])
+            assert _q_values(s, dst.widths, T, dst.table, dst.hash_seed, dst.used, dst.theta, tiles, q, learning)
+            assert np.allclose(q, expected * 13 / 19)
+            assert learning or int(dst.used[0]) == used
     with pytest.raises(ConfigError, match="^init_from: transfer needs state_vars=all"):
         SarsaAgent(4, 3, SarsaConfig(state_vars="handcoded5"), seed=0).transfer_from(src, vmap)

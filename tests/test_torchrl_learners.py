@@ -61,7 +61,7 @@ def test_trains_through_the_cli_and_its_checkpoint_plays(runs, name):
     cls, cfg = LEARNERS[name]
     agents = cls.load(ck, TASK, cfg()).agents()
     assert len(agents) == TASK.keepers
-    eps = evaluate_agents(TASK, 0, agents, 3)
+    eps = evaluate_agents(TASK, 0, agents, 3, 3)
     assert len(eps) == 3 and all(ep.duration > 0 and ep.reason in ("o", "t") for ep in eps)
     # the frozen agent is the trained network, greedy on the scaled state vector
     state = torch.load(ck / "policy.pt", weights_only=True)

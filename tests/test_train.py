@@ -25,7 +25,7 @@ def test_train_writes_a_complete_run_folder(tmp_path, capsys):
     assert np.allclose(df["sim_hours"].to_numpy(), df["duration"].cumsum().to_numpy() / 36000)
     assert (out / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     ev = pd.read_parquet(out / "evaluations.parquet")
-    assert list(ev.columns) == ["sim_hours", "evaluation", "episode", "duration", "reason"]
+    assert list(ev.columns) == ["sim_hours", "evaluation", "field", "episode", "duration", "reason"]
     counts = ev.groupby("evaluation").size()
     assert len(counts) >= 2 and (counts == 4).all()
     hours = ev.groupby("evaluation")["sim_hours"].first().to_numpy()

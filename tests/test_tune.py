@@ -28,22 +28,26 @@ def test_tune_screens_selects_and_evaluates(tmp_path, capsys):
     assert chosen == select.iloc[0][list(tune.PARAMETERS)].tolist() and select["mean_s"].is_monotonic_decreasing
     final = pd.read_parquet(out / "episodes.parquet")
     assert len(final) == 25 and meta["summary"]["episodes"] == 25
+    # every stage on 15 fields (null: 20, at most the smallest stage's 15 episodes)
+    assert meta["summary"]["fields"] == 15 and final["field"].nunique() == 15 and len(meta["fields"]) == 15
     line = tune.yaml_entry("3v2-20x20/classic/full", meta["selected"], out)
     assert line in printed and line.startswith("  3v2-20x20/classic/full: {hold_distance: ")
 
 
 def test_screening_uses_common_random_numbers_and_equals_eval(tmp_path):
-    """Step 2: every setting plays the same field (seed, field 0), which is the field of
-    `keepaway-bench eval seed=<seed>`: a setting's screen mean is that eval's mean; the final evaluation
-    plays another field."""
-    task = TaskSpec(perception="full")
-    a = tune.play(task, (5.0, 4.0, 90.0), 0, tune.SCREEN_FIELD, 12)
-    assert (tune.play(task, (5.0, 4.0, 90.0), 0, tune.SCREEN_FIELD, 12) == a).all()
+    """Step 2: every setting plays the same fields (seed, fields 0..F-1), which are the fields of
+    `keepaway-bench eval seed=<seed> fields=<F>`: a setting's screen episodes are that eval's; the final
+    evaluation plays other fields."""
+    task = TaskSpec(perception="unrestricted")
+    a = tune.play(task, (5.0, 4.0, 90.0), 0, tune.SCREEN_FIELD, 12, 4)
+    assert (tune.play(task, (5.0, 4.0, 90.0), 0, tune.SCREEN_FIELD, 12, 4) == a).all()
+    assert a[:, 2].tolist() == [0, 0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3]
     out = tmp_path / "eval"
-    assert main(["eval", "task.perception=full", "algorithm=handcoded", "episodes=12", "seed=0", "progress=false",
-                 f"out={out}"]) == 0
-    assert pd.read_parquet(out / "episodes.parquet")["duration"].tolist() == a[:, 0].tolist()
-    assert (tune.play(task, (5.0, 4.0, 90.0), 0, tune.FINAL_FIELD, 12)[:, 0] != a[:, 0]).any()
+    assert main(["eval", "task.perception=unrestricted", "algorithm=handcoded", "episodes=12", "fields=4", "seed=0",
+                 "progress=false", f"out={out}"]) == 0
+    df = pd.read_parquet(out / "episodes.parquet")
+    assert df["duration"].tolist() == a[:, 0].tolist() and df["field"].tolist() == a[:, 2].tolist()
+    assert (tune.play(task, (5.0, 4.0, 90.0), 0, tune.FINAL_FIELD, 12, 4)[:, 0] != a[:, 0]).any()
 
 
 @pytest.mark.parametrize("override, message", [

@@ -17,8 +17,10 @@ runs whose files cannot be read, are listed below the table as excluded.
 
 Score of a run, in seconds: train, the mean episode duration over the episodes of its last ``last_hours``
 simulated hours; eval, the mean duration of all its episodes. Columns: ``seeds`` (complete runs),
-``start`` (train rows: mean over runs of the mean duration of the first 1000 episodes, the jumpstart
-of a transferred learner, §15.2 S7), ``final`` (mean score over runs), ``ci_low``/``ci_high`` (95% percentile bootstrap interval of that mean),
+``fields`` (the fields, i.e. see-phase draws, behind the row: a training trial is one, an evaluation
+plays many), ``start`` (train rows: mean over runs of the mean duration of the first 1000 episodes, the jumpstart
+of a transferred learner, §15.2 S7), ``final`` (mean score over runs), ``ci_low``/``ci_high`` (95% percentile bootstrap interval of that mean
+over runs; for an eval row of one run, the t interval over its fields' means that ``eval`` prints),
 ``iqm`` (interquartile mean of the scores), ``hours_to_threshold`` (train rows: median over the runs that
 reach it of the first simulated hour at which the 1000-episode window mean reaches the threshold) with
 ``reached`` ("k/n" runs), ``wall_s`` and ``cycles_per_s`` (means), ``version`` (keepaway_bench version).
@@ -42,11 +44,11 @@ import numpy as np
 import pandas as pd
 
 from ..task import ConfigError, parse_options
-from .curves import WINDOW, learning_curve
+from .curves import WINDOW, learning_curve, mean_ci
 
 DEFAULTS = {"threshold": "handcoded", "last_hours": "5", "bootstrap": "10000", "seed": "0", "out": "", "nested": "true"}
 REQUIRED_KEYS = ("command", "status", "task", "algorithm", "seed")
-COLUMNS = ["task", "algorithm", "kind", "budget", "seeds", "start", "final", "ci_low", "ci_high", "iqm", "hours_to_threshold",
+COLUMNS = ["task", "algorithm", "kind", "budget", "seeds", "fields", "start", "final", "ci_low", "ci_high", "iqm", "hours_to_threshold",
            "reached", "wall_s", "cycles_per_s", "version"]
 FROZEN = " (frozen eval)"
 
@@ -59,6 +61,7 @@ class Run:
     meta: dict[str, Any]
     durations: np.ndarray
     sim_hours: np.ndarray
+    fields: np.ndarray | None = None  # each episode's field (an evaluation's episodes.parquet); None: one field
     kind: str = field(init=False)
     algorithm: str = field(init=False)
 
@@ -115,6 +118,17 @@ def bootstrap_ci(scores: Sequence[float], reps: int, seed: int) -> tuple[float, 
     return float(lo), float(hi)
 
 
+def field_t_interval(run: Run) -> tuple[float, float]:
+    """An evaluation run's 95% interval for its mean (s): a t interval over its field means, the interval
+    ``keepaway-bench eval`` prints (experiment/evaluate.py Summary); NaN for a run on one field."""
+    if run.fields is None or len(np.unique(run.fields)) < 2:
+        return float("nan"), float("nan")
+    means = np.array([run.durations[run.fields == f].mean() for f in np.unique(run.fields)]) / 10.0
+    mean, half = mean_ci(means)
+    centre = float(run.durations.mean()) / 10.0
+    return centre - half, centre + half
+
+
 def run_score(run: Run, last_hours: float) -> float:
     """Train: mean duration (s) of the episodes with sim_hours > total - last_hours; eval: of all."""
     d = run.durations
@@ -168,9 +182,10 @@ def _read_run(path: Path, excluded: list[tuple[str, str]], warnings: list[str]) 
         return None
     pq = path / "episodes.parquet"
     try:
-        df = pd.read_parquet(pq, columns=["duration", "sim_hours"])
+        df = pd.read_parquet(pq)
         durations = df["duration"].to_numpy(dtype=np.float64)
         hours = df["sim_hours"].to_numpy(dtype=np.float64)
+        fields = df["field"].to_numpy(dtype=np.int64) if "field" in df.columns else None
         if len(durations) == 0:
             raise ValueError("no episodes")
     except Exception as e:  # pyarrow raises several types for a corrupt file
@@ -178,7 +193,7 @@ def _read_run(path: Path, excluded: list[tuple[str, str]], warnings: list[str]) 
         warnings.append(f"{pq}: unreadable episodes table ({reason}); run skipped")
         excluded.append((str(path), "unreadable episodes.parquet"))
         return None
-    return Run(path, meta, durations, hours)
+    return Run(path, meta, durations, hours, fields)
 
 
 def collect(paths: Sequence[str | os.PathLike], nested: bool = True) -> tuple[list[Run], list[tuple[str, str]], list[str]]:
@@ -272,7 +287,8 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
     rows = []
     for (task, alg, kind, budget), rs in groups.items():
         scores = [run_score(r, last_hours) for r in rs]
-        lo, hi = bootstrap_ci(scores, bootstrap, seed)
+        # runs are the clusters; an eval row of one run: its fields are (DESIGN.md §5, spec §7.2)
+        lo, hi = field_t_interval(rs[0]) if kind == "eval" and len(rs) == 1 else bootstrap_ci(scores, bootstrap, seed)
         keys = [r.version for r in rs]
         version = _version_label(keys)
         if len(set(keys)) > 1:
@@ -288,20 +304,24 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
                 warnings.append(f"{r.path}: {r.sim_hours[-1]:.2f} simulated hours < last_hours={last_hours:g}; "
                                 "its score is the mean of all its episodes")
         start = float(np.mean([r.durations[:WINDOW].mean() / 10.0 for r in rs])) if kind == "train" else float("nan")
-        rows.append({"task": task, "algorithm": alg, "kind": kind, "budget": budget, "seeds": len(rs), "start": start,
+        n_fields = sum(1 if r.fields is None else len(np.unique(r.fields)) for r in rs)
+        rows.append({"task": task, "algorithm": alg, "kind": kind, "budget": budget, "seeds": len(rs),
+                     "fields": n_fields, "start": start,
                      "final": float(np.mean(scores)),
                      "ci_low": lo, "ci_high": hi, "iqm": trim_mean(scores, 0.25),
                      "wall_s": _mean(r.meta.get("wall_s") for r in rs),
                      "cycles_per_s": _mean(r.meta.get("cycles_per_s") for r in rs), "version": version,
                      "_runs": rs})
     thresholds: dict[str, float | None] = {}
+    threshold_ci: dict[str, tuple[float, float]] = {}
     for task in sorted({row["task"] for row in rows}):
         if threshold is not None:
             thresholds[task] = float(threshold)
             continue
-        hc = [row["final"] for row in rows if row["task"] == task and row["kind"] == "eval"
-              and row["algorithm"] == "handcoded"]
-        thresholds[task] = hc[0] if hc else None
+        hc = [row for row in rows if row["task"] == task and row["kind"] == "eval" and row["algorithm"] == "handcoded"]
+        thresholds[task] = hc[0]["final"] if hc else None
+        if hc:
+            threshold_ci[task] = (hc[0]["ci_low"], hc[0]["ci_high"])
         if not hc and any(row["task"] == task and row["kind"] == "train" for row in rows):
             warnings.append(f"task {task}: no handcoded eval run among the folders; hours_to_threshold is empty "
                             "(add one, or give threshold=<seconds>)")
@@ -317,6 +337,7 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
     df = df.reset_index(drop=True)
     df.attrs["warnings"] = warnings
     df.attrs["thresholds"] = thresholds
+    df.attrs["threshold_ci"] = threshold_ci
     return df
 
 
@@ -386,11 +407,21 @@ def _options(args: list[str]) -> tuple[list[str], float | None, float, int, int,
 
 def _notes(df: pd.DataFrame, last_hours: float, bootstrap: int, seed: int, threshold: float | None) -> str:
     thr = df.attrs.get("thresholds", {})
+    cis = df.attrs.get("threshold_ci", {})
     where = "threshold given" if threshold is not None else "final of the task's handcoded eval row"
-    per_task = "; ".join(f"{t}: {v:.2f} s" if v is not None else f"{t}: none" for t, v in thr.items())
-    return (f"Seconds. start (train rows): mean over runs of the mean of the first {WINDOW} episodes; final: mean over runs of each run's score (train: mean episode duration over its last "
+
+    def told(t: str, v: float | None) -> str:
+        if v is None:
+            return f"{t}: none"
+        lo, hi = cis.get(t, (math.nan, math.nan))
+        return f"{t}: {v:.2f} s" + (f" (95% CI {lo:.2f}-{hi:.2f})" if math.isfinite(lo) else "")
+
+    per_task = "; ".join(told(t, v) for t, v in thr.items())
+    return (f"Seconds. fields: the fields (see-phase draws) behind the row, summed over its runs (a training "
+            f"trial is one field). start (train rows): mean over runs of the mean of the first {WINDOW} episodes; final: mean over runs of each run's score (train: mean episode duration over its last "
             f"{last_hours:g} simulated hours; eval: over all its episodes); ci_low/ci_high: 95% percentile "
-            f"bootstrap interval over runs (B={bootstrap}, seed={seed}); iqm: interquartile mean of the run "
+            f"bootstrap interval over runs (B={bootstrap}, seed={seed}), for an eval row of one run a t interval "
+            f"over its fields' means (each field its own see-phase draw); iqm: interquartile mean of the run "
             f"scores; hours_to_threshold: median over the runs that reach it (reached: k/n) of the first "
             f"simulated hour at which the {WINDOW}-episode window mean reaches the threshold ({where}; "
             f"{per_task or 'no tasks'})."

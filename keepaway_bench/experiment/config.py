@@ -31,7 +31,7 @@ class EvalConfig:
     task: TaskConfig = field(default_factory=TaskConfig)
     algorithm: Any = None
     episodes: int = 1000
-    fields: int = 20  # fields (see-phase draws, §7.2) the episodes are split over; the interval counts them
+    fields: Optional[int] = None  # fields (see-phase draws, §7.2) the episodes are split over; null: 20 or fewer
     seed: int = 0
     out: Optional[str] = None  # run folder; default outputs/eval/<task>/<algorithm>/<time>
     run: Optional[str] = None  # a train run folder: evaluate its saved agents (its own task and algorithm)
@@ -65,7 +65,7 @@ class TrainConfig:
     fused: bool = True  # a learner with a fused numba path (sarsa) trains without Python per decision
     eval_every_sim_hours: Optional[float] = None  # frozen evaluation (no learning, greedy) every N simulated hours
     eval_episodes: int = 100  # episodes per frozen evaluation, on fixed evaluation fields
-    eval_fields: int = 20  # fields a frozen evaluation's episodes are split over
+    eval_fields: Optional[int] = None  # fields a frozen evaluation's episodes are split over; null: 20 or fewer
 
 
 @dataclass
@@ -87,7 +87,7 @@ class TuneConfig:
     top: int = 5  # settings re-evaluated (step 3)
     select_episodes: int = 5000  # per re-evaluated setting, fresh episodes (step 3)
     final_episodes: int = 10000  # the selected setting's independent evaluation (step 4)
-    fields: int = 20  # every stage's episodes are split over this many fields, the same for every setting
+    fields: Optional[int] = None  # every stage's episodes split over this many fields (every setting the same); null: 20
     seed: int = 0
     out: Optional[str] = None  # tune folder; default outputs/tune/<task>/<perception>/<time>
     progress: bool = True

@@ -85,7 +85,11 @@ class Summary:
 
 
 def check_fields(fields: Any, episodes: int, name: str = "fields") -> int:
-    """``fields`` as an int in 1..episodes (each field plays at least one episode); else a one-line error."""
+    """The field count of an evaluation of ``episodes`` episodes: ``fields`` (an int in 1..episodes, each
+    field plays at least one episode; else a one-line error), or for None DEFAULT_FIELDS, or ``episodes``
+    where that is fewer."""
+    if fields is None:
+        return min(DEFAULT_FIELDS, episodes)
     if isinstance(fields, bool) or not isinstance(fields, int) or not 1 <= fields <= episodes:
         raise ConfigError(f"{name}: {fields!r} is not allowed; allowed: integers 1..{episodes} "
                           "(at most one field per episode)")
@@ -203,7 +207,7 @@ def check_counts(cfg: dict[str, Any]) -> None:
         raise ConfigError(f"episodes: {cfg['episodes']!r} is not allowed; allowed: integers >= 1")
     if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
         raise ConfigError(f"seed: {cfg['seed']!r} is not allowed; allowed: integers >= 0")
-    check_fields(cfg.get("fields", DEFAULT_FIELDS), cfg["episodes"])
+    check_fields(cfg.get("fields"), cfg["episodes"])
 
 
 def default_out(task: TaskSpec, name: str) -> Path:
@@ -252,7 +256,7 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     (greedy, no learning), on the evaluation fields of ``seed`` (the fields of train's frozen evaluations)."""
     check_counts(cfg)
     seed = int(cfg["seed"])
-    fields = int(cfg.get("fields", DEFAULT_FIELDS))
+    fields = check_fields(cfg.get("fields"), int(cfg["episodes"]))
     first_field = 0
     if cfg.get("run"):
         from .train import EVAL_FIELD, load_agents

@@ -1,10 +1,11 @@
 """The README fidelity tables: benchmark policies beside the reference numbers of spec §16.
 
-    python -m keepaway_bench.experiment.fidelity [episodes=2000] [seed=0] [out=results/fidelity]
+    python -m keepaway_bench.experiment.fidelity [episodes=2000] [fields=20] [seed=0] [out=results/fidelity]
 
 Runs `keepaway-bench eval` for random, always_hold and handcoded on 3v2-20x20/classic under each
-perception mode (run folders out/<mode>/<policy>) and writes results/fidelity/fidelity.md: the
-`full` table beside R8, the table of the three modes, and the pass times of R7.
+perception mode (run folders out/<mode>/<policy>, the episodes split over ``fields`` fields, intervals
+over the field means) and writes results/fidelity/fidelity.md: the `full` table beside R8, the table of
+the three modes, and the pass times of R7.
 """
 
 from __future__ import annotations
@@ -24,41 +25,43 @@ from ..sim.skills import BALL_USABLE_AGE, PLAYER_USABLE_AGE
 from ..sim.world import CYCLE, World, field_seeds
 from ..task import PERCEPTIONS, ConfigError, TaskSpec, parse_options
 from .config import compose_config, to_container
-from .evaluate import Summary, run_eval
+from .evaluate import Summary, check_counts, field_quotas, run_eval
 
 # spec §16, R8: aabayomi/keepaway FS logs (different fork, newer server; not comparable)
 REFERENCE_R8 = {"random": "6.6 / 6.4, 3% o", "always_hold": "16.7 / 12.3, 25% o", "handcoded": "32.9 / 24.8, 28% o"}
 POLICIES = ("random", "always_hold", "handcoded")
 
 
-def pass_times(task: TaskSpec, episodes: int, seed: int) -> tuple[float, int, float, int]:
+def pass_times(task: TaskSpec, episodes: int, seed: int, fields: int = 1) -> tuple[float, int, float, int]:
     """Mean cycles from a hand-coded pass decision to the next decision of another keeper in the same
-    episode, for passes to the nearest (action 1) and to the farthest teammate (action n-1); spec §16 R7."""
-    log: list[tuple[int, int, int]] = []
-
-    class Logged(HandCodedAgent):
-        def __init__(self, k: int) -> None:
-            super().__init__(task.keepers, task.takers)
-            self.k = k
-
-        def start_episode(self, obs: np.ndarray) -> int:
-            return self.step(0.0, obs)
-
-        def step(self, reward: float, obs: np.ndarray) -> int:
-            a = self.act(obs)
-            log.append((int(game.world.fi[0, CYCLE]), self.k, a))
-            return a
-
-    game = Game(task, seed)
-    starts: list[int] = []
-    game.run([[Logged(k) for k in range(task.keepers)]], POLICY_EXTERNAL,
-             lambda ep: (starts.append(ep.start), len(starts) < episodes)[1])
+    episode, for passes to the nearest (action 1) and to the farthest teammate (action n-1), over
+    ``episodes`` episodes split over ``fields`` fields (field_quotas); spec §16 R7."""
     near: list[int] = []
     far: list[int] = []
-    for (t, k, a), (t2, k2, _) in zip(log, log[1:]):
-        same = bisect.bisect_right(starts, t) == bisect.bisect_right(starts, t2)
-        if a > 0 and k2 != k and same:
-            (near if a == 1 else far if a == task.keepers - 1 else []).append(t2 - t)
+    for f, quota in enumerate(field_quotas(episodes, fields)):
+        log: list[tuple[int, int, int]] = []
+        game = Game(task, seed, first_field=f)
+
+        class Logged(HandCodedAgent):
+            def __init__(self, k: int) -> None:
+                super().__init__(task.keepers, task.takers)
+                self.k = k
+
+            def start_episode(self, obs: np.ndarray) -> int:
+                return self.step(0.0, obs)
+
+            def step(self, reward: float, obs: np.ndarray) -> int:
+                a = self.act(obs)
+                log.append((int(game.world.fi[0, CYCLE]), self.k, a))
+                return a
+
+        starts: list[int] = []
+        game.run([[Logged(k) for k in range(task.keepers)]], POLICY_EXTERNAL,
+                 lambda ep: (starts.append(ep.start), len(starts) < quota)[1])
+        for (t, k, a), (t2, k2, _) in zip(log, log[1:]):
+            same = bisect.bisect_right(starts, t) == bisect.bisect_right(starts, t2)
+            if a > 0 and k2 != k and same:
+                (near if a == 1 else far if a == task.keepers - 1 else []).append(t2 - t)
     return float(np.mean(near)), len(near), float(np.mean(far)), len(far)
 
 
@@ -82,47 +85,60 @@ def belief_stats(task: TaskSpec, cycles: int, seed: int) -> tuple[float, float]:
     return lost / (cycles * n), blind / max(1, with_ball)
 
 
-def _run(root: Path, mode: str, name: str, episodes: str, seed: str) -> Summary:
+def _run(root: Path, mode: str, name: str, episodes: str, fields: str, seed: str) -> Summary:
     run_dir = root / mode / name
     if run_dir.exists():
         shutil.rmtree(run_dir)
     cfg = to_container(compose_config("eval", [f"task.perception={mode}", f"algorithm={name}",
-                                               f"episodes={episodes}", f"seed={seed}", f"out={run_dir}",
-                                               "progress=false"]))
+                                               f"episodes={episodes}", f"fields={fields}", f"seed={seed}",
+                                               f"out={run_dir}", "progress=false"]))
     return run_eval(cfg)[1]
+
+
+def _integer(opts: dict[str, str], name: str) -> int | str:
+    """opts[name] as an int where it is one (check_counts names the option otherwise)."""
+    try:
+        return int(opts[name])
+    except ValueError:
+        return opts[name]
 
 
 def main(args: list[str]) -> int:
     try:
-        opts = parse_options(args, {"episodes": "2000", "seed": "0", "out": "results/fidelity"}, "fidelity")
+        opts = parse_options(args, {"episodes": "2000", "fields": "20", "seed": "0", "out": "results/fidelity"},
+                             "fidelity")
+        check_counts({"episodes": _integer(opts, "episodes"), "fields": _integer(opts, "fields"),
+                      "seed": _integer(opts, "seed")})
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     root = Path(opts["out"])
-    runs = {(mode, name): _run(root, mode, name, opts["episodes"], opts["seed"])
+    runs = {(mode, name): _run(root, mode, name, opts["episodes"], opts["fields"], opts["seed"])
             for mode in PERCEPTIONS for name in POLICIES}
-    command = f"`python -m keepaway_bench.experiment.fidelity episodes={opts['episodes']} seed={opts['seed']}`"
+    command = (f"`python -m keepaway_bench.experiment.fidelity episodes={opts['episodes']} fields={opts['fields']} "
+               f"seed={opts['seed']}`")
     full = runs["full", POLICIES[0]].task
+    per = f"{opts['episodes']} episodes per policy on {opts['fields']} fields (seed {opts['seed']})"
     lines = [
-        f"Configuration `{full}`, {opts['episodes']} episodes per policy, seed {opts['seed']}; command: {command}.",
+        f"Configuration `{full}`, {per}; command: {command}. 95% CI: a t interval over the field means.",
         "",
-        "| policy | mean (s) | 95% CI | median (s) | sd (s) | out / taken | reference R8 mean / median (s), out |",
-        "|---|---|---|---|---|---|---|",
+        "| policy | mean (s) | 95% CI | between-field sd (s) | median (s) | sd (s) | out / taken | reference R8 mean / median (s), out |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name in POLICIES:
         s = runs["full", name]
-        lines.append(f"| {name} | {s.mean_s:.2f} | ±{s.ci95_s:.2f} | {s.median_s:.2f} | {s.sd_s:.2f} | "
+        lines.append(f"| {name} | {s.mean_s:.2f} | ±{s.ci95_s:.2f} | {s.field_sd_s:.2f} | {s.median_s:.2f} | {s.sd_s:.2f} | "
                      f"{100 * s.frac_out:.0f}% / {100 * s.frac_taken:.0f}% | {REFERENCE_R8[name]} |")
     lines += [
         "",
-        f"Perception modes (§7.1), 3v2-20x20/classic, {opts['episodes']} episodes per cell, seed {opts['seed']}; "
-        f"same command. Mean episode duration in seconds ± 95% CI (median; out-of-bounds share):",
+        f"Perception modes (§7.1), 3v2-20x20/classic, {per} per cell; same command. Mean episode duration in "
+        "seconds ± 95% CI over the field means (median; out-of-bounds share; sd of the field means):",
         "",
         "| policy | " + " | ".join(PERCEPTIONS) + " |",
         "|---|" + "---|" * len(PERCEPTIONS),
     ]
     for name in POLICIES:
-        cells = [f"{s.mean_s:.2f} ± {s.ci95_s:.2f} ({s.median_s:.2f}; {100 * s.frac_out:.0f}% o)"
+        cells = [f"{s.mean_s:.2f} ± {s.ci95_s:.2f} ({s.median_s:.2f}; {100 * s.frac_out:.0f}% o; field sd {s.field_sd_s:.2f})"
                  for s in (runs[mode, name] for mode in PERCEPTIONS)]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     lines += ["", "Beliefs of the hand-coded keepers, 20,000 cycles of one field per mode, seed "
@@ -134,8 +150,9 @@ def main(args: list[str]) -> int:
     lines.append("")
     for mode in ("full", "unrestricted"):
         task25 = TaskSpec(length=25, width=25, perception=mode)
-        near, n_near, far, n_far = pass_times(task25, 500, int(opts["seed"]))
-        lines.append(f"Pass times, hand-coded keepers, `{task25.name}`, 500 episodes: {near:.1f} cycles to the "
+        near, n_near, far, n_far = pass_times(task25, 500, int(opts["seed"]), min(int(opts["fields"]), 500))
+        lines.append(f"Pass times, hand-coded keepers, `{task25.name}`, 500 episodes on {min(int(opts['fields']), 500)} "
+                     f"fields: {near:.1f} cycles to the "
                      f"nearest teammate ({n_near} passes), {far:.1f} to the farthest ({n_far}).")
     lines.append("Spec §16 R7 (ICML07, 25x25, rcssserver 9.4.5 with keepaway-0.6 players): 7.4 and 9.5 cycles.")
     text = "\n".join(lines) + "\n"

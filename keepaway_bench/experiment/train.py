@@ -73,7 +73,7 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
     n_ev = cfg.get("eval_episodes", 100)
     if isinstance(n_ev, bool) or not isinstance(n_ev, int) or n_ev < 1:
         raise ConfigError(f"eval_episodes: {n_ev!r} is not allowed; allowed: integers >= 1")
-    check_fields(eval_fields(cfg), n_ev, "eval_fields")
+    check_fields(cfg.get("eval_fields"), n_ev, "eval_fields")
     if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
         raise ConfigError(f"seed: {cfg['seed']!r} is not allowed; allowed: integers >= 0")
     sharing = entry.sharing(cfg.get("agents"))
@@ -263,8 +263,9 @@ def budget_spent(cfg: dict[str, Any], records: Records) -> bool:
 
 
 def eval_fields(cfg: dict[str, Any]) -> int:
-    """The fields of a run's frozen evaluations; a run made before the option existed evaluated on one."""
-    return cfg.get("eval_fields", 1)
+    """The fields of a run's frozen evaluations (null: 20, or eval_episodes if fewer); a run made before
+    the option existed evaluated on one."""
+    return check_fields(cfg["eval_fields"], int(cfg.get("eval_episodes", 100)), "eval_fields") if "eval_fields" in cfg else 1
 
 
 def evaluate_agents(task: TaskSpec, seed: int, agents: list, episodes: int, fields: int) -> list[Episode]:

@@ -34,7 +34,7 @@ from tqdm import tqdm
 from ..algorithms.baselines import POLICY_HANDCODED
 from ..sim import params as prm_mod
 from ..task import ConfigError, TaskSpec
-from .evaluate import DEFAULT_FIELDS, Summary, check_fields, evaluate_into, play_fields
+from .evaluate import Summary, check_fields, evaluate_into, play_fields
 from .run_folder import RunFolder
 
 LABEL = "hand-coded, tuned by keepaway-bench sweep"  # spec §11, step 4
@@ -50,8 +50,7 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, list[tuple[float, float, fl
         v = cfg[name]
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ConfigError(f"{name}: {v!r} is not allowed; allowed: integers >= 1")
-    check_fields(cfg.get("fields", DEFAULT_FIELDS), min(cfg[n] for n in ("screen_episodes", "select_episodes",
-                                                                          "final_episodes")))
+    stage_fields(cfg)
     if isinstance(cfg["seed"], bool) or not isinstance(cfg["seed"], int) or cfg["seed"] < 0:
         raise ConfigError(f"seed: {cfg['seed']!r} is not allowed; allowed: integers >= 0")
     axes = []
@@ -67,6 +66,11 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, list[tuple[float, float, fl
     if cfg["top"] > len(settings):
         raise ConfigError(f"top: {cfg['top']} is not allowed; allowed: 1..{len(settings)} (the grid's settings)")
     return task, settings
+
+
+def stage_fields(cfg: dict[str, Any]) -> int:
+    """The fields of every stage: ``fields``, at most the smallest stage's episodes (null: 20, or fewer)."""
+    return check_fields(cfg.get("fields"), min(cfg[n] for n in ("screen_episodes", "select_episodes", "final_episodes")))
 
 
 def play(task: TaskSpec, setting: tuple[float, float, float], seed: int, first_field: int, episodes: int,
@@ -104,7 +108,7 @@ def run_tuning(cfg: dict[str, Any]) -> tuple[Path, Summary]:
                           "algorithm": "handcoded_tuned", "seed": seed, "first_field": FINAL_FIELD,
                           "label": LABEL, "path": "native"})
     progress = bool(cfg.get("progress", True))
-    fields = int(cfg.get("fields", DEFAULT_FIELDS))
+    fields = stage_fields(cfg)
     t0 = time.time()
     try:
         bar = tqdm(settings, desc=f"tune {task.name}: screen", unit="setting", disable=not progress, file=sys.stderr,

@@ -1,9 +1,12 @@
 """Capture one episode of a run folder by re-simulating it (the simulator is deterministic, spec §2.3).
 
 An **eval** run folder is replayed with what its run.json recorded: the task, seed, first field, and the
-policy (a benchmark policy on the native or the Python path, or a train run's saved agents). A **train**
-run folder is replayed as its saved agents, frozen, on the evaluation fields (``EVAL_FIELD``): the
-episodes of ``keepaway-bench eval run=<train folder> seed=<the train run's seed>``.
+policy (a benchmark policy on the native or the Python path, or a train run's saved agents); episode K
+is row K of its episodes.parquet, which names its field and its number on that field, and that field is
+re-simulated alone (it plays the same episodes alone as in the evaluation's batch, DESIGN.md §5). A
+**train** run folder is replayed as its saved agents, frozen, on its evaluation fields (``EVAL_FIELD``..,
+``eval_fields`` of them): the episodes of ``keepaway-bench eval run=<train folder> seed=<the train run's
+seed> episodes=<eval_episodes> fields=<its eval_fields>``.
 
 Episodes before the wanted one run at full speed; the wanted one runs one cycle per engine call
 (``engine.advance(..., until=t + 1)``, or :meth:`Game.advance` with ``until`` on the Python agent path),
@@ -15,6 +18,7 @@ referee resets the field in the step that ends the episode (§6.1).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -96,15 +100,22 @@ def read_run(run_dir: Path) -> dict[str, Any]:
     return meta
 
 
-def _episode_row(run_dir: Path, meta: dict[str, Any], episode: int) -> dict[str, Any] | None:
-    """Check ``episode`` against the run's episodes; the eval run's episodes.parquet row."""
+def _episode_row(run_dir: Path, meta: dict[str, Any], episode: int) -> tuple[dict[str, Any] | None, int, int]:
+    """Check ``episode`` against the run's episodes: (the eval run's episodes.parquet row, the episode's
+    field counted from the run's first field, its number on that field)."""
     if isinstance(episode, bool) or not isinstance(episode, (int, np.integer)):
         raise ConfigError(f"episode: {episode!r} is not allowed; allowed: integers >= 1")
     if meta["command"] == "train":
-        n = meta["config"].get("eval_episodes", 100)
+        from ..experiment.evaluate import field_quotas
+        from ..experiment.train import eval_fields
+
+        cfg = meta["config"]
+        n = cfg.get("eval_episodes", 100)
         if not 1 <= episode <= n:
             raise ConfigError(f"episode: {episode} is out of range; allowed: 1..{n} (the train run's eval_episodes)")
-        return None
+        ends = np.cumsum(field_quotas(n, eval_fields(cfg)))
+        f = int(np.searchsorted(ends, episode))  # the evaluation's fields play one after another
+        return None, f, int(episode - (ends[f - 1] if f else 0))
     import pandas as pd
 
     try:
@@ -114,12 +125,20 @@ def _episode_row(run_dir: Path, meta: dict[str, Any], episode: int) -> dict[str,
                           "allowed: a complete eval run folder") from None
     if not 1 <= episode <= len(df):
         raise ConfigError(f"episode: {episode} is out of range; allowed: 1..{len(df)} (the run's episodes)")
-    row = df.iloc[episode - 1]
-    return {k: (v.item() if hasattr(v, "item") else v) for k, v in row.items()}
+    row = {k: (v.item() if hasattr(v, "item") else v) for k, v in df.iloc[episode - 1].items()}
+    if "field" not in row:  # an evaluation made on one field, before evaluations had fields
+        return row, 0, episode
+    return row, int(row["field"]), int(row["field_episode"])
 
 
-def _setup(run_dir: Path, meta: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, list, int, Game, dict]:
-    """Task, algorithm, agents, policy code and a fresh Game as the run had them."""
+def _field_team(agents: list, field: int) -> list:
+    """The agents that play evaluation field ``field``: their for_field copies where they have them."""
+    return [a.for_field(field) if hasattr(a, "for_field") else a for a in agents]
+
+
+def _setup(run_dir: Path, meta: dict[str, Any], field: int) -> tuple[TaskSpec, base.AlgorithmEntry, list, int, Game, dict]:
+    """Task, algorithm, agents, policy code and a fresh one-field Game of field ``field`` (counted from
+    the run's first field) as the run had them."""
     from ..experiment.evaluate import resolve_algorithm
     from ..experiment.train import EVAL_FIELD, load_agents
 
@@ -131,10 +150,10 @@ def _setup(run_dir: Path, meta: dict[str, Any]) -> tuple[TaskSpec, base.Algorith
             task, entry, agents, _ = load_agents(src)
         except ConfigError as e:
             raise ConfigError(f"run: the saved agents of {str(src)!r} cannot be loaded ({e})") from None
-        first = EVAL_FIELD if meta["command"] == "train" else int(meta.get("first_field", EVAL_FIELD))
+        first = (EVAL_FIELD if meta["command"] == "train" else int(meta.get("first_field", EVAL_FIELD))) + field
         game = Game(task, seed, batch=1, first_field=first)
-        return task, entry, agents, POLICY_EXTERNAL, game, {"seed": seed, "first_field": first, "path": "python",
-                                                             "trained": str(src)}
+        return task, entry, _field_team(agents, first), POLICY_EXTERNAL, game, {
+            "seed": seed, "first_field": first, "path": "python", "trained": str(src)}
     task = TaskSpec.from_mapping(cfg["task"])
     entry, agent_cfg = resolve_algorithm(cfg, learner=False, task=task)
     agents = [entry.agent_cls(task.keepers, task.takers, agent_cfg, seed=seed * 1000 + k) for k in range(task.keepers)]
@@ -145,9 +164,9 @@ def _setup(run_dir: Path, meta: dict[str, Any]) -> tuple[TaskSpec, base.Algorith
         raise ConfigError(f"run: {str(run_dir)!r} records the native path, which {entry.name!r} does not have")
     native_params = agents[0].native_params() if hasattr(agents[0], "native_params") else {}
     prm = prm_mod.build(task, **native_params)
-    first = int(meta.get("first_field", 0))
+    first = int(meta.get("first_field", 0)) + field
     game = Game(task, seed, batch=1, first_field=first, prm=prm)
-    return task, entry, agents, policy, game, {"seed": seed, "first_field": first, "path": path}
+    return task, entry, _field_team(agents, first), policy, game, {"seed": seed, "first_field": first, "path": path}
 
 
 def _decide(game: Game, agents: list, t: int, decisions: list[Decision]) -> None:
@@ -212,14 +231,18 @@ def capture(run_dir: str | Path, episode: int = 1) -> Replay:
     run the captured episode must be row ``episode`` of its episodes.parquet, else ConfigError."""
     run_dir = Path(run_dir)
     meta = read_run(run_dir)
-    record = _episode_row(run_dir, meta, episode)
-    task, entry, agents, policy, game, how = _setup(run_dir, meta)
+    record, field_index, field_episode = _episode_row(run_dir, meta, episode)
+    task, entry, agents, policy, game, how = _setup(run_dir, meta, field_index)
     with base.torch_threads(entry):
-        ep, cycles, players, ball, decisions = _play(game, agents, policy, int(episode))
-    if record is not None and (int(record["start"]), int(record["end"]), str(record["reason"])) != (
-            ep.start, ep.end, ep.reason):
-        raise ConfigError(f"run: episode {episode} replays as cycles {ep.start}..{ep.end} ({ep.reason}), but the run "
-                          f"recorded {record['start']}..{record['end']} ({record['reason']}); the simulator or the "
-                          f"policy changed since the run (its git commit {meta.get('git_commit')})")
+        ep, cycles, players, ball, decisions = _play(game, agents, policy, field_episode)
+    # a row of a one-field run has the field's own clock; rows of many fields a merged clock (durations agree)
+    on_field = record is not None and "field" not in record
+    got = (ep.start, ep.end, ep.reason) if on_field else (ep.duration, ep.reason)
+    if record is not None and got != ((int(record["start"]), int(record["end"]), str(record["reason"])) if on_field
+                                      else (int(record["duration"]), str(record["reason"]))):
+        raise ConfigError(f"run: episode {episode} replays as cycles {ep.start}..{ep.end} ({ep.reason}) of field "
+                          f"{how['first_field']}, but the run recorded {record['duration']} cycles ({record['reason']}); "
+                          f"the simulator or the policy changed since the run (its git commit {meta.get('git_commit')})")
     source = {"run": str(run_dir), "command": meta["command"], "algorithm": meta.get("algorithm", entry.name), **how}
-    return Replay(task, ep, cycles, players, ball, decisions, source, record)
+    # numbered as the run numbers it (episode K of its episodes), on its field's own clock
+    return Replay(task, dataclasses.replace(ep, number=int(episode)), cycles, players, ball, decisions, source, record)
