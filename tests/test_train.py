@@ -1,6 +1,7 @@
 """keepaway-bench train: run folder, budgets, checkpoints and resume, bad input (DESIGN.md §5)."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -315,3 +316,19 @@ def test_init_from_a_3v2_source_trained_first(tmp_path):
 ])
 def test_bad_init_from_is_one_line_and_no_folder(tmp_path, capsys, extra, message):
     _assert_refused(tmp_path, capsys, TR, extra, message)
+
+
+def test_reproduce_keeps_complete_trials_and_rewrites_the_summary(tmp_path, monkeypatch):
+    """`python -m keepaway_bench.experiment.reproduce`: a second call with the trials there trains
+    nothing (run.json unchanged) and rewrites summary.md with the committed benchmark numbers."""
+    from keepaway_bench.experiment import reproduce
+
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])  # results/fidelity is read from the repository
+    args = ["seeds=1", "sim_hours=0.005", "perception=full", f"out={tmp_path}"]
+    assert reproduce.main(args) == 0
+    run = tmp_path / "full" / "seed0" / "run.json"
+    before = run.read_text()
+    (tmp_path / "summary.md").unlink()
+    assert reproduce.main(args) == 0
+    assert run.read_text() == before and "| full | " in (tmp_path / "summary.md").read_text()
+    assert reproduce.main([*args, "rerun=maybe"]) == 2

@@ -1,13 +1,15 @@
 """The paper's central 3v2 result: independent Sarsa keepers against the benchmark policies (spec §15.1).
 
     python -m keepaway_bench.experiment.reproduce [seeds=5] [sim_hours=40] [perception=unrestricted,full]
-                                                  [workers=2] [out=results/sarsa_3v2]
+                                                  [workers=2] [out=results/sarsa_3v2] [rerun=false]
 
 Trains `seeds` independent 3v2-20x20 Sarsa trials per perception mode with `keepaway-bench train`
 (one process per trial, `workers` at a time), keeps each run's run.json, episodes.parquet and
 curve.png under out/<mode>/seed<k>/ (the checkpoints are dropped), and writes out/curve.png (mean
 learning curve of §14.2 with a 95% band across trials, beside the keepaway-0.6 example trial R3 and the
 benchmark policies of results/fidelity) and out/summary.md (the last 1000 episodes of every trial).
+A trial already complete in ``out`` (run.json status complete, for the same hours) is kept unless
+``rerun=true``: with every trial there, the command only rewrites the summary and the figure.
 """
 
 from __future__ import annotations
@@ -32,8 +34,20 @@ R3 = [(1, 7.1), (2, 8.3), (4, 8.8), (6, 9.5), (8, 10.2), (12, 11.1), (15, 11.1),
 FIDELITY = Path("results/fidelity")
 
 
-def _train(mode: str, seed: int, hours: float, out: Path) -> Path:
+def _complete(run: Path, hours: float) -> bool:
+    """A kept trial: run.json complete, trained for ``hours``, with its episodes table."""
+    try:
+        meta = json.loads((run / "run.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return (meta.get("status") == "complete" and (run / "episodes.parquet").exists()
+            and meta.get("config", {}).get("budget", {}).get("sim_hours") == hours)
+
+
+def _train(mode: str, seed: int, hours: float, out: Path, rerun: bool) -> Path:
     run = out / mode / f"seed{seed}"
+    if not rerun and _complete(run, hours):
+        return run
     if run.exists():
         shutil.rmtree(run)
     cmd = [sys.executable, "-m", "keepaway_bench.cli", "train", f"task.perception={mode}", f"seed={seed}",
@@ -56,7 +70,8 @@ def summarize(out: Path, modes: list[str], seeds: int, hours: float) -> str:
              f"seeds 0..{seeds - 1}; command: `python -m keepaway_bench.experiment.reproduce seeds={seeds} "
              f"sim_hours={hours:g} perception={','.join(modes)}`.", "",
              "Mean episode duration (s) of the last 1000 episodes of each trial; across trials the mean and a "
-             "95% t interval; the benchmark policies from results/fidelity (2000 episodes, seed 0):", "",
+             "95% t interval; the benchmark policies from results/fidelity (2000 episodes on 20 fields, seed 0, "
+             "with the t interval over the field means):", "",
              "| perception | per trial | across trials | handcoded | random |", "|---|---|---|---|---|"]
     for mode in modes:
         curves, finals = [], []
@@ -103,7 +118,9 @@ def summarize(out: Path, modes: list[str], seeds: int, hours: float) -> str:
 def main(args: list[str]) -> int:
     try:
         opts = parse_options(args, {"seeds": "5", "sim_hours": "40", "perception": "unrestricted,full",
-                                    "workers": "2", "out": "results/sarsa_3v2"}, "reproduce")
+                                    "workers": "2", "out": "results/sarsa_3v2", "rerun": "false"}, "reproduce")
+        if opts["rerun"] not in ("true", "false"):
+            raise ConfigError(f"reproduce: rerun={opts['rerun']!r} is not allowed; allowed: true, false")
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -112,7 +129,7 @@ def main(args: list[str]) -> int:
     out = Path(opts["out"])
     jobs = [(mode, seed) for mode in modes for seed in range(seeds)]
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        for run in pool.map(lambda j: _train(j[0], j[1], hours, out), jobs):
+        for run in pool.map(lambda j: _train(j[0], j[1], hours, out, opts["rerun"] == "true"), jobs):
             print(f"done: {run}", flush=True)
     print(summarize(out, modes, seeds, hours))
     return 0
