@@ -237,3 +237,23 @@ def test_leaderboard_eval_row_of_one_run_has_the_field_interval(tmp_path):
     assert row["fields"] == 8
     assert row["ci_low"] == pytest.approx(s["mean_s"] - s["ci95_s"])
     assert row["ci_high"] == pytest.approx(s["mean_s"] + s["ci95_s"])
+
+
+def test_field_spread_table_of_committed_benchmarks(capsys):
+    """The README's spread table: from results/study/benchmarks (handcoded, 20 fields x 500 episodes)."""
+    from pathlib import Path
+
+    from keepaway_bench.analysis.field_spread import main as spread_main, spread
+
+    root = Path(__file__).resolve().parents[1] / "results" / "study" / "benchmarks"
+    rows = [spread(root / str(k)) for k in (6, 7, 8)]
+    assert [r["task"].split("/")[-1] for r in rows] == ["full", "unrestricted", "narrow"]
+    for r in rows:
+        df = pd.read_parquet(root / ("678"[rows.index(r)]) / "episodes.parquet")
+        means = df.groupby("field")["duration"].mean() / 10
+        assert r["fields"] == 20 and r["field_sd_s"] == pytest.approx(means.std(ddof=1))
+        assert r["min_s"] == pytest.approx(means.min()) and r["max_s"] == pytest.approx(means.max())
+    # the see phases (§7.2): the noisy modes' fields differ by more than their episodes explain
+    assert rows[2]["field_sd_s"] > 3 * rows[2]["expected_sd_s"] and rows[1]["field_sd_s"] > 1.5 * rows[1]["expected_sd_s"]
+    assert spread_main([str(root / "6")]) == 0 and "| 3v2-20x20/classic/full | handcoded |" in capsys.readouterr().out
+    assert spread_main([str(root)]) == 2 and "not a run folder" in capsys.readouterr().err

@@ -2,11 +2,11 @@ hydra:
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
-    dir: results/study/benchmarks
+    dir: /tmp/exp_results/benchmarks
     subdir: ${hydra.job.num}
   launcher:
     _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
-    n_jobs: -1
+    n_jobs: 1
     backend: loky
     prefer: processes
     require: null
@@ -96,14 +96,16 @@ hydra:
     - hydra.output_subdir=null
     - hydra/job_logging=none
     - hydra/hydra_logging=none
-    - hydra.sweep.dir=results/study/benchmarks
+    - hydra.launcher.n_jobs=1
+    - hydra.sweep.dir=/tmp/exp_results/benchmarks
     - hydra.mode=MULTIRUN
     task:
     - +study=benchmarks
+    - progress=false
   job:
     name: sweep
     chdir: null
-    override_dirname: +study=benchmarks
+    override_dirname: +study=benchmarks,progress=false
     id: ???
     num: ???
     config_name: eval
@@ -117,7 +119,7 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /tmp/kb_exp
+    cwd: /tmp/exp2
     config_sources:
     - path: hydra.conf
       schema: pkg
@@ -163,8 +165,9 @@ algorithm:
   dist_weight: 4.0
   hold_score: 90.0
 episodes: 10000
+fields: null
 seed: 0
 out: null
 run: null
-progress: true
+progress: false
 native: true

@@ -2,7 +2,7 @@ hydra:
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
-    dir: results/study/scaling_benchmarks
+    dir: /tmp/exp_results/scaling_benchmarks
     subdir: ${hydra.job.num}
   launcher:
     _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
@@ -96,16 +96,17 @@ hydra:
     - hydra/hydra_logging=none
     - hydra/launcher=local
     - hydra.launcher.n_jobs=1
-    - hydra.sweep.dir=results/study/scaling_benchmarks
+    - hydra.sweep.dir=/tmp/exp_results/scaling_benchmarks
     - hydra.mode=MULTIRUN
     task:
     - task=4v3,5v4
     - algorithm=handcoded,random,always_hold
     - episodes=10000
+    - progress=false
   job:
     name: sweep
     chdir: null
-    override_dirname: algorithm=handcoded,random,always_hold,episodes=10000,task=4v3,5v4
+    override_dirname: algorithm=handcoded,random,always_hold,episodes=10000,progress=false,task=4v3,5v4
     id: ???
     num: ???
     config_name: eval
@@ -119,7 +120,7 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/main
+    cwd: /tmp/exp2
     config_sources:
     - path: hydra.conf
       schema: pkg
@@ -164,8 +165,9 @@ algorithm:
   dist_weight: 4.0
   hold_score: 90.0
 episodes: 10000
+fields: null
 seed: 0
 out: null
 run: null
-progress: true
+progress: false
 native: true

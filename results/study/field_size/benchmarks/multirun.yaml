@@ -2,11 +2,11 @@ hydra:
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
-    dir: results/study/field_size/benchmarks
+    dir: /tmp/exp_results/field_size_benchmarks
     subdir: ${hydra.job.num}
   launcher:
     _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
-    n_jobs: -1
+    n_jobs: 1
     backend: loky
     prefer: processes
     require: null
@@ -95,17 +95,19 @@ hydra:
     - hydra/job_logging=none
     - hydra/hydra_logging=none
     - hydra/launcher=local
-    - hydra.sweep.dir=results/study/field_size/benchmarks
+    - hydra.launcher.n_jobs=1
+    - hydra.sweep.dir=/tmp/exp_results/field_size_benchmarks
     - hydra.mode=MULTIRUN
     task:
     - task.length=15,25
     - task.width=${task.length}
     - algorithm=handcoded,random,always_hold
     - episodes=10000
+    - progress=false
   job:
     name: sweep
     chdir: null
-    override_dirname: algorithm=handcoded,random,always_hold,episodes=10000,task.length=15,25,task.width=${task.length}
+    override_dirname: algorithm=handcoded,random,always_hold,episodes=10000,progress=false,task.length=15,25,task.width=${task.length}
     id: ???
     num: ???
     config_name: eval
@@ -119,7 +121,7 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/main
+    cwd: /tmp/exp2
     config_sources:
     - path: hydra.conf
       schema: pkg
@@ -164,8 +166,9 @@ algorithm:
   dist_weight: 4.0
   hold_score: 90.0
 episodes: 10000
+fields: null
 seed: 0
 out: null
 run: null
-progress: true
+progress: false
 native: true
