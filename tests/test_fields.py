@@ -248,8 +248,8 @@ def test_field_spread_table_of_committed_benchmarks(capsys):
     root = Path(__file__).resolve().parents[1] / "results" / "study" / "benchmarks"
     rows = [spread(root / str(k)) for k in (6, 7, 8)]
     assert [r["task"].split("/")[-1] for r in rows] == ["full", "unrestricted", "narrow"]
-    for r in rows:
-        df = pd.read_parquet(root / ("678"[rows.index(r)]) / "episodes.parquet")
+    for k, r in zip((6, 7, 8), rows):
+        df = pd.read_parquet(root / str(k) / "episodes.parquet")
         means = df.groupby("field")["duration"].mean() / 10
         assert r["fields"] == 20 and r["field_sd_s"] == pytest.approx(means.std(ddof=1))
         assert r["min_s"] == pytest.approx(means.min()) and r["max_s"] == pytest.approx(means.max())

@@ -4,5 +4,5 @@
 name: handcoded_tuned
 params:
   3v2-20x20/classic/full: {hold_distance: 4, dist_weight: 8, hold_score: 120}  # results/study/handcoded_tuning/0
-  3v2-20x20/classic/unrestricted: {hold_distance: 3, dist_weight: 5, hold_score: 60}  # results/study/handcoded_tuning/1
-  3v2-20x20/classic/narrow: {hold_distance: 6, dist_weight: 5, hold_score: 60}  # results/study/handcoded_tuning/2
+  3v2-20x20/classic/unrestricted: {hold_distance: 3, dist_weight: 5, hold_score: 75}  # results/study/handcoded_tuning/1
+  3v2-20x20/classic/narrow: {hold_distance: 5, dist_weight: 4, hold_score: 45}  # results/study/handcoded_tuning/2

@@ -100,10 +100,11 @@ hydra:
     - hydra.mode=MULTIRUN
     task:
     - +study=handcoded_tuning
+    - progress=false
   job:
     name: sweep
     chdir: null
-    override_dirname: +study=handcoded_tuning
+    override_dirname: +study=handcoded_tuning,progress=false
     id: ???
     num: ???
     config_name: tune
@@ -117,7 +118,7 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /tmp/kb_exp2
+    cwd: /tmp/exp
     config_sources:
     - path: hydra.conf
       schema: pkg
@@ -185,6 +186,7 @@ screen_episodes: 1000
 top: 5
 select_episodes: 5000
 final_episodes: 10000
+fields: 20
 seed: 0
 out: null
-progress: true
+progress: false
