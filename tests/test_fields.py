@@ -108,24 +108,29 @@ def test_python_random_agents_fields_equal_single_fields():
 
 
 def test_agents_without_for_field_play_field_after_field():
-    class Holder:  # no for_field: one object for every field, the fields one after another
-        calls = 0
+    class Cycler:  # no for_field, and state across decisions: one team plays the fields one after another
+        def __init__(self):
+            self.calls = 0
 
         def start_episode(self, obs):
-            Holder.calls += 1
-            return 0
+            return self.step(0.0, obs)
 
         def step(self, reward, obs):
-            Holder.calls += 1
-            return 0
+            self.calls += 1
+            return self.calls % 3
 
         def end_episode(self, reward):
             return None
 
     task = TaskSpec(perception="full")
-    got = play_fields(task, 0, 6, 3, team=[Holder(), Holder(), Holder()])
-    assert as_tuples(got) == as_tuples(play_fields(task, 0, 6, 3, policy=POLICY_ALWAYS_HOLD))
-    assert Holder.calls > 0
+    team = [Cycler() for _ in range(3)]
+    expected = []
+    for f, q in enumerate(field_quotas(6, 3)):  # the same objects, field after field
+        game = Game(task, 0, first_field=f)
+        eps = []
+        game.run([team], POLICY_EXTERNAL, lambda ep: (eps.append(ep), len(eps) < q)[1])
+        expected.append([(e.start, e.end, e.reason) for e in eps])
+    assert as_tuples(play_fields(task, 0, 6, 3, team=[Cycler() for _ in range(3)])) == expected
 
 
 def test_summary_interval_is_a_t_interval_over_field_means():

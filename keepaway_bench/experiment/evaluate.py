@@ -115,7 +115,10 @@ def play_fields(task: TaskSpec, seed: int, episodes: int, fields: int, *, first_
     of each field in order."""
     quotas = field_quotas(episodes, fields)
     per_field = policy != POLICY_EXTERNAL or all(hasattr(a, "for_field") for a in team or ())
-    batch = fields if batch is None else batch if per_field else 1
+    if not per_field:
+        batch = 1  # one set of agents: the fields one after another
+    elif batch is None:
+        batch = fields
     out: list[list[Episode]] = [[] for _ in range(fields)]
     for g0 in range(0, fields, batch):
         group = range(g0, min(fields, g0 + batch))
