@@ -1,6 +1,6 @@
 """keepaway-bench command line: a small dispatcher, one function per subcommand (DESIGN.md §1, §7).
 
-    keepaway-bench eval task=3v2 algorithm=handcoded episodes=1000 seed=0
+    keepaway-bench eval task=3v2 algorithm=handcoded episodes=1000 [fields=20] seed=0
     keepaway-bench eval run=<train run folder> episodes=1000
     keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
     keepaway-bench tune task.perception=full
@@ -22,8 +22,9 @@ from .task import ConfigError
 USAGE = """usage: keepaway-bench <command> [key=value ...]
 
 commands:
-  eval    run a benchmark policy, or the saved agents of a train run, for N episodes; writes a run folder
-          (run.json, episodes.kwy, episodes.parquet)
+  eval    run a benchmark policy, or the saved agents of a train run, for N episodes split over fields=F
+          fields (default 20: see-phase draws; the 95% CI is a t interval over the field means); writes a
+          run folder (run.json, episodes.kwy, episodes.parquet)
           e.g. keepaway-bench eval task=3v2 algorithm=handcoded episodes=1000 seed=0
                keepaway-bench eval run=outputs/train/3v2-20x20/sarsa/<time> episodes=1000
   train   train one learner per keeper for a budget of simulated hours; writes a run folder with

@@ -2,11 +2,11 @@ hydra:
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
-    dir: results/study/handcoded_tuning/benchmarks
+    dir: /tmp/exp_results/handcoded_tuning_benchmarks
     subdir: ${hydra.job.num}
   launcher:
     _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
-    n_jobs: 2
+    n_jobs: 1
     backend: loky
     prefer: processes
     require: null
@@ -95,18 +95,19 @@ hydra:
     - hydra/job_logging=none
     - hydra/hydra_logging=none
     - hydra/launcher=local
-    - hydra.launcher.n_jobs=2
-    - hydra.sweep.dir=results/study/handcoded_tuning/benchmarks
+    - hydra.launcher.n_jobs=1
+    - hydra.sweep.dir=/tmp/exp_results/handcoded_tuning_benchmarks
     - hydra.mode=MULTIRUN
     task:
     - algorithm=handcoded_tuned
     - task.perception=full,unrestricted,narrow
     - episodes=10000
     - seed=0
+    - progress=false
   job:
     name: sweep
     chdir: null
-    override_dirname: algorithm=handcoded_tuned,episodes=10000,seed=0,task.perception=full,unrestricted,narrow
+    override_dirname: algorithm=handcoded_tuned,episodes=10000,progress=false,seed=0,task.perception=full,unrestricted,narrow
     id: ???
     num: ???
     config_name: eval
@@ -169,14 +170,15 @@ algorithm:
     3v2-20x20/classic/unrestricted:
       hold_distance: 3
       dist_weight: 5
-      hold_score: 60
+      hold_score: 75
     3v2-20x20/classic/narrow:
-      hold_distance: 6
-      dist_weight: 5
-      hold_score: 60
+      hold_distance: 5
+      dist_weight: 4
+      hold_score: 45
 episodes: 10000
+fields: null
 seed: 0
 out: null
 run: null
-progress: true
+progress: false
 native: true
