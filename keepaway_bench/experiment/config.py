@@ -5,7 +5,7 @@ A wrong key or a wrong type in an override is refused by OmegaConf before anythi
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, make_dataclass
+from dataclasses import dataclass, field, fields, is_dataclass, make_dataclass
 from typing import Any, Optional, get_type_hints
 
 from hydra import compose, initialize_config_module
@@ -102,6 +102,23 @@ def store_schemas() -> None:
     cs.store(group="task", name="task_schema", node=TaskConfig)
 
 
+SCHEMAS = {"eval": EvalConfig, "train": TrainConfig, "tune": TuneConfig}
+
+
+def check_keys(cfg: Any, schema: type, prefix: str = "") -> None:
+    """Refuse keys the schema does not have. Hydra's ``+key=value`` adds a key to a structured config
+    (a plain ``key=value`` of an unknown key is refused by OmegaConf); the algorithm section is checked
+    against its registry dataclass when it is built (evaluate.algorithm_config)."""
+    hints = get_type_hints(schema)
+    allowed = {f.name: hints[f.name] for f in fields(schema)}
+    for key in cfg:
+        name = f"{prefix}{key}"
+        if key not in allowed:
+            raise ConfigError(f"{name}: unknown option; allowed: {', '.join(prefix + k for k in allowed)}")
+        if is_dataclass(allowed[key]) and isinstance(cfg[key], (dict, DictConfig)):
+            check_keys(cfg[key], allowed[key], f"{name}.")
+
+
 def plugin_overrides() -> list[str]:
     """The Hydra override that puts plugins' config packages (algorithms/base.py ``config_module``) on
     the search path; none without plugins."""
@@ -140,6 +157,8 @@ def compose_config(config_name: str, overrides: list[str]) -> DictConfig:
                 msg += f"; allowed: {', '.join(opts)}"
                 break
         raise ConfigError(msg) from None
+    if config_name in SCHEMAS:
+        check_keys(cfg, SCHEMAS[config_name])
     return cfg
 
 
