@@ -31,3 +31,24 @@ def test_added_key_on_the_command_line_writes_nothing(tmp_path, capsys) -> None:
 def test_known_keys_and_studies_still_compose() -> None:
     assert compose_config("eval", ["episodes=3"])["episodes"] == 3
     assert compose_config("train", ["+study=vision"])["budget"]["sim_hours"] == 40
+
+
+def test_readme_sb3_ppo_snippet_collects_what_it_says() -> None:
+    """The README's SB3 line: PPO collects whole rollouts of n_envs x n_steps, so learn(10_000) with the
+    default n_steps=2048 on 64 fields collected 131 072 steps; the line now states 10 240 and does so."""
+    import re
+    from pathlib import Path
+
+    from stable_baselines3 import PPO
+
+    from keepaway_bench.envs.sb3_vec_env import KeepawaySB3VecEnv
+    from keepaway_bench.envs.vector_env import KeepawayVectorEnv
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    line = next(x for x in readme.splitlines() if x.startswith('PPO("MlpPolicy", KeepawaySB3VecEnv('))
+    found = re.search(r"KeepawayVectorEnv\((\d+)\)\), n_steps=(\d+)\)\.learn\(([\d_]+)\).* = ([\d ]+) steps", line)
+    n_envs, n_steps, total, claimed = (int(g.replace(" ", "")) for g in found.groups())
+    model = PPO("MlpPolicy", KeepawaySB3VecEnv(KeepawayVectorEnv(n_envs)), n_steps=n_steps, n_epochs=1,
+                device="cpu", seed=0)
+    model.learn(total)
+    assert model.num_timesteps == claimed == -(-total // (n_envs * n_steps)) * n_envs * n_steps
