@@ -13,12 +13,20 @@ Discounting: ``gamma`` defaults to 1 as in the paper (§12.2), but SB3 discounts
 elapsed time: with gamma < 1 a hold (1 cycle) and a pass (many cycles) are discounted alike. The SMDP
 reward already carries the elapsed time, so with gamma = 1 the two agree.
 
-Saved agents: ``model.zip`` in the run's checkpoint/ (SB3's own format; its tensors are loaded with
-torch's weights-only loader, its settings from the zip's JSON).
+Saved agents: ``policy.pt`` (a weights-only torch state dict of the SB3 policy) and ``policy.json``
+(algorithm, n_features, n_actions, net_arch) in the run's checkpoint/, as the TorchRL learners save
+theirs (``save_policy``, ``read_policy_meta``, ``load_weights``). Loading rebuilds the policy from the
+run's config and the task's spaces. SB3's own ``model.zip`` is never written or read: its JSON holds
+cloudpickled objects that SB3 unpickles on load, so a received run folder could run code; a checkpoint
+that holds only a ``model.zip`` (the format before) is refused.
 """
 
 from __future__ import annotations
 
+import json
+import pickle
+import warnings
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,6 +38,10 @@ from .base import register
 
 # SB3 needs a total step count for its schedules; the run's budget stops training long before this.
 TOTAL_TIMESTEPS = 2**40
+
+WEIGHTS = "policy.pt"  # a saved agent's weights-only torch state dict
+META = "policy.json"  # what rebuilds its network: algorithm, n_features, n_actions, net_arch
+OLD_ZIP = "model.zip"  # SB3's own format, written before; never loaded (it unpickles)
 
 
 def feature_scale(task: TaskSpec) -> np.ndarray:
@@ -75,9 +87,16 @@ def _check_unit(name: str, value: Any) -> None:
         raise ConfigError(f"algorithm.{name}: {value!r} is out of range; allowed: a number in [0, 1]")
 
 
+def _is_count(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 1
+
+
+def _is_net(net_arch: Any) -> bool:
+    return isinstance(net_arch, list) and bool(net_arch) and all(_is_count(h) for h in net_arch)
+
+
 def _check_net(net_arch: Any) -> None:
-    if not isinstance(net_arch, list) or not net_arch or any(isinstance(h, bool) or not isinstance(h, int) or h < 1
-                                                            for h in net_arch):
+    if not _is_net(net_arch):
         raise ConfigError(f"algorithm.net_arch: {net_arch!r} is not allowed; allowed: a list of layer sizes >= 1")
 
 
@@ -97,6 +116,66 @@ def check_fields(c: Any, positive: tuple = (), counts: tuple = (), counts_or_zer
     for name in units:
         _check_unit(name, getattr(c, name))
     _check_net(c.net_arch)
+
+
+# -- saved agents: policy.pt + policy.json, shared with the TorchRL learners --------------------------
+def one_line(e: BaseException) -> str:
+    """An exception as one short line: its type and its message with whitespace collapsed."""
+    text = " ".join(str(e).split())
+    return f"{type(e).__name__}: {text[:200]}{'...' if len(text) > 200 else ''}"
+
+
+def save_policy(folder: Path, module: Any, kind: str, task: TaskSpec, net_arch: list) -> None:
+    """``module``'s weights as a torch state dict (policy.pt) and what rebuilds it (policy.json)."""
+    import torch
+
+    torch.save(module.state_dict(), folder / WEIGHTS)
+    (folder / META).write_text(json.dumps({"algorithm": kind, "n_features": task.n_features,
+                                           "n_actions": task.keepers, "net_arch": list(net_arch)}))
+
+
+def read_policy_meta(folder: Path, kind: str, task: TaskSpec) -> list:
+    """The net_arch of ``folder``/policy.json, after checking its keys and types, that it is a ``kind``
+    agent and that it was trained for ``task``; anything else is a one-line ConfigError naming the file."""
+    path = Path(folder) / META
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+        raise ConfigError(f"run: {path} is missing or corrupt ({one_line(e)})") from None
+    keys = ("algorithm", "n_features", "n_actions", "net_arch")
+    if not isinstance(meta, dict) or sorted(meta) != sorted(keys):
+        found = sorted(meta) if isinstance(meta, dict) else type(meta).__name__
+        raise ConfigError(f"run: {path} is corrupt (keys {found}; expected {', '.join(keys)})")
+    for key, ok, allowed in (("algorithm", isinstance(meta["algorithm"], str), "a name"),
+                             ("n_features", _is_count(meta["n_features"]), "an integer >= 1"),
+                             ("n_actions", _is_count(meta["n_actions"]), "an integer >= 1"),
+                             ("net_arch", _is_net(meta["net_arch"]), "a list of layer sizes >= 1")):
+        if not ok:
+            raise ConfigError(f"run: {path} is corrupt ({key}: {meta[key]!r}; allowed: {allowed})")
+    if meta["algorithm"] != kind:
+        raise ConfigError(f"run: {path} holds a {meta['algorithm']!r} agent, not {kind!r}")
+    n_in, n_out = meta["n_features"], meta["n_actions"]
+    if (n_in, n_out) != (task.n_features, task.keepers):
+        raise ConfigError(f"run: {path} was trained for another task (observations ({n_in},), {n_out} actions); "
+                          f"this task has ({task.n_features},), {task.keepers}")
+    return meta["net_arch"]
+
+
+def load_weights(module: Any, folder: Path, kind: str) -> None:
+    """Load ``folder``/policy.pt into ``module`` with torch's weights-only loader (tensors and plain
+    containers only: a pickled object is refused, never run); a missing file, a pickle payload or
+    weights of another network are a one-line ConfigError naming the file."""
+    import torch
+
+    path = Path(folder) / WEIGHTS
+    try:
+        with warnings.catch_warnings():  # torch warns about a foreign pickle protocol before refusing it
+            warnings.filterwarnings("ignore", message="Detected pickle protocol")
+            state = torch.load(path, map_location="cpu", weights_only=True)
+        module.load_state_dict(state)
+    except (OSError, EOFError, ValueError, KeyError, TypeError, RuntimeError, AttributeError,
+            pickle.UnpicklingError, zipfile.BadZipFile) as e:
+        raise ConfigError(f"run: {path} is missing or not a {kind} network ({one_line(e)})") from None
 
 
 @dataclass
@@ -156,12 +235,14 @@ def _budget_callback(session: Any, learner: Any) -> Any:
 
 
 class _SB3Learner:
-    """A trained (or training) SB3 model on one task: save/load as model.zip, per-keeper agents."""
+    """A trained (or training) SB3 policy on one task: save/load as policy.pt + policy.json, agents."""
 
     ALGO = ""  # "DQN" | "PPO": the stable_baselines3 class
+    KIND = ""  # "dqn" | "ppo": the registered name, written to policy.json
+    ACTIVATION = ""  # torch.nn class of the hidden layers (SB3's default for the algorithm's MlpPolicy)
 
-    def __init__(self, model: Any, task: TaskSpec) -> None:
-        self.model, self.task = model, task
+    def __init__(self, policy: Any, task: TaskSpec, net_arch: list) -> None:
+        self.policy, self.task, self.net_arch = policy, task, list(net_arch)
 
     @classmethod
     def _algo(cls) -> Any:
@@ -170,35 +251,62 @@ class _SB3Learner:
         return getattr(stable_baselines3, cls.ALGO)
 
     @classmethod
-    def _learn(cls, model: Any, task: TaskSpec, session: Any) -> "_SB3Learner":
+    def _policy_kwargs(cls, config: Any) -> dict:
+        """The MlpPolicy settings of training and of a loaded agent: the config's layers, the activation."""
+        import torch
+
+        return {"net_arch": list(config.net_arch), "activation_fn": getattr(torch.nn, cls.ACTIVATION)}
+
+    @classmethod
+    def _learn(cls, model: Any, task: TaskSpec, config: Any, session: Any) -> "_SB3Learner":
         """Train until the session's budget is spent. SB3's logger writes nowhere (by default it makes a
         folder under /tmp for every run); the run folder is the record."""
         from stable_baselines3.common.logger import Logger
 
         model.set_logger(Logger(folder=None, output_formats=[]))
-        learner = cls(model, task)
+        learner = cls(model.policy, task, config.net_arch)
         model.learn(total_timesteps=TOTAL_TIMESTEPS, callback=_budget_callback(session, learner))
         return learner
 
     def agents(self) -> list[ScaledPolicy]:
-        policy = ScaledPolicy(lambda x: self.model.predict(x, deterministic=True)[0], feature_scale(self.task))
+        policy = ScaledPolicy(lambda x: self.policy.predict(x, deterministic=True)[0], feature_scale(self.task))
         return [policy] * self.task.keepers
 
     def save(self, folder: Path) -> None:
-        self.model.save(folder / "model.zip")
+        """policy.pt (the SB3 policy's state dict) and policy.json in ``folder``."""
+        save_policy(folder, self.policy, self.KIND, self.task, self.net_arch)
 
     @classmethod
     def load(cls, folder: Path, task: TaskSpec, config: Any) -> "_SB3Learner":
-        path = folder / "model.zip"
-        try:
-            model = cls._algo().load(path, device="cpu")
-        except (OSError, ValueError, KeyError, RuntimeError) as e:
-            raise ConfigError(f"run: {path} is missing or not an SB3 {cls.ALGO} model ({type(e).__name__}: {e})") from None
-        shape = model.observation_space.shape
-        if shape != (task.n_features,) or model.action_space.n != task.keepers:
-            raise ConfigError(f"run: {path} was trained for another task (observations {shape}, "
-                              f"{model.action_space.n} actions); this task has ({task.n_features},), {task.keepers}")
-        return cls(model, task)
+        """The saved agent of ``folder``: the algorithm's MlpPolicy rebuilt from ``config`` (the run's
+        config) on the task's spaces, with policy.pt's weights. Nothing is unpickled: an old checkpoint
+        with only SB3's model.zip is refused unopened; a bad file is a one-line ConfigError naming it."""
+        from gymnasium import spaces
+
+        folder = Path(folder)
+        if not (folder / META).exists() and (folder / OLD_ZIP).exists():
+            raise ConfigError(f"run: {folder / OLD_ZIP} is the old SB3 save format, which is not loaded because "
+                              f"loading it unpickles (it can run code); train the run again for a checkpoint of "
+                              f"{WEIGHTS} and {META}")
+        arch = read_policy_meta(folder, cls.KIND, task)
+        if arch != list(config.net_arch):
+            raise ConfigError(f"run: {folder / META} has net_arch {arch}, the run's config "
+                              f"{list(config.net_arch)}")
+        lr = float(config.learning_rate)
+        policy = cls._algo().policy_aliases["MlpPolicy"](scaled_space(task), spaces.Discrete(task.keepers),
+                                                         lambda _: lr, **cls._policy_kwargs(config))
+        load_weights(policy, folder, cls.KIND)
+        policy.set_training_mode(False)
+        return cls(policy, task, arch)
+
+
+def scaled_space(task: TaskSpec) -> Any:
+    """The observation space of the scaled state vector (the env's divided by feature_scale)."""
+    from gymnasium import spaces
+
+    from ..envs.common import observation_space
+
+    return spaces.Box(low=0.0, high=observation_space(task).high / feature_scale(task), dtype=np.float32)
 
 
 def scaled_env(env: Any, task: TaskSpec) -> Any:
@@ -214,7 +322,7 @@ def scaled_env(env: Any, task: TaskSpec) -> Any:
 class SB3DQN(_SB3Learner):
     """Stable-Baselines3 DQN on the shared-policy gymnasium env."""
 
-    ALGO = "DQN"
+    ALGO, KIND, ACTIVATION = "DQN", "dqn", "ReLU"
 
     @classmethod
     def learn(cls, task: TaskSpec, config: DQNConfig, seed: int, session: Any) -> "SB3DQN":
@@ -229,15 +337,15 @@ class SB3DQN(_SB3Learner):
                     learning_starts=c.learning_starts, batch_size=c.batch_size, gamma=c.gamma, train_freq=c.train_freq,
                     gradient_steps=c.gradient_steps, target_update_interval=c.target_update_interval,
                     exploration_fraction=c.exploration_decisions / TOTAL_TIMESTEPS,
-                    exploration_final_eps=c.exploration_final_eps, policy_kwargs={"net_arch": list(c.net_arch)},
+                    exploration_final_eps=c.exploration_final_eps, policy_kwargs=cls._policy_kwargs(c),
                     seed=seed, device="cpu", verbose=0)
-        return cls._learn(model, task, session)
+        return cls._learn(model, task, c, session)
 
 
 class SB3PPO(_SB3Learner):
     """Stable-Baselines3 PPO on the SB3 VecEnv over ``n_envs`` fields of the batched vector env."""
 
-    ALGO = "PPO"
+    ALGO, KIND, ACTIVATION = "PPO", "ppo", "Tanh"
 
     @classmethod
     def learn(cls, task: TaskSpec, config: PPOConfig, seed: int, session: Any) -> "SB3PPO":
@@ -253,8 +361,8 @@ class SB3PPO(_SB3Learner):
         model = PPO("MlpPolicy", env, learning_rate=c.learning_rate, n_steps=c.n_steps, batch_size=c.batch_size,
                     n_epochs=c.n_epochs, gamma=c.gamma, gae_lambda=c.gae_lambda, clip_range=c.clip_range,
                     ent_coef=c.ent_coef, vf_coef=c.vf_coef, max_grad_norm=c.max_grad_norm,
-                    policy_kwargs={"net_arch": list(c.net_arch)}, seed=seed, device="cpu", verbose=0)
-        return cls._learn(model, task, session)
+                    policy_kwargs=cls._policy_kwargs(c), seed=seed, device="cpu", verbose=0)
+        return cls._learn(model, task, c, session)
 
 
 def scaled_vec_env(venv: Any, scale: np.ndarray) -> Any:

@@ -32,10 +32,7 @@ the actor's logits network for PPO) and ``policy.json`` (algorithm, n_features, 
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
-import pickle
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
@@ -44,10 +41,7 @@ import numpy as np
 
 from ..task import ConfigError, TaskSpec
 from .base import register
-from .sb3 import ScaledPolicy, _check_net, check_fields, feature_scale, scaled_env
-
-WEIGHTS = "policy.pt"
-META = "policy.json"
+from .sb3 import ScaledPolicy, check_fields, feature_scale, load_weights, read_policy_meta, save_policy, scaled_env
 
 
 @dataclass
@@ -179,11 +173,6 @@ def _mlp(n_in: int, n_out: int, net_arch: list, activation: str) -> Any:
                activation_class=getattr(torch.nn, activation), device="cpu")
 
 
-def _one_line(e: BaseException) -> str:
-    text = " ".join(str(e).split())
-    return f"{type(e).__name__}: {text[:200]}{'...' if len(text) > 200 else ''}"
-
-
 class _TorchRLLearner:
     """A trained (or training) TorchRL network on one task: save/load as policy.pt + policy.json, agents."""
 
@@ -211,35 +200,16 @@ class _TorchRLLearner:
         return [policy] * self.task.keepers
 
     def save(self, folder: Path) -> None:
-        import torch
-
-        torch.save(self.net.state_dict(), folder / WEIGHTS)
-        (folder / META).write_text(json.dumps({"algorithm": self.KIND, "n_features": self.task.n_features,
-                                               "n_actions": self.task.keepers, "net_arch": self.net_arch}))
+        """policy.pt (the greedy network's state dict) and policy.json in ``folder`` (sb3.save_policy)."""
+        save_policy(folder, self.net, self.KIND, self.task, self.net_arch)
 
     @classmethod
     def load(cls, folder: Path, task: TaskSpec, config: Any) -> "_TorchRLLearner":
-        import torch
-
-        folder = Path(folder)
-        try:
-            meta = json.loads((folder / META).read_text())
-            kind, n_in, n_out, arch = meta["algorithm"], meta["n_features"], meta["n_actions"], meta["net_arch"]
-        except (OSError, ValueError, KeyError, TypeError) as e:
-            raise ConfigError(f"run: {folder / META} is missing or corrupt ({_one_line(e)})") from None
-        if kind != cls.KIND:
-            raise ConfigError(f"run: {folder} holds a {kind!r} agent, not {cls.KIND!r}")
-        if (n_in, n_out) != (task.n_features, task.keepers):
-            raise ConfigError(f"run: {folder / WEIGHTS} was trained for another task (observations ({n_in},), "
-                              f"{n_out} actions); this task has ({task.n_features},), {task.keepers}")
-        try:
-            _check_net(arch)
-            net = _mlp(n_in, n_out, arch, cls.ACTIVATION)
-            net.load_state_dict(torch.load(folder / WEIGHTS, map_location="cpu", weights_only=True))
-        except (ConfigError, OSError, EOFError, ValueError, KeyError, TypeError, RuntimeError, AttributeError,
-                pickle.UnpicklingError, zipfile.BadZipFile) as e:
-            raise ConfigError(f"run: {folder / WEIGHTS} is missing or not a {cls.KIND} network "
-                              f"({_one_line(e)})") from None
+        """The saved agent of ``folder``: the network policy.json describes, with policy.pt's weights
+        (weights-only: nothing is unpickled); a bad file is a one-line ConfigError naming it."""
+        arch = read_policy_meta(folder, cls.KIND, task)
+        net = _mlp(task.n_features, task.keepers, arch, cls.ACTIVATION)
+        load_weights(net, folder, cls.KIND)
         net.eval()
         return cls(net, task, arch)
 
