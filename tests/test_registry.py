@@ -85,7 +85,7 @@ def test_sb3_learner_leaves_a_complete_run_folder(sb3_runs, name):
     kwy = [line for line in (out / "episodes.kwy").read_text().splitlines() if not line.startswith("#")]
     assert len(kwy) == len(df) and kwy[-1].split("\t")[4] == df["reason"].iloc[-1]
     assert meta["decisions"] > len(df) and meta["decisions_per_s"] > 0
-    assert sorted(p.name for p in (out / "checkpoint").iterdir()) == ["model.zip", "state.json"]
+    assert sorted(p.name for p in (out / "checkpoint").iterdir()) == ["policy.json", "policy.pt", "state.json"]
     assert json.loads((out / "checkpoint" / "state.json").read_text())["episodes"] == len(df)
     assert (out / "curve.png").read_bytes()[:4] == b"\x89PNG"
 
@@ -141,16 +141,18 @@ def test_eval_run_refuses_other_settings_missing_runs_and_checkpoints_of_another
     assert main(["train", "algorithm=dqn", "task=4v3", *FULL, "budget.sim_hours=0.005", f"out={other}"]) == 0
     mixed = tmp_path / "mixed"
     shutil.copytree(run, mixed)
-    shutil.copy(other / "checkpoint" / "model.zip", mixed / "checkpoint" / "model.zip")
+    for name in ("policy.pt", "policy.json"):
+        shutil.copy(other / "checkpoint" / name, mixed / "checkpoint" / name)
     shutil.copy(other / "checkpoint" / "state.json", mixed / "checkpoint" / "state.json")
     assert main(["eval", f"run={mixed}", f"out={tmp_path / 'y'}"]) == 2
     assert "was written for task '4v3-30x30/classic/full', the run is '3v2-20x20/classic/full'" in capsys.readouterr().err
     shutil.copy(run / "checkpoint" / "state.json", mixed / "checkpoint" / "state.json")
     with pytest.raises(ConfigError, match=r"trained for another task \(observations \(19,\), 4 actions\)"):
         load_agents(mixed)
-    (mixed / "checkpoint" / "model.zip").write_bytes(b"not a zip")
+    shutil.copy(run / "checkpoint" / "policy.json", mixed / "checkpoint" / "policy.json")
+    (mixed / "checkpoint" / "policy.pt").write_bytes(b"not a zip")
     assert main(["eval", f"run={mixed}", f"out={tmp_path / 'z'}"]) == 2
-    assert "is missing or not an SB3 DQN model" in capsys.readouterr().err
+    assert "policy.pt is missing or not a dqn network" in capsys.readouterr().err
     assert not (tmp_path / "y").exists() and not (tmp_path / "z").exists()
 
 
