@@ -40,6 +40,7 @@ from .run_folder import RunFolder, write_json_atomic
 
 EVAL_FIELD = 2**30  # field index of the evaluation episodes (seeded apart from the training field, §2.3)
 EVAL_COLUMNS = ["sim_hours", "evaluation", "field", "episode", "duration", "reason"]
+EPS_HOURS = 1e-9  # below one cycle: a sum of checkpoint or evaluation intervals that float rounding put past the hour it names
 
 
 def evaluations_frame(rows: list[tuple]) -> pd.DataFrame:
@@ -319,8 +320,8 @@ class Trainer:
                 self.next_eval += float(self.cfg["eval_every_sim_hours"])
             if self.sim_hours >= self.next_checkpoint:
                 self.wall_before = rec.wall_s
+                self.next_checkpoint += float(self.cfg["checkpoint_every_sim_hours"])  # the state a resume goes on from
                 self.checkpoint()
-                self.next_checkpoint += float(self.cfg["checkpoint_every_sim_hours"])
             return True
 
         if not budget_spent(self.cfg, rec):
@@ -393,12 +394,12 @@ class Trainer:
                                                "config": self.cfg})
 
     def restore(self) -> None:
-        """Load checkpoint/ of self.out (written by checkpoint() for the same config)."""
-        ck = self.out / "checkpoint"
+        """Load checkpoint/ of self.out (written by checkpoint() for the same config), after
+        settle_checkpoint has brought back the newest complete one of a write that was killed."""
+        settle_checkpoint(self.out)
+        ck = self.out / CHECKPOINT
+        state = read_state(ck, "resume", self.task.name, self.cfg)
         try:
-            state = json.loads((ck / "state.json").read_text())
-            if state["config"] != self.cfg or state["task"] != self.task.name:
-                raise ConfigError(f"resume: {ck} was written for another configuration")
             for k, agent in enumerate(self.learners):
                 agent.load(ck / f"keeper_{k + 1}.npz")
             with np.load(ck / "game.npz", allow_pickle=False) as f:
@@ -419,12 +420,17 @@ class Trainer:
         except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as e:  # JSONDecodeError is a ValueError
             raise ConfigError(f"resume: the checkpoint in {ck} is missing or corrupt ({type(e).__name__}: {e})") from None
         if len(self.rows) != state["episodes"]:
-            raise ConfigError(f"resume: the checkpoint in {ck} is corrupt (episode count)")
-        self.cycles = int(state["cycles"])
-        self.game.decisions = int(state["decisions"])
+            raise ConfigError(f"resume: {ck / 'state.json'}: episodes: {state['episodes']} is not allowed; "
+                              f"allowed: {len(self.rows)} (the episodes in game.npz)")
+        end = self.rows[-1][2] if self.rows else 0
+        if state["cycles"] != end:
+            raise ConfigError(f"resume: {ck / 'state.json'}: cycles: {state['cycles']} is not allowed; "
+                              f"allowed: {end} (where the last episode in game.npz ends)")
+        self.cycles = state["cycles"]
+        self.game.decisions = state["decisions"]
         self.wall_before = float(state["wall_s"])
         self.next_checkpoint = float(state["next_checkpoint"])
-        self.next_eval = float(state["next_eval"]) if state.get("next_eval") is not None else np.inf
+        self.next_eval = float(state["next_eval"]) if state["next_eval"] is not None else np.inf
 
 
 class FrameworkTrainer:
@@ -481,13 +487,8 @@ def load_agents(run_dir: Path) -> tuple[TaskSpec, base.AlgorithmEntry, list, dic
     episodes of training, the run's task, algorithm and agents settings)."""
     cfg = read_train_run(run_dir, "run")["config"]
     task, entry, agent_cfg = validate(cfg)
-    ck = run_dir / "checkpoint"
-    try:
-        state = json.loads((ck / "state.json").read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise ConfigError(f"run: {ck} has no readable checkpoint ({type(e).__name__})") from None
-    if state.get("task") != task.name:
-        raise ConfigError(f"run: {ck} was written for task {state.get('task')!r}, the run is {task.name!r}")
+    ck = find_checkpoint(run_dir) or run_dir / CHECKPOINT
+    state = read_state(ck, "run", task.name)
     if entry.owns_loop:
         agents = entry.agent_cls.load(ck, task, agent_cfg).agents()
     else:
@@ -503,18 +504,121 @@ def load_agents(run_dir: Path) -> tuple[TaskSpec, base.AlgorithmEntry, list, dic
                                  "agents": cfg.get("agents")}
 
 
+CHECKPOINT, CHECKPOINT_TMP, CHECKPOINT_OLD = "checkpoint", "checkpoint.tmp", "checkpoint.old"
+COMPLETE = ".complete"  # written last into checkpoint.tmp/: every file of the write, with its size
+
+
 def write_checkpoint(out: Path, fill: Callable[[Path], None]) -> None:
-    """out/checkpoint/ written atomically: ``fill`` writes a new folder, which is renamed over the old one."""
-    final, tmp, old = out / "checkpoint", out / "checkpoint.tmp", out / "checkpoint.old"
-    if tmp.exists():
-        shutil.rmtree(tmp)
+    """out/checkpoint/, written so that a kill at any point leaves a complete checkpoint: ``fill`` writes
+    checkpoint.tmp/, its files are synced, the marker .complete is written last, and settle_checkpoint
+    renames the new folder into place (the previous one through checkpoint.old/)."""
+    settle_checkpoint(out)  # the leftovers of a write that was killed
+    tmp = out / CHECKPOINT_TMP
     tmp.mkdir()
     fill(tmp)
-    if final.exists():
-        os.replace(final, old)
-    os.replace(tmp, final)
+    files = {}
+    for p in sorted(tmp.rglob("*")):
+        if p.is_file():
+            with open(p, "rb") as f:
+                os.fsync(f.fileno())
+            files[p.relative_to(tmp).as_posix()] = p.stat().st_size
+    write_json_atomic(tmp / COMPLETE, {"files": files})
+    settle_checkpoint(out)
+
+
+def _complete(folder: Path) -> bool:
+    """Whether ``folder`` (a checkpoint.tmp/) holds a finished write: its marker, and every file it lists
+    at its size."""
+    try:
+        files = json.loads((folder / COMPLETE).read_text())["files"]
+        return all((folder / name).stat().st_size == size for name, size in files.items())
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return False
+
+
+def find_checkpoint(out: Path) -> Path | None:
+    """The newest complete checkpoint of run folder ``out``, found without changing anything: a finished
+    checkpoint.tmp/, else checkpoint/, else checkpoint.old/ (a write killed between its renames); None
+    when there is none."""
+    if _complete(out / CHECKPOINT_TMP):
+        return out / CHECKPOINT_TMP
+    return next((p for p in (out / CHECKPOINT, out / CHECKPOINT_OLD) if p.is_dir()), None)
+
+
+def settle_checkpoint(out: Path) -> None:
+    """Leave ``out`` with one checkpoint/, the one find_checkpoint finds, and no checkpoint.tmp/ or
+    checkpoint.old/: the end of every write, and of a write that was killed (resume). A kill between
+    any two steps leaves a folder that find_checkpoint reads the same way."""
+    tmp, final, old = out / CHECKPOINT_TMP, out / CHECKPOINT, out / CHECKPOINT_OLD
+    if _complete(tmp):
+        if final.exists():
+            if old.exists():
+                shutil.rmtree(old)
+            os.replace(final, old)
+        os.replace(tmp, final)
+    elif tmp.exists():
+        shutil.rmtree(tmp)
     if old.exists():
-        shutil.rmtree(old)
+        if final.exists():
+            shutil.rmtree(old)
+        else:
+            os.replace(old, final)
+    if final.exists():
+        (final / COMPLETE).unlink(missing_ok=True)
+
+
+_MISSING = object()
+
+
+def _number(v: Any, low: float = 0.0, integer: bool = False) -> bool:
+    """``v`` is a finite number >= ``low`` (an int with ``integer``), not a bool."""
+    kinds = int if integer else (int, float)
+    return isinstance(v, kinds) and not isinstance(v, bool) and math.isfinite(v) and v >= low
+
+
+def read_state(ck: Path, option: str, task: str, config: dict[str, Any] | None = None) -> dict[str, Any]:
+    """``ck``/state.json with every field checked: types and ranges, the task it was written for, and for
+    a resume (``config``: the run's config) the config and the next checkpoint and evaluation points.
+    Anything else is a one-line ConfigError naming the field and what is allowed. Every reader of a
+    checkpoint (resume, eval run=, teammates=, init_from=) goes through here."""
+    path = ck / "state.json"
+    try:
+        state = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise ConfigError(f"{option}: {ck} has no readable checkpoint ({type(e).__name__})") from None
+    if not isinstance(state, dict):
+        raise ConfigError(f"{option}: {path}: {type(state).__name__} is not allowed; allowed: a JSON object")
+
+    def check(name: str, ok: Callable[[Any], bool], allowed: str) -> None:
+        v = state.get(name, _MISSING)
+        if v is _MISSING:
+            raise ConfigError(f"{option}: {path}: {name} is missing; allowed: {allowed}")
+        if not ok(v):
+            raise ConfigError(f"{option}: {path}: {name}: {v!r} is not allowed; allowed: {allowed}")
+
+    check("task", lambda v: isinstance(v, str), "a task configuration name")
+    for name in ("episodes", "cycles", "decisions"):
+        check(name, lambda v: _number(v, integer=True), "integers >= 0")
+    check("wall_s", _number, "a finite number >= 0")
+    check("config", lambda v: isinstance(v, dict), "the run's config (a JSON object)")
+    if state["task"] != task:
+        raise ConfigError(f"{option}: {ck} was written for task {state['task']!r}, the run is {task!r}")
+    if config is None:
+        return state
+    if state["config"] != config:
+        raise ConfigError(f"{option}: {ck} was written for another configuration")
+    hours = state["cycles"] / CYCLES_PER_HOUR
+    every = float(config["checkpoint_every_sim_hours"])
+    check("next_checkpoint", lambda v: _number(v) and 0 < v <= hours + every + EPS_HOURS,
+          f"a number in (0, {hours + every:.6g}] (at most checkpoint_every_sim_hours past the checkpoint's "
+          f"{hours:.6g} h)")
+    ev = config.get("eval_every_sim_hours")
+    if ev is None:
+        check("next_eval", lambda v: v is None, "null (the run has no frozen evaluations)")
+    else:
+        check("next_eval", lambda v: _number(v) and 0 < v <= hours + ev + EPS_HOURS,
+              f"a number in (0, {hours + ev:.6g}] (at most eval_every_sim_hours past the checkpoint's {hours:.6g} h)")
+    return state
 
 
 class Session:

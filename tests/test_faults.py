@@ -1,0 +1,218 @@
+"""Faults of train/eval run folders (issue 14): edited checkpoints, refused resumes, two processes on one
+folder, kills during a checkpoint write, SIGTERM, unwritable out=, runs in progress, progress output,
+unbounded regions and parameters, folders without run.json."""
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from keepaway_bench.cli import main
+from keepaway_bench.experiment import train as train_mod
+
+TINY = ["task.perception=full", "algorithm=sarsa", "budget.sim_hours=null", "budget.episodes=120", "seed=3",
+        "progress=false", "checkpoint_every_sim_hours=0.05", "eval_every_sim_hours=0.04", "eval_episodes=4"]
+
+
+def _interrupt_after_checkpoint(monkeypatch, n: int = 2) -> None:
+    """Trainer.checkpoint raises KeyboardInterrupt right after its n-th checkpoint (a kill there)."""
+    original = train_mod.Trainer.checkpoint
+    calls = {"n": 0}
+
+    def checkpoint_then_die(self):
+        original(self)
+        calls["n"] += 1
+        if calls["n"] == n:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(train_mod.Trainer, "checkpoint", checkpoint_then_die)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """A whole TINY run and one interrupted after its second checkpoint (made once, copied per test)."""
+    root = tmp_path_factory.mktemp("runs")
+    assert main(["train", *TINY, f"out={root / 'whole'}"]) == 0
+    with pytest.MonkeyPatch.context() as mp:
+        _interrupt_after_checkpoint(mp)
+        assert main(["train", *TINY, f"out={root / 'killed'}"]) == 130
+    return root
+
+
+def _copy(runs: Path, name: str, to: Path) -> Path:
+    shutil.copytree(runs / name, to / name)
+    return to / name
+
+
+def _edit_state(run: Path, **changes) -> None:
+    path = run / "checkpoint" / "state.json"
+    state = json.loads(path.read_text())
+    for k, v in changes.items():
+        if v is _DELETE:
+            del state[k]
+        else:
+            state[k] = v
+    path.write_text(json.dumps(state))
+
+
+_DELETE = object()
+
+
+def _one_line_error(capsys) -> str:
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    return err
+
+
+# -- 1: state.json is validated wherever it is read ------------------------------------------------
+@pytest.mark.parametrize("changes,words", [
+    ({"cycles": _DELETE}, "cycles is missing; allowed: integers >= 0"),
+    ({"episodes": _DELETE}, "episodes is missing"),
+    ({"next_checkpoint": _DELETE}, "next_checkpoint is missing"),
+    ({"next_eval": _DELETE}, "next_eval is missing"),
+    ({"config": _DELETE}, "config is missing"),
+    ({"next_checkpoint": "abc"}, "next_checkpoint: 'abc' is not allowed; allowed: a number in (0, "),
+    ({"next_checkpoint": -1.0}, "next_checkpoint: -1.0 is not allowed"),
+    ({"next_checkpoint": 1e9}, "next_checkpoint: 1000000000.0 is not allowed"),
+    ({"next_eval": None}, "next_eval: None is not allowed"),
+    ({"cycles": -100}, "cycles: -100 is not allowed; allowed: integers >= 0"),
+    ({"cycles": 1.5}, "cycles: 1.5 is not allowed"),
+    ({"cycles": True}, "cycles: True is not allowed"),
+    ({"decisions": "7"}, "decisions: '7' is not allowed"),
+    ({"wall_s": float("nan")}, "wall_s: nan is not allowed; allowed: a finite number >= 0"),
+    ({"task": 3}, "task: 3 is not allowed"),
+    ({"episodes": 1}, "episodes: 1 is not allowed; allowed: "),
+])
+def test_resume_validates_every_field_of_state_json(runs, tmp_path, capsys, changes, words):
+    run = _copy(runs, "killed", tmp_path)
+    _edit_state(run, **changes)
+    before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    assert main(["train", f"resume={run}", "progress=false"]) == 2
+    err = _one_line_error(capsys)
+    assert "resume: " in err and "state.json: " + words in err
+    assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == before
+
+
+def test_resume_refuses_cycles_that_disagree_with_the_episodes(runs, tmp_path, capsys):
+    run = _copy(runs, "killed", tmp_path)
+    state = json.loads((run / "checkpoint" / "state.json").read_text())
+    _edit_state(run, cycles=state["cycles"] + 100)
+    assert main(["train", f"resume={run}", "progress=false"]) == 2
+    assert f"cycles: {state['cycles'] + 100} is not allowed; allowed: {state['cycles']} (where the last episode" \
+        in _one_line_error(capsys)
+
+
+@pytest.mark.parametrize("changes,words", [({"cycles": -100}, "cycles: -100 is not allowed"),
+                                           ({"episodes": _DELETE}, "episodes is missing")])
+def test_eval_run_validates_state_json(runs, tmp_path, capsys, changes, words):
+    run = _copy(runs, "whole", tmp_path)
+    _edit_state(run, **changes)
+    assert main(["eval", f"run={run}", "episodes=2", "progress=false", f"out={tmp_path / 'e'}"]) == 2
+    assert "run: " in (err := _one_line_error(capsys)) and words in err
+    assert not (tmp_path / "e").exists()
+
+
+# -- 4: a checkpoint write survives a kill at any point -------------------------------------------
+class Killed(BaseException):
+    """The process dies here."""
+
+
+def _fill(version: int):
+    def fill(tmp: Path) -> None:
+        train_mod.write_json_atomic(tmp / "weights.json", {"w": [version] * 1000})
+        train_mod.write_json_atomic(tmp / "state.json", {"version": version})
+    return fill
+
+
+def _version(ck: Path) -> int:
+    """The version a checkpoint folder holds, checking that it is whole."""
+    v = json.loads((ck / "state.json").read_text())["version"]
+    assert json.loads((ck / "weights.json").read_text()) == {"w": [v] * 1000}
+    return v
+
+
+def _kill_at(mp, at: int) -> None:
+    """Every file operation of a checkpoint write counts; the ``at``-th one (0-based) is not done: Killed."""
+    count = {"n": 0}
+
+    def wrap(fn):
+        def op(*args, **kwargs):
+            if count["n"] == at:
+                raise Killed
+            count["n"] += 1
+            return fn(*args, **kwargs)
+        return op
+
+    for owner, name in ((os, "replace"), (os, "fsync"), (shutil, "rmtree"), (Path, "mkdir"), (Path, "unlink")):
+        mp.setattr(owner, name, wrap(getattr(owner, name)))
+
+
+def test_a_checkpoint_write_killed_at_any_point_leaves_the_newest_complete_checkpoint(tmp_path):
+    states = set()
+    at = 0
+    while True:
+        out = tmp_path / f"kill{at}"
+        out.mkdir()
+        train_mod.write_checkpoint(out, _fill(1))
+        with pytest.MonkeyPatch.context() as mp:
+            _kill_at(mp, at)
+            try:
+                train_mod.write_checkpoint(out, _fill(2))
+                finished = True
+            except Killed:
+                finished = False
+        states.add(tuple(sorted(p.name for p in out.iterdir())))
+        found = train_mod.find_checkpoint(out)
+        assert found is not None, f"kill at operation {at}: no checkpoint"
+        v = _version(found)
+        assert v == 2 or (v == 1 and not finished)
+        # the recovery itself can be killed too: every state it passes through reads the same
+        for at2 in range(12):
+            copy = tmp_path / f"kill{at}-{at2}"
+            shutil.copytree(out, copy)
+            with pytest.MonkeyPatch.context() as mp:
+                _kill_at(mp, at2)
+                try:
+                    train_mod.settle_checkpoint(copy)
+                except Killed:
+                    pass
+            assert _version(train_mod.find_checkpoint(copy)) == v
+        train_mod.settle_checkpoint(out)
+        assert sorted(p.name for p in out.iterdir()) == ["checkpoint"]
+        assert sorted(p.name for p in (out / "checkpoint").iterdir()) == ["state.json", "weights.json"]
+        assert _version(out / "checkpoint") == v
+        train_mod.write_checkpoint(out, _fill(3))
+        assert _version(out / "checkpoint") == 3 and sorted(p.name for p in out.iterdir()) == ["checkpoint"]
+        if finished:
+            break
+        at += 1
+    # the kill of issue 14 was among them: between the two renames, checkpoint/ missing
+    assert ("checkpoint.old", "checkpoint.tmp") in states and at > 5
+
+
+def test_a_run_killed_between_the_renames_of_a_checkpoint_resumes_exactly(runs, tmp_path, monkeypatch):
+    killed = tmp_path / "killed"
+    replace, renames = os.replace, {"n": 0}
+
+    def replace_and_die(src, dst):
+        if Path(src).name == "checkpoint.tmp":
+            renames["n"] += 1
+            if renames["n"] == 2:  # the second checkpoint: checkpoint/ is already checkpoint.old/
+                raise KeyboardInterrupt
+        return replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", replace_and_die)
+    assert main(["train", *TINY, f"out={killed}"]) == 130
+    monkeypatch.setattr(os, "replace", replace)
+    assert not (killed / "checkpoint").exists() and (killed / "checkpoint.old").is_dir()
+    assert main(["train", f"resume={killed}", "progress=false"]) == 0
+    whole = runs / "whole"
+    assert (killed / "episodes.kwy").read_bytes() == (whole / "episodes.kwy").read_bytes()
+    cols = ["episode", "start", "end", "duration", "reason", "sim_hours"]
+    pd.testing.assert_frame_equal(pd.read_parquet(killed / "episodes.parquet")[cols],
+                                  pd.read_parquet(whole / "episodes.parquet")[cols])
+    assert sorted(p.name for p in killed.iterdir() if p.name.startswith("checkpoint")) == ["checkpoint"]
+
