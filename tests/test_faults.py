@@ -5,6 +5,9 @@ unbounded regions and parameters, folders without run.json."""
 import json
 import os
 import shutil
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -216,3 +219,90 @@ def test_a_run_killed_between_the_renames_of_a_checkpoint_resumes_exactly(runs, 
                                   pd.read_parquet(whole / "episodes.parquet")[cols])
     assert sorted(p.name for p in killed.iterdir() if p.name.startswith("checkpoint")) == ["checkpoint"]
 
+
+# -- 2: a refused resume writes nothing; a complete run has nothing to resume ------------------------
+def test_a_refused_resume_leaves_run_json_byte_identical(runs, tmp_path, capsys):
+    run = _copy(runs, "killed", tmp_path)
+    kwy = run / "episodes.kwy"
+    kwy.write_bytes(kwy.read_bytes()[:300])  # cut inside the first episodes
+    before = (run / "run.json").read_bytes()
+    assert main(["train", f"resume={run}", "progress=false"]) == 2
+    assert "not the .kwy log of this task with" in _one_line_error(capsys)
+    assert (run / "run.json").read_bytes() == before and not (run / ".lock").exists()
+
+
+def test_resume_of_a_complete_run_is_refused_and_writes_nothing(runs, tmp_path, capsys):
+    run = _copy(runs, "whole", tmp_path)
+    before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    assert main(["train", f"resume={run}", "progress=false"]) == 2
+    assert f"error: resume: {run} is complete; nothing to resume\n" == capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == before
+
+
+# -- 3: a run folder is locked while a process writes it --------------------------------------------
+@pytest.fixture
+def holder():
+    """Another process that holds a folder's lock until it is killed: holder(folder) -> its Popen."""
+    procs = []
+
+    def hold(folder: Path) -> subprocess.Popen:
+        code = ("import sys; from pathlib import Path; from keepaway_bench.experiment.run_folder import FolderLock; "
+                "FolderLock(Path(sys.argv[1])); print('locked', flush=True); sys.stdin.read()")
+        p = subprocess.Popen([sys.executable, "-c", code, str(folder)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                             text=True)
+        procs.append(p)
+        assert p.stdout.readline() == "locked\n"
+        return p
+
+    yield hold
+    for p in procs:
+        p.kill()
+        p.wait()
+
+
+def test_a_folder_in_use_is_refused_for_resume_train_and_eval(runs, tmp_path, capsys, holder):
+    run = _copy(runs, "killed", tmp_path)
+    before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    other = holder(run)
+    assert main(["train", f"resume={run}", "progress=false"]) == 2
+    assert _one_line_error(capsys) == f"error: run folder {run} is in use by another process (pid {other.pid})\n"
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    holder(empty)
+    for argv in (["train", *TINY], ["eval", "algorithm=random", "episodes=2", "progress=false"]):
+        assert main([*argv, f"out={empty}"]) == 2
+        assert "is in use by another process (pid " in _one_line_error(capsys)
+    assert sorted(p.name for p in empty.iterdir()) == [".lock"]
+    # once the other process is killed its stale .lock is taken over
+    other.kill()
+    other.wait()
+    assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == {**before, ".lock": f"{other.pid}\n".encode()}
+    assert main(["train", f"resume={run}", "progress=false"]) == 0
+    assert json.loads((run / "run.json").read_text())["status"] == "complete" and not (run / ".lock").exists()
+
+
+def test_a_stale_lock_alone_does_not_make_a_folder_non_empty(tmp_path):
+    out = tmp_path / "e"
+    out.mkdir()
+    (out / ".lock").write_text("12345\n")  # left by a killed process
+    assert main(["eval", "algorithm=random", "episodes=2", "progress=false", f"out={out}"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["episodes.kwy", "episodes.parquet", "run.json"]
+
+
+def test_two_resumes_of_one_folder_one_is_refused(runs, tmp_path, capsys):
+    """Issue 14's crash: two `train resume=` on one folder; the second now stops at the lock, the
+    first (held inside its restore until the second has tried) completes."""
+    run = _copy(runs, "killed", tmp_path)
+    code = ("import sys; from keepaway_bench.experiment import train; from keepaway_bench.cli import main; "
+            "restore = train.Trainer.restore; "
+            "train.Trainer.restore = lambda self: (print('restoring', flush=True), sys.stdin.readline(), restore(self)); "
+            "sys.exit(main(sys.argv[1:]))")
+    first = subprocess.Popen([sys.executable, "-c", code, "train", f"resume={run}", "progress=false"],
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert first.stdout.readline() == "restoring\n"
+    assert main(["train", f"resume={run}", "progress=false"]) == 2
+    assert _one_line_error(capsys) == f"error: run folder {run} is in use by another process (pid {first.pid})\n"
+    out, err = first.communicate("go\n", timeout=600)
+    assert first.returncode == 0, err
+    meta = json.loads((run / "run.json").read_text())
+    assert meta["status"] == "complete" and len(meta["resumed_at"]) == 1 and not (run / ".lock").exists()

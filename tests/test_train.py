@@ -120,6 +120,7 @@ def test_resume_refuses_bad_folders_and_changed_settings_and_overwrites_nothing(
     assert main(["train", *TINY, f"out={run}"]) == 0
     assert main(["train", f"resume={run}", "task=4v3"]) == 2
     assert "a resumed run keeps its own configuration; remove 'task=4v3'" in capsys.readouterr().err
+    _as_interrupted(run)
     before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
     (run / "checkpoint" / "game.npz").write_bytes(b"not an npz file")
     assert main(["train", f"resume={run}", "progress=false"]) == 2
@@ -200,9 +201,16 @@ def test_shared_agents_train_fused_equals_generic(tmp_path):
     assert np.count_nonzero(thetas[0]) > 0 and all(np.array_equal(thetas[0], t) for t in thetas[1:])
 
 
+def _as_interrupted(run: Path) -> None:
+    """run.json of a run cut off (a complete run has nothing to resume)."""
+    meta = json.loads((run / "run.json").read_text())
+    (run / "run.json").write_text(json.dumps({**meta, "status": "interrupted"}))
+
+
 def test_resume_refuses_a_truncated_learner_file(tmp_path, capsys):
     run = tmp_path / "run"
     assert main(["train", *TINY, f"out={run}"]) == 0
+    _as_interrupted(run)
     path = run / "checkpoint" / "keeper_2.npz"
     path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
     meta_before = (run / "run.json").read_bytes()

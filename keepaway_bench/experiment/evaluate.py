@@ -280,13 +280,9 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     run = RunFolder(out, {"command": "eval", "config": cfg, "task": task.name, "task_id": task.task_id,
                           "algorithm": entry.name, "seed": seed, "first_field": first_field, **source,
                           "path": "python" if policy == POLICY_EXTERNAL else "native"})
-    try:
-        with base.torch_threads(entry):
-            s, record = evaluate_into(out, task, seed, int(cfg["episodes"]), fields, first_field=first_field,
-                                      policy=policy, team=agents if policy == POLICY_EXTERNAL else None, prm=prm,
-                                      desc=f"eval {entry.name} {task.name}", progress=bool(cfg.get("progress", True)))
-    except BaseException as e:
-        run.finish("failed", error=f"{type(e).__name__}: {e}")
-        raise
-    run.finish("complete", **record)
+    with run.guard(), base.torch_threads(entry):
+        s, record = evaluate_into(out, task, seed, int(cfg["episodes"]), fields, first_field=first_field,
+                                  policy=policy, team=agents if policy == POLICY_EXTERNAL else None, prm=prm,
+                                  desc=f"eval {entry.name} {task.name}", progress=bool(cfg.get("progress", True)))
+        run.finish("complete", **record)
     return out, s

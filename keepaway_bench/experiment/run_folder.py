@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import platform
@@ -9,10 +10,14 @@ import socket
 import subprocess
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 from .. import __version__
+from ..task import ConfigError
+
+LOCK = ".lock"  # in a run folder while a process writes it (FolderLock); gone when it is done
 
 
 def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
@@ -41,13 +46,65 @@ def versions() -> dict[str, str]:
             "numba": numba.__version__}
 
 
+class FolderLock:
+    """An exclusive, non-blocking ``flock`` on <folder>/.lock, which holds the pid of the process that
+    writes the folder; released (and the file removed) by :meth:`release`, or by the process's end. A
+    second process gets a one-line ConfigError. A .lock that nobody holds (its process was killed) is
+    taken over."""
+
+    def __init__(self, folder: Path, option: str = "out") -> None:
+        path = folder / LOCK
+        while True:
+            try:
+                fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+            except OSError as e:
+                raise ConfigError(f"{option}: cannot write into {str(folder)!r} ({e.strerror or type(e).__name__})") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                pid = os.pread(fd, 32, 0).decode("ascii", "replace").strip() or "unknown"
+                os.close(fd)
+                raise ConfigError(f"run folder {folder} is in use by another process (pid {pid})") from None
+            try:  # the lock holds only on the file that is still there (a releasing process removes it)
+                same = os.path.samestat(os.fstat(fd), os.stat(path))
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode("ascii"), 0)
+        self.path, self._fd = path, fd
+
+    def release(self) -> None:
+        """Remove the lock file, then unlock; a second call does nothing."""
+        if self._fd is None:
+            return
+        try:
+            self.path.unlink(missing_ok=True)
+        except OSError:
+            pass  # a folder made read-only since: the lock file stays, unlocked
+        os.close(self._fd)
+        self._fd = None
+
+
+def run_files(path: Path) -> list[Path]:
+    """The entries of a run folder, without its lock file."""
+    return [p for p in path.iterdir() if p.name != LOCK]
+
+
 class RunFolder:
-    """Owns run.json; status goes running -> complete | failed."""
+    """Owns run.json; status goes running -> complete | failed. The folder is locked (FolderLock) from
+    the start to :meth:`finish` (or :meth:`release`)."""
 
     def __init__(self, path: Path, meta: dict[str, Any]) -> None:
-        if path.exists() and any(path.iterdir()):
+        if path.is_dir() and run_files(path):
             raise FileExistsError(f"out: {str(path)!r} already exists and is not empty; choose another folder")
         path.mkdir(parents=True, exist_ok=True)
+        self.lock = FolderLock(path)
+        if run_files(path):  # another process started a run here meanwhile
+            self.lock.release()
+            raise FileExistsError(f"out: {str(path)!r} already exists and is not empty; choose another folder")
         self.path = path
         self.started = time.time()
         self.meta = {
@@ -62,22 +119,49 @@ class RunFolder:
         self._write()
 
     @classmethod
-    def reopen(cls, path: Path) -> "RunFolder":
-        """The run folder of a run that goes on (resume): status back to running, a resume recorded."""
+    def reopen(cls, path: Path, option: str = "resume") -> "RunFolder":
+        """The run folder of a run that goes on (resume), locked, with run.json read and nothing written
+        yet (:meth:`resumed` does). A complete run is a ConfigError: nothing to resume."""
         self = cls.__new__(cls)
         self.path = path
-        self.meta = json.loads((path / "run.json").read_text())
+        self.lock = FolderLock(path, option)
+        try:
+            self.meta = json.loads((path / "run.json").read_text())
+            if self.meta.get("status") == "complete":
+                raise ConfigError(f"{option}: {path} is complete; nothing to resume")
+        except BaseException:
+            self.lock.release()
+            raise
         self.started = time.time() - float(self.meta.get("wall_s", 0.0))
+        return self
+
+    def resumed(self) -> None:
+        """Status back to running, the resume recorded in run.json."""
         self.meta["status"] = "running"
         self.meta["resumed_at"] = self.meta.get("resumed_at", []) + [time.strftime("%Y-%m-%dT%H:%M:%S%z")]
         self._write()
-        return self
 
     def _write(self) -> None:
         write_json_atomic(self.path / "run.json", self.meta)
+
+    def release(self) -> None:
+        """Unlock the folder (finish does)."""
+        self.lock.release()
+
+    @contextmanager
+    def guard(self) -> Iterator[None]:
+        """The run's body: an exception that leaves it marks the run failed (finish) and goes on."""
+        try:
+            yield
+        except BaseException as e:
+            self.finish("failed", error=f"{type(e).__name__}: {e}")
+            raise
 
     def finish(self, status: str, **results: Any) -> None:
         self.meta.update(results)
         self.meta["status"] = status
         self.meta["wall_s"] = round(time.time() - self.started, 3)
-        self._write()
+        try:
+            self._write()
+        finally:
+            self.release()

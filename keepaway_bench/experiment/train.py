@@ -725,68 +725,76 @@ def default_out(task: TaskSpec, name: str) -> Path:
     return Path("outputs") / "train" / task.task_id / name / time.strftime("%Y-%m-%d_%H-%M-%S")
 
 
-def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
-    """Train (or, with cfg['resume'], continue) and write the run folder."""
-    resume = cfg.get("resume")
-    if resume:
-        out = Path(resume)
-        meta = read_train_run(out, "resume")
-        cfg = meta["config"]
-        try:
-            entry = base.get(meta.get("algorithm", ""))
-        except KeyError as e:
-            raise ConfigError(f"resume: {e.args[0]}") from None
-        if entry.owns_loop:
-            raise ConfigError(f"resume: {entry.name!r} trains inside its framework, whose state is not checkpointed "
-                              "for an exact continuation; start a new run")
-        trainer = Trainer(cfg, out)
+def resume_run(out: Path) -> tuple[RunFolder, Trainer, KwyWriter]:
+    """The locked run folder, the restored trainer and the .kwy writer of a run that goes on. run.json
+    records the resume only once everything is checked: a refused resume leaves it as it was."""
+    meta = read_train_run(out, "resume")
+    try:
+        entry = base.get(meta.get("algorithm", ""))
+    except KeyError as e:
+        raise ConfigError(f"resume: {e.args[0]}") from None
+    if entry.owns_loop:
+        raise ConfigError(f"resume: {entry.name!r} trains inside its framework, whose state is not checkpointed "
+                          "for an exact continuation; start a new run")
+    run = RunFolder.reopen(out)
+    try:
+        trainer = Trainer(run.meta["config"], out)
         trainer.restore()
-        run = RunFolder.reopen(out)
         try:
             kwy = KwyWriter(out / "episodes.kwy", trainer.task, keep_episodes=len(trainer.rows))
         except (OSError, ValueError) as e:
             raise ConfigError(f"resume: {e}") from None
+    except BaseException:
+        run.release()
+        raise
+    run.resumed()
+    return run, trainer, kwy
+
+
+def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
+    """Train (or, with cfg['resume'], continue) and write the run folder, locked while this runs."""
+    progress = bool(cfg.get("progress", True))  # a resumed run's own config keeps the value it started with
+    resume = cfg.get("resume")
+    if resume:
+        out = Path(resume)
+        run, trainer, kwy = resume_run(out)
+        cfg = trainer.cfg
     else:
         task, entry, _ = validate(cfg)
         out = Path(cfg["out"]) if cfg.get("out") else default_out(task, entry.name)
         cfg = {**cfg, "out": str(out)}
         run = RunFolder(out, {"command": "train", "config": cfg, "task": task.name, "task_id": task.task_id,
                               "algorithm": entry.name, "seed": cfg["seed"]})
-        try:  # with teammates=pretrained:<hours> this trains the teammates first
+    with run.guard():
+        if not resume:  # with teammates=pretrained:<hours> this trains the teammates first
             trainer = FrameworkTrainer(cfg, out) if entry.owns_loop else Trainer(cfg, out)
-        except BaseException as e:
-            run.finish("failed", error=f"{type(e).__name__}: {e}")
-            raise
-        kwy = KwyWriter(out / "episodes.kwy", trainer.task)
-    budget = cfg["budget"]
-    total = budget.get("sim_hours")
-    bar = tqdm(total=total, initial=trainer.sim_hours if total else 0, unit="sim h",
-               desc=f"train {trainer.entry.name} {trainer.task.name}", disable=not cfg.get("progress", True),
-               file=sys.stderr, dynamic_ncols=True, bar_format="{l_bar}{bar}| {n:.2f}/{total_fmt} sim h [{elapsed}{postfix}]")
-    try:
-        trainer.run(kwy, bar)
-    except BaseException as e:
-        run.finish("failed", error=f"{type(e).__name__}: {e}")
-        raise
-    finally:
-        bar.close()
-        kwy.close()
-    df = episodes_frame(trainer.rows)
-    write_parquet_atomic(df, out / "episodes.parquet")
-    evals = evaluations_frame(trainer.eval_rows)
-    if len(evals):
-        write_parquet_atomic(evals, out / "evaluations.parquet")
-    write_curve(df, out / "curve.png", f"{trainer.entry.name} on {trainer.task.name}, seed {cfg['seed']}", evals)
-    trainer.checkpoint()
-    last = df.iloc[-WINDOW:]
-    s = Summary.of(trainer.task.name, last["duration"].to_numpy(), last["reason"].to_numpy())
-    last_eval = evals[evals["evaluation"] == evals["evaluation"].max()] if len(evals) else None
-    run.finish("complete", summary_last_window=dataclasses.asdict(s), episodes=len(df), cycles=trainer.cycles,
-               last_evaluation=None if last_eval is None else {
-                   "sim_hours": float(last_eval["sim_hours"].iloc[0]),
-                   **dataclasses.asdict(Summary.of(trainer.task.name, last_eval["duration"].to_numpy(),
-                                                   last_eval["reason"].to_numpy(), last_eval["field"].to_numpy()))},
-               **getattr(trainer, "labels", {}),
-               sim_hours=trainer.sim_hours, cycles_per_s=round(trainer.cycles / max(trainer.wall_before, 1e-9), 1),
-               decisions=trainer.decisions, decisions_per_s=round(trainer.decisions / max(trainer.wall_before, 1e-9), 1))
+            kwy = KwyWriter(out / "episodes.kwy", trainer.task)
+        total = cfg["budget"].get("sim_hours")
+        bar = tqdm(total=total, initial=trainer.sim_hours if total else 0, unit="sim h",
+                   desc=f"train {trainer.entry.name} {trainer.task.name}", disable=not progress, file=sys.stderr,
+                   dynamic_ncols=True, bar_format="{l_bar}{bar}| {n:.2f}/{total_fmt} sim h [{elapsed}{postfix}]")
+        try:
+            trainer.run(kwy, bar)
+        finally:
+            bar.close()
+            kwy.close()
+        df = episodes_frame(trainer.rows)
+        write_parquet_atomic(df, out / "episodes.parquet")
+        evals = evaluations_frame(trainer.eval_rows)
+        if len(evals):
+            write_parquet_atomic(evals, out / "evaluations.parquet")
+        write_curve(df, out / "curve.png", f"{trainer.entry.name} on {trainer.task.name}, seed {cfg['seed']}", evals)
+        trainer.checkpoint()
+        last = df.iloc[-WINDOW:]
+        s = Summary.of(trainer.task.name, last["duration"].to_numpy(), last["reason"].to_numpy())
+        last_eval = evals[evals["evaluation"] == evals["evaluation"].max()] if len(evals) else None
+        run.finish("complete", summary_last_window=dataclasses.asdict(s), episodes=len(df), cycles=trainer.cycles,
+                   last_evaluation=None if last_eval is None else {
+                       "sim_hours": float(last_eval["sim_hours"].iloc[0]),
+                       **dataclasses.asdict(Summary.of(trainer.task.name, last_eval["duration"].to_numpy(),
+                                                       last_eval["reason"].to_numpy(), last_eval["field"].to_numpy()))},
+                   **getattr(trainer, "labels", {}),
+                   sim_hours=trainer.sim_hours, cycles_per_s=round(trainer.cycles / max(trainer.wall_before, 1e-9), 1),
+                   decisions=trainer.decisions,
+                   decisions_per_s=round(trainer.decisions / max(trainer.wall_before, 1e-9), 1))
     return out, s

@@ -110,7 +110,7 @@ def run_tuning(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     progress = bool(cfg.get("progress", True))
     fields = stage_fields(cfg)
     t0 = time.time()
-    try:
+    with run.guard():
         bar = tqdm(settings, desc=f"tune {task.name}: screen", unit="setting", disable=not progress, file=sys.stderr,
                    dynamic_ncols=True)
         screen = scores(task, settings, [play(task, s, seed, SCREEN_FIELD, cfg["screen_episodes"], fields) for s in bar])
@@ -126,15 +126,12 @@ def run_tuning(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         prm = prm_mod.build(task, **dict(zip(PARAMETERS, chosen)))
         s, record = evaluate_into(out, task, seed, cfg["final_episodes"], fields, first_field=FINAL_FIELD,
                                   policy=POLICY_HANDCODED, prm=prm, desc=f"tune {task.name}: final", progress=progress)
-    except BaseException as e:
-        run.finish("failed", error=f"{type(e).__name__}: {e}")
-        raise
-    selected = dict(zip(PARAMETERS, chosen))
-    default = screen[(screen.hold_distance == 5.0) & (screen.dist_weight == 4.0) & (screen.hold_score == 90.0)]
-    run.finish("complete", **record, selected=selected, settings=len(settings),
-               screen_best_mean_s=float(screen.iloc[0].mean_s),
-               screen_default_mean_s=float(default.iloc[0].mean_s) if len(default) else None,
-               tune_wall_s=round(time.time() - t0, 1))
+        selected = dict(zip(PARAMETERS, chosen))
+        default = screen[(screen.hold_distance == 5.0) & (screen.dist_weight == 4.0) & (screen.hold_score == 90.0)]
+        run.finish("complete", **record, selected=selected, settings=len(settings),
+                   screen_best_mean_s=float(screen.iloc[0].mean_s),
+                   screen_default_mean_s=float(default.iloc[0].mean_s) if len(default) else None,
+                   tune_wall_s=round(time.time() - t0, 1))
     return out, s
 
 
