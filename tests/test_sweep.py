@@ -3,12 +3,15 @@ configs of configs/study/ at tiny budgets, with the leaderboard built from their
 
 import json
 import sys
+import time
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
 from keepaway_bench.cli import main
+from keepaway_bench.experiment import sweep as sweep_module
+from keepaway_bench.experiment.sweep import run_multirun
 
 STUDIES = sorted(p.stem for p in (Path(__file__).parent.parent / "configs" / "study").glob("*.yaml"))
 TINY = {  # one seed and a few minutes of simulated time per job (benchmarks is an eval study, handcoded_tuning tune)
@@ -57,6 +60,72 @@ def test_a_failing_job_is_reported_and_the_others_complete(tmp_path, capsys):
     assert "(1 complete, 1 not complete)" in captured.out
     assert "error: job 1 (algorithm=dqn" in captured.err and f"{sweep / '1'}: no run.json" in captured.err
     assert json.loads((sweep / "0" / "run.json").read_text())["status"] == "complete"
+
+
+def _runner(cfg: dict) -> None:
+    """A stand-in for run_train: job folder complete, except seed 1 (marks run.json failed and raises, as
+    run_train does) and seed 2 (raises before it writes anything)."""
+    if cfg["seed"] == 2:
+        raise RuntimeError("died before its run folder")
+    failed = cfg["seed"] == 1
+    meta = {"status": "failed", "error": "RuntimeError: the learner diverged"} if failed else {"status": "complete"}
+    (Path(cfg["out"]) / "run.json").write_text(json.dumps({**meta, "seed": cfg["seed"]}))
+    if failed:
+        raise RuntimeError("the learner diverged\n(more lines)")
+
+
+def _fake_sweep(sweep: Path, seeds: str) -> int:
+    return run_multirun("train", "train", [f"seed={seeds}", "hydra/launcher=basic", f"hydra.sweep.dir={sweep}"],
+                        _runner, lambda cfg: None)
+
+
+def test_a_job_raising_any_exception_is_listed_and_the_other_jobs_go_on(tmp_path, capsys):
+    sweep = tmp_path / "sweep"
+    assert _fake_sweep(sweep, "0,1,2,3") == 2
+    out, err = capsys.readouterr()
+    assert "(2 complete, 2 not complete)" in out
+    assert f"error: job 1 (seed=1): {sweep / '1'}: RuntimeError: the learner diverged\n" in err
+    assert f"error: job 2 (seed=2): {sweep / '2'}: RuntimeError: died before its run folder\n" in err
+    assert err.endswith(f"error: {sweep / '1'}: failed: RuntimeError: the learner diverged\n"
+                        f"error: {sweep / '2'}: no run.json\n")  # the failed jobs, listed at the end
+    assert [json.loads((sweep / str(k) / "run.json").read_text())["status"] for k in (0, 3)] == ["complete"] * 2
+
+
+def test_a_sweep_into_a_folder_that_is_not_empty_is_refused_before_anything_runs(tmp_path, capsys):
+    sweep = tmp_path / "sweep"
+    assert _fake_sweep(sweep, "0,3") == 0
+    before = {p: (p.stat().st_mtime_ns, p.is_file() and p.read_bytes()) for p in sweep.rglob("*")}
+    capsys.readouterr()
+    assert main(["train", "-m", "seed=0,1", "budget.sim_hours=0.001", "hydra/launcher=basic",
+                 f"hydra.sweep.dir={sweep}"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err == (
+        f"error: hydra.sweep.dir: {str(sweep)!r} already exists and is not empty; choose another folder\n")
+    assert {p: (p.stat().st_mtime_ns, p.is_file() and p.read_bytes()) for p in sweep.rglob("*")} == before
+
+
+def test_the_ray_launcher_without_a_cluster_is_one_line_and_leaves_no_folder(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    sweep = tmp_path / "ray"
+    for address in ("auto", f"127.0.0.1:{_free_port()}"):
+        t0 = time.perf_counter()
+        assert main(["train", "-m", "hydra/launcher=ray_cluster", f"hydra.launcher.ray.init.address={address}",
+                     "seed=0,1", "budget.sim_hours=0.001", f"hydra.sweep.dir={sweep}"]) == 2
+        assert time.perf_counter() - t0 < 20
+        err = capsys.readouterr().err
+        assert err.startswith(f"error: no Ray cluster at {address}: start one with `ray start --head`")
+        assert err.count("\n") == 1 and not sweep.exists()
+
+
+def test_a_launcher_that_fails_leaves_no_folder_with_only_multirun_yaml(tmp_path, capsys, monkeypatch):
+    """Past the cluster check (skipped here), the Ray launcher's own ray.init fails after Hydra wrote
+    multirun.yaml: the folder the sweep created goes again."""
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    monkeypatch.setattr(sweep_module, "_join_ray", lambda init: None)
+    sweep = tmp_path / "ray"
+    assert main(["train", "-m", "hydra/launcher=ray_cluster", "seed=0,1", "budget.sim_hours=0.001",
+                 f"hydra.sweep.dir={sweep}"]) == 2
+    assert capsys.readouterr().err.endswith("error: the sweep ran no job\n") and not sweep.exists()
 
 
 @pytest.mark.parametrize("study", STUDIES)

@@ -10,15 +10,19 @@ Every job is one ordinary run (`run_train` / `run_eval`) whose run folder is the
 folder: ``<sweep dir>/<job number>`` (``hydra.sweep.dir``, default
 ``outputs/multirun/<command>/<date>_<time>``, or ``outputs/study/<name>/<date>_<time>`` with
 ``+study=<name>``; it also holds Hydra's ``multirun.yaml``). Studies (``configs/study/``) choose the
-``local`` launcher (``configs/hydra/launcher/local.yaml``: joblib, all cores). The overrides
-are checked once before anything is launched (each sweep replaced by its first value), so a wrong key or
-type is one line and no folder. A job that fails is reported with its folder and the sweep goes on; the
-command's exit code is 2 if any job failed or did not write a complete run folder.
+``local`` launcher (``configs/hydra/launcher/local.yaml``: joblib, all cores). Before anything is
+launched, the overrides are checked (each sweep replaced by its first value), the sweep folder must not
+exist or be empty, and the Ray launcher's cluster must answer: each is one line and no folder. A job that
+fails (any exception) is reported with its folder and the sweep goes on; the failed jobs are listed at the
+end, and the command's exit code is 2 if any job failed or did not write a complete run folder.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import shutil
+import socket
 import sys
 import time
 from pathlib import Path
@@ -30,9 +34,10 @@ MULTIRUN_FLAGS = ("-m", "--multirun")
 # Hydra writes no .hydra/ folder and no log file into a job's folder: the folder is the run folder,
 # which must start empty, and run.json records the resolved config
 QUIET = ["hydra.output_subdir=null", "hydra/job_logging=none", "hydra/hydra_logging=none"]
+RAY_LAUNCHER = "hydra_plugins.hydra_ray_launcher.ray_launcher.RayLauncher"
 
 
-def _first_values(args: list[str]) -> list[str]:
+def first_values(args: list[str]) -> list[str]:
     """The overrides with every sweep (a,b / range(...) / choice(...)) replaced by its first value."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
@@ -58,7 +63,8 @@ def _job_outcomes(sweep_dir: Path) -> tuple[list[Path], list[tuple[Path, str]]]:
     done, bad = [], []
     for job in sorted((p for p in sweep_dir.iterdir() if p.is_dir()), key=lambda p: (len(p.name), p.name)):
         try:
-            status = json.loads((job / "run.json").read_text()).get("status", "?")
+            meta = json.loads((job / "run.json").read_text())
+            status = meta.get("status", "?") + (f": {meta['error']}" if meta.get("error") else "")
         except (OSError, ValueError):
             status = "no run.json"
         if status == "complete":
@@ -66,6 +72,53 @@ def _job_outcomes(sweep_dir: Path) -> tuple[list[Path], list[tuple[Path, str]]]:
         else:
             bad.append((job, status))
     return done, bad
+
+
+def _ray_init(config_name: str, args: list[str]) -> dict[str, Any] | None:
+    """The ``ray.init`` settings of the sweep's launcher when it is Hydra's Ray launcher, else None."""
+    from hydra import compose, initialize_config_module
+    from omegaconf import OmegaConf
+
+    from .config import plugin_overrides
+
+    with initialize_config_module(config_module="keepaway_bench.configs", version_base="1.3"):
+        cfg = compose(config_name=config_name, overrides=[*plugin_overrides(), *first_values(args)],
+                      return_hydra_config=True)
+    if cfg.hydra.launcher.get("_target_") != RAY_LAUNCHER:
+        return None
+    return OmegaConf.to_container(cfg.hydra.launcher.ray.init, resolve=True)  # type: ignore[return-value]
+
+
+def _join_ray(init: dict[str, Any]) -> None:
+    """Connect to the cluster the Ray launcher is to use (it keeps a connection it finds), so that a cluster
+    that is not there is one line before anything is written. A host:port is tried first for 3 s: Ray itself
+    waits minutes for a cluster that does not answer."""
+    import ray
+
+    address = init.get("address")
+    if address in (None, "local"):
+        return  # the launcher starts a Ray of its own
+    where = (os.environ.get("RAY_ADDRESS") or address) if address == "auto" else address
+    missing = ConfigError(f"no Ray cluster at {where}: start one with `ray start --head`, or name a running one "
+                          "with hydra.launcher.ray.init.address=<head>:6379")
+    host, _, port = str(where).removeprefix("ray://").rpartition(":")
+    if port.isdigit():
+        try:
+            socket.create_connection((host, int(port)), timeout=3).close()
+        except OSError:
+            raise missing from None
+    try:
+        ray.init(**init)
+    except ConnectionError as e:  # also Ray's AuthenticationError
+        if not port.isdigit():
+            raise missing from None
+        raise ConfigError(f"ray: cannot join the cluster at {where}: {_line(e)}") from None
+
+
+def _line(e: BaseException) -> str:
+    """An exception in one line: its type and the first line of its message."""
+    text = str(e).strip()
+    return f"{type(e).__name__}: {text.splitlines()[0]}" if text else type(e).__name__
 
 
 def run_multirun(command: str, config_name: str, args: list[str], runner: Callable[[dict[str, Any]], Any],
@@ -81,38 +134,49 @@ def run_multirun(command: str, config_name: str, args: list[str], runner: Callab
         raise ConfigError("out, resume: a sweep writes each job's run folder into the sweep folder "
                           "(hydra.sweep.dir=...); remove out= / resume=")
     # one-line errors for bad keys, types and values, before anything runs
-    check(to_container(compose_config(config_name, _first_values(args))))
-    if not any(a.startswith("hydra.sweep.dir=") for a in args):
+    check(to_container(compose_config(config_name, first_values(args))))
+    folder = next((a.split("=", 1)[1] for a in args if a.startswith("hydra.sweep.dir=")), None)
+    if folder is None:
         study = next((a.split("=", 1)[1] for a in args if a.startswith("+study=")), None)
         where = f"study/{study}" if study else f"multirun/{command}"
-        args = [*args, f"hydra.sweep.dir=outputs/{where}/{time.strftime('%Y-%m-%d_%H-%M-%S')}"]
-    sweep_dir: list[Path] = []
+        folder = f"outputs/{where}/{time.strftime('%Y-%m-%d_%H-%M-%S')}"
+        args = [*args, f"hydra.sweep.dir={folder}"]
+    root = Path(folder)
+    if root.exists() and (not root.is_dir() or any(root.iterdir())):
+        raise ConfigError(f"hydra.sweep.dir: {folder!r} already exists and is not empty; choose another folder")
+    created = not root.exists()
+    ray_init = _ray_init(config_name, args)
 
     @hydra.main(config_path="pkg://keepaway_bench.configs", config_name=config_name, version_base="1.3")
     def job(cfg: Any) -> None:
         hc = HydraConfig.get()
         out = Path(hc.runtime.output_dir)
-        sweep_dir.append(Path(hc.sweep.dir))
-        overrides = " ".join(hc.overrides.task)
+        what = f"job {hc.job.num} ({' '.join(hc.overrides.task)})"
         try:
             runner({**to_container(cfg), "out": str(out), "progress": False})
-            print(f"job {hc.job.num} ({overrides}): {out}", flush=True)
+            print(f"{what}: {out}", flush=True)
         except ConfigError as e:
-            print(f"error: job {hc.job.num} ({overrides}): {e}", file=sys.stderr, flush=True)
+            print(f"error: {what}: {e}", file=sys.stderr, flush=True)
+        except Exception as e:  # the sweep goes on; the runners mark run.json failed
+            print(f"error: {what}: {out}: {_line(e)}", file=sys.stderr, flush=True)
 
     store_schemas()
     argv = sys.argv
     sys.argv = [f"keepaway-bench {command}", "--multirun", *plugin_overrides(), *QUIET, *args]
     try:
+        if ray_init is not None:
+            _join_ray(ray_init)
         job()
+    except SystemExit:  # Hydra printed a launcher's error and exits: the jobs that ran are listed below
+        pass
     finally:
         sys.argv = argv
         ray = sys.modules.get("ray")
         if ray is not None and ray.is_initialized():  # the Ray launcher connects and leaves the connection open
             ray.shutdown()
-    folder = next((a.split("=", 1)[1] for a in args if a.startswith("hydra.sweep.dir=")), None)
-    root = Path(folder) if folder else (sweep_dir[0] if sweep_dir else None)
-    if root is None or not root.exists():
+        if created and root.is_dir() and {p.name for p in root.iterdir()} <= {"multirun.yaml"}:
+            shutil.rmtree(root)  # launched nothing: no folder left behind
+    if not root.exists():
         print("error: the sweep ran no job", file=sys.stderr)
         return 2
     done, bad = _job_outcomes(root)
