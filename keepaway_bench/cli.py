@@ -85,17 +85,6 @@ TOOLS: dict[str, tuple[str, str | None, dict[str, str]]] = {  # name -> (argumen
 BENCH_DEFAULTS = {"cycles": "300000", "batch": "64", "compile": "true", "perception": ",".join(PERCEPTIONS)}
 FOLDERS = ("FOLDER", "a run folder, or a folder of run folders (one or more)")
 GROUPS = {"task": "the task (configs/task/)", "algorithm": "the keepers' policy or learner (configs/algorithm/, plugins)"}
-MEANINGS = {  # options whose field in experiment/config.py has no comment
-    "episodes": "episodes to play, split evenly over the fields",
-    "seed": "the run's seed (its fields and learners follow from it)",
-    "progress": "a progress bar on stderr",
-    "checkpoint_every_sim_hours": "save the learners into checkpoint/ every N simulated hours (resume= goes on from there)",
-    "budget.sim_hours": "simulated hours to train (cycles / 36 000); the first budget reached stops the run",
-    "budget.episodes": "episodes to train; null: no episode budget",
-    "grid.hold_distance": "the hold distances (m) screened; every combination of the grid is a setting",
-    "grid.dist_weight": "the distance weights screened",
-    "grid.hold_score": "the hold scores screened",
-}
 HELP_FLAGS = ("-h", "--help")
 HYDRA_FLAGS = (*MULTIRUN_FLAGS, "--cfg", "--hydra-help", *HELP_FLAGS)
 HELP_ROW = ("-h, --help", "this help")
@@ -163,7 +152,7 @@ def _composed(config_name: str, groups: tuple[str, ...]) -> tuple[dict[str, Any]
 
 def _fields(schema: type, prefix: str = "") -> list[tuple[str, str]]:
     """(key, meaning) of every field of a structured config but its config groups, nested dataclasses dotted;
-    the meaning is the field's comment in experiment/config.py, else MEANINGS."""
+    the meaning is the field's comment in experiment/config.py."""
     notes = dict(re.findall(r"^\s+(\w+):[^#\n]*#\s*(.+)$", inspect.getsource(schema), re.M))
     hints = typing.get_type_hints(schema)
     rows: list[tuple[str, str]] = []
@@ -174,7 +163,7 @@ def _fields(schema: type, prefix: str = "") -> list[tuple[str, str]]:
         if dataclasses.is_dataclass(hints[f.name]):
             rows += _fields(hints[f.name], key + ".")
         else:
-            rows.append((key, notes.get(f.name) or MEANINGS.get(key, "")))
+            rows.append((key, notes[f.name]))
     return rows
 
 

@@ -30,12 +30,12 @@ class EvalConfig:
 
     task: TaskConfig = field(default_factory=TaskConfig)
     algorithm: Any = None
-    episodes: int = 1000
+    episodes: int = 1000  # episodes to play, split evenly over the fields
     fields: Optional[int] = None  # fields (see-phase draws, §7.2) the episodes are split over; null: 20 or fewer
-    seed: int = 0
+    seed: int = 0  # the run's seed (its fields and learners follow from it)
     out: Optional[str] = None  # run folder; default outputs/eval/<task>/<algorithm>/<time>
     run: Optional[str] = None  # a train run folder: evaluate its saved agents (its own task and algorithm)
-    progress: bool = True
+    progress: bool = True  # a progress bar on stderr
     native: bool = True  # use the compiled policy path when the algorithm has one
 
 
@@ -43,8 +43,8 @@ class EvalConfig:
 class BudgetConfig:
     """How long to train: simulated hours (§3.2: cycles / 36 000) and/or episodes; the first reached stops."""
 
-    sim_hours: Optional[float] = 40.0
-    episodes: Optional[int] = None
+    sim_hours: Optional[float] = 40.0  # simulated hours to train (cycles / 36 000); the first budget reached stops the run
+    episodes: Optional[int] = None  # episodes to train; null: no episode budget
 
 
 @dataclass
@@ -57,10 +57,10 @@ class TrainConfig:
     agents: Optional[str] = None  # independent | shared; null: the learner's default (registry flags)
     teammates: Optional[str] = None  # null: every keeper learns; else keeper 1 learns beside fixed keepers 2..n
     init_from: Optional[str] = None  # null: from scratch; <task>:<hours> or a train run folder: transfer (§15.2 S7)
-    seed: int = 0
+    seed: int = 0  # the run's seed (its fields and learners follow from it)
     out: Optional[str] = None  # run folder; default outputs/train/<task>/<algorithm>/<time>
-    progress: bool = True
-    checkpoint_every_sim_hours: float = 5.0
+    progress: bool = True  # a progress bar on stderr
+    checkpoint_every_sim_hours: float = 5.0  # save the learners into checkpoint/ every N simulated hours (resume= goes on from there)
     resume: Optional[str] = None  # a train run folder to continue from its checkpoint
     fused: bool = True  # a learner with a fused numba path (sarsa) trains without Python per decision
     eval_every_sim_hours: Optional[float] = None  # frozen evaluation (no learning, greedy) every N simulated hours
@@ -72,9 +72,9 @@ class TrainConfig:
 class TuneGrid:
     """The settings of the tuning sweep (spec §11, step 1): every combination is screened."""
 
-    hold_distance: list = field(default_factory=lambda: [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0])
-    dist_weight: list = field(default_factory=lambda: [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0])
-    hold_score: list = field(default_factory=lambda: [45.0, 60.0, 75.0, 90.0, 105.0, 120.0, 150.0])
+    hold_distance: list = field(default_factory=lambda: [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0])  # the hold distances (m) screened; every combination of the grid is a setting
+    dist_weight: list = field(default_factory=lambda: [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0])  # the distance weights screened
+    hold_score: list = field(default_factory=lambda: [45.0, 60.0, 75.0, 90.0, 105.0, 120.0, 150.0])  # the hold scores screened
 
 
 @dataclass
@@ -88,9 +88,9 @@ class TuneConfig:
     select_episodes: int = 5000  # per re-evaluated setting, fresh episodes (step 3)
     final_episodes: int = 10000  # the selected setting's independent evaluation (step 4)
     fields: Optional[int] = None  # every stage's episodes split over this many fields (every setting the same); null: 20
-    seed: int = 0
+    seed: int = 0  # the sweep's seed (its fields follow from it)
     out: Optional[str] = None  # tune folder; default outputs/tune/<task>/<perception>/<time>
-    progress: bool = True
+    progress: bool = True  # a progress bar on stderr
 
 
 def store_schemas() -> None:
