@@ -7,6 +7,7 @@ with a one-line message naming the field and the allowed values.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
@@ -105,6 +106,9 @@ class TaskSpec:
     @classmethod
     def from_mapping(cls, cfg: Any) -> "TaskSpec":
         """Build from a dict or OmegaConf node; unknown keys are refused."""
+        if not isinstance(cfg, Mapping):
+            raise ConfigError(f"task: {cfg!r} is not allowed; allowed: a task configuration (task=3v2, task=4v3, "
+                              "task=5v4, or task.<field>=<value>)")
         data = dict(cfg)
         allowed = {f.name for f in fields(cls)}
         extra = sorted(set(data) - allowed)

@@ -5,6 +5,7 @@ unbounded regions and parameters, folders without run.json."""
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -306,3 +307,117 @@ def test_two_resumes_of_one_folder_one_is_refused(runs, tmp_path, capsys):
     assert first.returncode == 0, err
     meta = json.loads((run / "run.json").read_text())
     assert meta["status"] == "complete" and len(meta["resumed_at"]) == 1 and not (run / ".lock").exists()
+
+
+# -- 5: SIGTERM is an interrupt: exit 143, the run marked, the checkpoint resumable -----------------
+def _terminate_when(argv: list[str], ready) -> subprocess.CompletedProcess:
+    """Run the CLI in a process and send it SIGTERM once ``ready()`` holds."""
+    p = subprocess.Popen([sys.executable, "-m", "keepaway_bench.cli", *argv], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    while not ready() and p.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    assert p.poll() is None, "the run ended before it could be terminated"
+    p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=300)
+    return subprocess.CompletedProcess(p.args, p.returncode, out, err)
+
+
+def test_sigterm_during_train_exits_143_marks_the_run_and_resume_continues(tmp_path):
+    out = tmp_path / "run"
+    slow = ["task.perception=full", "algorithm=sarsa", "budget.sim_hours=null", "budget.episodes=400", "seed=3",
+            "progress=false", "checkpoint_every_sim_hours=0.02", "fused=false"]  # per decision in Python: slow
+    done = _terminate_when(["train", *slow, f"out={out}"], lambda: (out / "checkpoint").is_dir())
+    assert done.returncode == 143, done.stderr
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["status"] == "interrupted" and meta["error"] == "Terminated: SIGTERM"
+    assert not (out / ".lock").exists()
+    assert main(["train", f"resume={out}", "progress=false"]) == 0
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["status"] == "complete" and meta["episodes"] == 400 and len(meta["resumed_at"]) == 1
+    assert len(pd.read_parquet(out / "episodes.parquet")) == 400
+
+
+def test_sigterm_during_eval_exits_143_and_marks_the_run(tmp_path):
+    out = tmp_path / "e"
+    argv = ["eval", "algorithm=handcoded", "native=false", "episodes=5000", "progress=false", f"out={out}"]
+    done = _terminate_when(argv, lambda: (out / "run.json").exists())
+    assert done.returncode == 143, done.stderr
+    assert json.loads((out / "run.json").read_text())["status"] == "interrupted"
+
+
+def test_the_sigterm_handler_is_there_only_during_a_run():
+    from keepaway_bench.experiment.run_folder import Terminated, sigterm_interrupts
+
+    before = signal.getsignal(signal.SIGTERM)
+    with pytest.raises(Terminated) as e, sigterm_interrupts():
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)
+    assert e.value.exit_code == 143 and isinstance(e.value, KeyboardInterrupt)
+    assert signal.getsignal(signal.SIGTERM) == before
+
+
+# -- 6: unwritable out=, out= a file, task=null: one line naming the field -------------------------
+def test_out_on_a_read_only_folder_is_one_line(tmp_path, capsys):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        probe = ro / "probe"
+        try:
+            probe.write_text("")
+            probe.unlink()
+            pytest.skip("running as root: a read-only folder is still writable")
+        except PermissionError:
+            pass
+        for out in (ro, ro / "sub"):
+            assert main(["eval", "algorithm=random", "episodes=2", "progress=false", f"out={out}"]) == 2
+            assert "error: out: cannot " in _one_line_error(capsys)
+        assert list(ro.iterdir()) == []
+    finally:
+        ro.chmod(0o700)
+
+
+@pytest.mark.parametrize("where", ["folder", "sub"])
+def test_out_where_writing_is_denied_is_one_line_also_as_root(tmp_path, capsys, monkeypatch, where):
+    """The read-only folder of the test above for a user (root) that may write anywhere: the calls
+    that create the folder or its lock file are denied."""
+    from keepaway_bench.experiment import run_folder
+
+    folder = tmp_path / "ro"
+    folder.mkdir()
+
+    def denied(original):
+        def call(path, *args, **kwargs):
+            if Path(path).is_relative_to(folder):
+                raise PermissionError(13, "Permission denied")
+            return original(path, *args, **kwargs)
+        return call
+
+    if where == "folder":
+        monkeypatch.setattr(run_folder.os, "open", denied(os.open))
+        out, words = folder, f"error: out: cannot write into {str(folder)!r} (Permission denied)\n"
+    else:
+        monkeypatch.setattr(Path, "mkdir", denied(Path.mkdir))
+        out, words = folder / "sub", f"error: out: cannot create {str(folder / 'sub')!r} (Permission denied)\n"
+    assert main(["eval", "algorithm=random", "episodes=2", "progress=false", f"out={out}"]) == 2
+    assert _one_line_error(capsys) == words
+    assert list(folder.iterdir()) == []
+
+
+@pytest.mark.parametrize("target", ["file", "under_a_file"])
+def test_out_on_a_file_is_one_line(tmp_path, capsys, target):
+    f = tmp_path / "f.txt"
+    f.write_text("keep me")
+    out = f if target == "file" else f / "run"
+    assert main(["eval", "algorithm=random", "episodes=2", "progress=false", f"out={out}"]) == 2
+    assert "error: out: " in _one_line_error(capsys)
+    assert f.read_text() == "keep me"
+
+
+def test_task_null_is_one_line():
+    from keepaway_bench.experiment.evaluate import run_eval
+    from keepaway_bench.task import ConfigError
+
+    with pytest.raises(ConfigError, match=r"^task: None is not allowed; allowed: a task configuration"):
+        run_eval({"task": None, "algorithm": {"name": "random"}, "episodes": 2, "seed": 0, "fields": None})

@@ -73,7 +73,7 @@ def test_a_run_killed_at_a_checkpoint_and_resumed_equals_the_uninterrupted_run(t
     monkeypatch.setattr(train_mod.Trainer, "checkpoint", checkpoint_then_die)
     assert main(["train", *TINY, f"out={killed}"]) == 130
     monkeypatch.setattr(train_mod.Trainer, "checkpoint", original)
-    assert json.loads((killed / "run.json").read_text())["status"] == "failed"
+    assert json.loads((killed / "run.json").read_text())["status"] == "interrupted"
     state = json.loads((killed / "checkpoint" / "state.json").read_text())
     assert 0 < state["episodes"] < 120
 

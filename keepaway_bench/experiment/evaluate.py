@@ -20,7 +20,7 @@ from ..sim.world import field_seeds
 from ..sim import params as prm_mod
 from ..task import ConfigError, TaskSpec
 from .records import episodes_frame, write_kwy_atomic, write_parquet_atomic
-from .run_folder import RunFolder
+from .run_folder import RunFolder, sigterm_interrupts
 
 
 
@@ -253,6 +253,7 @@ def evaluate_into(out: Path, task: TaskSpec, seed: int, episodes: int, fields: i
                "cycles_per_s": round(cycles / max(wall, 1e-9), 1)}
 
 
+@sigterm_interrupts()
 def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     """Validate, then run cfg['episodes'] episodes on cfg['fields'] fields and write the run folder: a
     benchmark policy (``algorithm``), or with ``run`` the saved agents of a train run folder, frozen

@@ -6,9 +6,11 @@ import fcntl
 import json
 import os
 import platform
+import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -88,19 +90,50 @@ class FolderLock:
         self._fd = None
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM during a run, raised where the run is (sigterm_interrupts): handled like Ctrl-C, the run
+    marked interrupted; the command's exit code is 143 (128 + SIGTERM)."""
+
+    exit_code = 143
+
+
+@contextmanager
+def sigterm_interrupts() -> Iterator[None]:
+    """While the body runs, SIGTERM raises :class:`Terminated` in the main thread (a second one, while
+    the run is being marked, is ignored); outside the main thread nothing changes. Also a decorator."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def terminate(signum: int, frame: Any) -> None:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        raise Terminated("SIGTERM")
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
+
+
 def run_files(path: Path) -> list[Path]:
     """The entries of a run folder, without its lock file."""
     return [p for p in path.iterdir() if p.name != LOCK]
 
 
 class RunFolder:
-    """Owns run.json; status goes running -> complete | failed. The folder is locked (FolderLock) from
+    """Owns run.json; status goes running -> complete | interrupted | failed. The folder is locked (FolderLock) from
     the start to :meth:`finish` (or :meth:`release`)."""
 
     def __init__(self, path: Path, meta: dict[str, Any]) -> None:
+        if path.exists() and not path.is_dir():
+            raise ConfigError(f"out: {str(path)!r} is a file, not a folder; choose a folder")
         if path.is_dir() and run_files(path):
             raise FileExistsError(f"out: {str(path)!r} already exists and is not empty; choose another folder")
-        path.mkdir(parents=True, exist_ok=True)
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ConfigError(f"out: cannot create {str(path)!r} ({e.strerror or type(e).__name__})") from None
         self.lock = FolderLock(path)
         if run_files(path):  # another process started a run here meanwhile
             self.lock.release()
@@ -116,7 +149,11 @@ class RunFolder:
             "platform": platform.platform(),
             "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         }
-        self._write()
+        try:
+            self._write()
+        except OSError as e:
+            self.lock.release()
+            raise ConfigError(f"out: cannot write into {str(path)!r} ({e.strerror or type(e).__name__})") from None
 
     @classmethod
     def reopen(cls, path: Path, option: str = "resume") -> "RunFolder":
@@ -150,11 +187,13 @@ class RunFolder:
 
     @contextmanager
     def guard(self) -> Iterator[None]:
-        """The run's body: an exception that leaves it marks the run failed (finish) and goes on."""
+        """The run's body: an exception that leaves it marks the run (finish) and goes on: status
+        interrupted for Ctrl-C and SIGTERM (a KeyboardInterrupt, Terminated), failed for the others."""
         try:
             yield
         except BaseException as e:
-            self.finish("failed", error=f"{type(e).__name__}: {e}")
+            self.finish("interrupted" if isinstance(e, KeyboardInterrupt) else "failed",
+                        error=f"{type(e).__name__}: {e}")
             raise
 
     def finish(self, status: str, **results: Any) -> None:

@@ -36,7 +36,7 @@ from ..game import Episode, Game
 from ..task import ConfigError, TaskSpec
 from .evaluate import Summary, check_fields, play_fields, resolve_algorithm
 from .records import KwyWriter, episodes_frame, write_parquet_atomic
-from .run_folder import RunFolder, write_json_atomic
+from .run_folder import RunFolder, sigterm_interrupts, write_json_atomic
 
 EVAL_FIELD = 2**30  # field index of the evaluation episodes (seeded apart from the training field, §2.3)
 EVAL_COLUMNS = ["sim_hours", "evaluation", "field", "episode", "duration", "reason"]
@@ -751,6 +751,7 @@ def resume_run(out: Path) -> tuple[RunFolder, Trainer, KwyWriter]:
     return run, trainer, kwy
 
 
+@sigterm_interrupts()
 def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     """Train (or, with cfg['resume'], continue) and write the run folder, locked while this runs."""
     progress = bool(cfg.get("progress", True))  # a resumed run's own config keeps the value it started with

@@ -35,7 +35,7 @@ from ..algorithms.baselines import POLICY_HANDCODED
 from ..sim import params as prm_mod
 from ..task import ConfigError, TaskSpec
 from .evaluate import Summary, check_fields, evaluate_into, play_fields
-from .run_folder import RunFolder
+from .run_folder import RunFolder, sigterm_interrupts
 
 LABEL = "hand-coded, tuned by keepaway-bench sweep"  # spec §11, step 4
 PARAMETERS = ("hold_distance", "dist_weight", "hold_score")
@@ -98,6 +98,7 @@ def default_out(task: TaskSpec) -> Path:
     return Path("outputs") / "tune" / task.task_id / task.perception / time.strftime("%Y-%m-%d_%H-%M-%S")
 
 
+@sigterm_interrupts()
 def run_tuning(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     """The three stages of spec §11's sweep for cfg['task']; returns the tune folder and the final
     evaluation's summary."""
