@@ -421,3 +421,97 @@ def test_task_null_is_one_line():
 
     with pytest.raises(ConfigError, match=r"^task: None is not allowed; allowed: a task configuration"):
         run_eval({"task": None, "algorithm": {"name": "random"}, "episodes": 2, "seed": 0, "fields": None})
+
+
+# -- 7: eval run= of a run that is not complete says so and records what it evaluated ---------------
+def test_eval_of_a_run_in_progress_warns_and_records_the_checkpoint(runs, tmp_path, capsys):
+    run = _copy(runs, "killed", tmp_path)
+    meta = json.loads((run / "run.json").read_text())
+    (run / "run.json").write_text(json.dumps({**meta, "status": "running"}))  # killed -9: still "running"
+    state = json.loads((run / "checkpoint" / "state.json").read_text())
+    out = tmp_path / "e"
+    assert main(["eval", f"run={run}", "episodes=4", "progress=false", f"out={out}"]) == 0
+    err = capsys.readouterr().err
+    hours = state["cycles"] / 36000
+    assert err == (f"warning: run: {run} is running, not complete; evaluating its checkpoint/ at {hours:.4g} "
+                   f"simulated hours ({state['episodes']} episodes)\n")
+    trained = json.loads((out / "run.json").read_text())["trained"]
+    assert trained["status"] == "running" and trained["checkpoint"] == "checkpoint"
+    assert trained["sim_hours"] == hours and trained["episodes"] == state["episodes"]
+    assert main(["eval", f"run={runs / 'whole'}", "episodes=4", "progress=false", f"out={tmp_path / 'w'}"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+# -- 8: progress: a line before compiling, no tqdm warning, the last evaluation at the end ----------
+def test_the_compile_notice_is_one_line_before_a_cold_run(tmp_path, capsys, monkeypatch):
+    from keepaway_bench.experiment import evaluate
+
+    monkeypatch.setattr(evaluate, "compiled", lambda kernels: False)
+    assert main(["train", *TINY, "budget.episodes=5", "progress=true", f"out={tmp_path / 'cold'}"]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith(evaluate.COMPILE_NOTICE + "\n") and err.count(evaluate.COMPILE_NOTICE) == 1
+    monkeypatch.setattr(evaluate, "compiled", lambda kernels: True)
+    assert main(["train", *TINY, "budget.episodes=5", "progress=true", f"out={tmp_path / 'warm'}"]) == 0
+    assert evaluate.COMPILE_NOTICE not in capsys.readouterr().err
+    assert main(["train", *TINY, "budget.episodes=5", f"out={tmp_path / 'quiet'}"]) == 0  # progress=false
+    monkeypatch.setattr(evaluate, "compiled", lambda kernels: False)
+    assert capsys.readouterr().err == ""
+
+
+def test_compiled_looks_for_the_kernels_in_numbas_cache(tmp_path, monkeypatch):
+    import numba
+
+    from keepaway_bench.experiment.evaluate import compiled
+
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    assert not compiled(["engine._advance_serial"])
+    (tmp_path / "sim_0123").mkdir()
+    (tmp_path / "sim_0123" / "engine._advance_serial-192.py311.nbi").write_bytes(b"")
+    assert compiled(["engine._advance_serial"]) and not compiled(["engine._advance_serial", "fused._run"])
+
+
+def test_the_bar_clock_starts_at_the_first_episode(tmp_path):
+    import io
+
+    from tqdm import tqdm
+
+    from keepaway_bench.experiment.evaluate import restart_clock
+
+    bar = tqdm(total=10.0, file=io.StringIO())
+    bar.update(0.5)
+    bar.start_t -= 60  # a minute of compilation
+    restart_clock(bar)
+    assert bar.n == 0.5 and bar.format_dict["elapsed"] < 5
+    bar.close()
+
+
+def test_a_train_with_a_bar_ends_without_a_tqdm_warning(tmp_path, capsys):
+    import warnings
+
+    from tqdm import TqdmWarning
+
+    args = [a for a in TINY if not a.startswith(("budget.", "progress"))]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert main(["train", *args, "budget.sim_hours=0.02", "progress=true", f"out={tmp_path / 'r'}"]) == 0
+    assert not [w for w in caught if issubclass(w.category, TqdmWarning)], [str(w.message) for w in caught]
+    assert "0.02/0.02 sim h" in capsys.readouterr().err
+
+
+def test_a_budget_that_ends_on_an_evaluation_point_is_evaluated_at_the_end(tmp_path, monkeypatch):
+    """sim_hours=10, eval_every_sim_hours=5: evaluations at 5 and at 10 (hours scaled down: 360 cycles
+    an hour, the generic loop, whose on_episode decides alone)."""
+    monkeypatch.setattr(train_mod, "CYCLES_PER_HOUR", 360)
+    out = tmp_path / "r"
+    assert main(["train", "task.perception=full", "algorithm=sarsa", "budget.sim_hours=10", "seed=1", "fused=false",
+                 "progress=false", "checkpoint_every_sim_hours=5", "eval_every_sim_hours=5", "eval_episodes=2",
+                 "eval_fields=1", f"out={out}"]) == 0
+    hours = pd.read_parquet(out / "evaluations.parquet").groupby("evaluation")["sim_hours"].first().tolist()
+    episodes = pd.read_parquet(out / "episodes.parquet")
+    assert len(hours) == 2 and 5 <= hours[0] < 10 <= hours[1] == episodes["sim_hours"].iloc[-1]
+    assert json.loads((out / "run.json").read_text())["last_evaluation"]["sim_hours"] == hours[1]
+
+
+def test_due_points_absorb_float_accumulation():
+    assert 0.1 + 0.1 + 0.1 > 0.3 and train_mod.due(0.3, 0.1 + 0.1 + 0.1) and train_mod.due(10.0, 5.0 + 5.0)
+    assert not train_mod.due(10800 / 36000 - 1 / 36000, 0.1 + 0.1 + 0.1)  # one cycle before: not due

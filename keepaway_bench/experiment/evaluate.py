@@ -25,6 +25,36 @@ from .run_folder import RunFolder, sigterm_interrupts
 
 
 DEFAULT_FIELDS = 20  # fields of an evaluation (eval, train's frozen evaluations, tune, fidelity): see-phase draws
+COMPILE_NOTICE = "compiling the simulator (first run only, about a minute; cached afterwards)..."
+
+
+def compiled(kernels: Sequence[str]) -> bool:
+    """Whether numba's on-disk cache (keepaway_bench/_numba_cache.py: a folder keyed by the package's
+    sources, or numba's own __pycache__ folders) holds every one of ``kernels`` (``module.function``)."""
+    import numba
+
+    if numba.config.CACHE_DIR:
+        roots = [Path(numba.config.CACHE_DIR)]
+    else:
+        here = Path(__file__).resolve().parents[1]
+        roots = [here, here.parent / "algorithms"]
+    found = {p.name.split("-")[0] for root in roots if root.is_dir() for p in root.rglob("*.nbi")}
+    return all(k in found for k in kernels)
+
+
+def compile_notice(progress: bool, kernels: Sequence[str]) -> None:
+    """With ``progress``, one line on stderr before a run whose ``kernels`` numba compiles first (a cold
+    cache: the first run after installing or editing the package); nothing when they are cached."""
+    if progress and not compiled(kernels):
+        print(COMPILE_NOTICE, file=sys.stderr, flush=True)
+
+
+def restart_clock(bar: tqdm) -> None:
+    """Start ``bar``'s clock now, at its count: called at the first episode, once the kernels are compiled
+    or loaded, so the elapsed time and the estimate do not count the compilation."""
+    n = bar.n
+    bar.reset()
+    bar.update(n)
 
 
 @dataclasses.dataclass
@@ -226,12 +256,15 @@ def evaluate_into(out: Path, task: TaskSpec, seed: int, episodes: int, fields: i
     t0 = time.time()
     ended: dict[tuple[int, int], float] = {}
     cycles = 0
+    compile_notice(progress, ["engine._advance_parallel" if fields > 1 else "engine._advance_serial"])
     bar = tqdm(total=episodes, desc=desc, unit="ep", disable=not progress, file=sys.stderr, dynamic_ncols=True)
 
     def on_episode(f: int, ep: Episode) -> None:
         nonlocal cycles
         cycles += ep.duration
         ended[f, ep.number] = time.time() - t0
+        if len(ended) == 1:  # the first episode: the kernels are compiled
+            restart_clock(bar)
         bar.update(1)
         if len(ended) % 50 == 0:
             bar.set_postfix(fields=fields, cyc_s=f"{cycles / max(time.time() - t0, 1e-9):,.0f}")
@@ -266,6 +299,10 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         from .train import EVAL_FIELD, load_agents
 
         task, entry, agents, trained = load_agents(Path(cfg["run"]))
+        if trained["status"] != "complete":  # a run in progress, or one that was cut off: legitimate, but say so
+            print(f"warning: run: {cfg['run']} is {trained['status']}, not complete; evaluating its "
+                  f"{trained['checkpoint']}/ at {trained['sim_hours']:.4g} simulated hours "
+                  f"({trained['episodes']} episodes)", file=sys.stderr)
         cfg = {**cfg, "task": trained.pop("task"), "algorithm": trained.pop("algorithm")}
         first_field = EVAL_FIELD
         policy, prm, source = POLICY_EXTERNAL, None, {"trained": trained}

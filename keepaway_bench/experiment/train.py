@@ -34,7 +34,7 @@ from ..analysis.curves import CYCLES_PER_HOUR, WINDOW, learning_curve
 from ..algorithms.baselines import POLICY_EXTERNAL
 from ..game import Episode, Game
 from ..task import ConfigError, TaskSpec
-from .evaluate import Summary, check_fields, play_fields, resolve_algorithm
+from .evaluate import Summary, check_fields, compile_notice, play_fields, resolve_algorithm, restart_clock
 from .records import KwyWriter, episodes_frame, write_parquet_atomic
 from .run_folder import RunFolder, sigterm_interrupts, write_json_atomic
 
@@ -235,6 +235,7 @@ class Records:
         self.rows: list[tuple] = rows if rows is not None else []  # episodes_frame rows
         self.cycles = cycles
         self.t0 = time.time() - wall_before
+        self.timed = False  # the bar's clock restarted (restart_clock)
 
     @property
     def sim_hours(self) -> float:
@@ -249,11 +250,21 @@ class Records:
         self.cycles += ep.duration
         self.kwy.write(number, start, self.cycles, ep.reason)
         self.rows.append((number, start, self.cycles, ep.duration, ep.reason, self.sim_hours, self.wall_s))
-        self.bar.update(ep.duration / CYCLES_PER_HOUR)
+        if not self.timed:  # the first episode of this session: the kernels are compiled
+            restart_clock(self.bar)
+            self.timed = True
+        total = self.bar.total  # the budget's hours; the last episode ends past them
+        self.bar.update((min(self.sim_hours, total) if total else self.sim_hours) - self.bar.n)
         if len(self.rows) % 50 == 0:
             d = np.array([r[3] for r in self.rows[-WINDOW:]]) / 10.0
             self.bar.set_postfix(episodes=len(self.rows), window_mean_s=f"{d.mean():.2f}",
                                  cyc_s=f"{self.cycles / max(self.wall_s, 1e-9):,.0f}")
+
+
+def due(hours: float, point: float) -> bool:
+    """``point`` (a checkpoint or evaluation hour: a sum of intervals, 5 + 5 or 0.1 + 0.1 + 0.1) is reached
+    at ``hours``, up to the float rounding of the sum."""
+    return hours >= point - EPS_HOURS
 
 
 def budget_spent(cfg: dict[str, Any], records: Records) -> bool:
@@ -310,15 +321,16 @@ class Trainer:
         rec = Records(kwy, bar, self.rows, self.cycles, self.wall_before)
 
         def on_episode(ep: Episode) -> bool:
-            """Record one ended episode; False when the run stops. Checkpoints fall on episode ends."""
+            """Record one ended episode; False when the run stops. Checkpoints and evaluations fall on
+            episode ends; an evaluation due at the last one (a budget that ends on one) is run."""
             rec.add(ep)
             self.cycles = rec.cycles
-            if budget_spent(self.cfg, rec):
-                return False
-            if self.sim_hours >= self.next_eval:
+            if due(self.sim_hours, self.next_eval):
                 self.evaluate()
                 self.next_eval += float(self.cfg["eval_every_sim_hours"])
-            if self.sim_hours >= self.next_checkpoint:
+            if budget_spent(self.cfg, rec):
+                return False
+            if due(self.sim_hours, self.next_checkpoint):
                 self.wall_before = rec.wall_s
                 self.next_checkpoint += float(self.cfg["checkpoint_every_sim_hours"])  # the state a resume goes on from
                 self.checkpoint()
@@ -346,8 +358,8 @@ class Trainer:
         stacked = share_storage(self.agents)
         budget = self.cfg["budget"]
         while True:
-            stop = min(self.next_checkpoint, self.next_eval,
-                       budget["sim_hours"] if budget.get("sim_hours") is not None else np.inf)
+            stop = min(self.next_checkpoint, self.next_eval,  # at or before the first episode on_episode stops at
+                       budget["sim_hours"] if budget.get("sim_hours") is not None else np.inf) - EPS_HOURS
             left = budget["episodes"] - len(self.rows) if budget.get("episodes") is not None else 4096
             for ep in train_fused(self.game, self.agents, stacked, self.cycles, stop, min(left, 4096)):
                 if not on_episode(ep):
@@ -483,9 +495,11 @@ def read_train_run(run_dir: Path, option: str) -> dict[str, Any]:
 
 def load_agents(run_dir: Path) -> tuple[TaskSpec, base.AlgorithmEntry, list, dict[str, Any]]:
     """The saved agents of a train run folder (its checkpoint/), frozen: greedy, no learning. Returns the
-    run's task, its algorithm, one agent per keeper, and what was loaded (folder, simulated hours and
-    episodes of training, the run's task, algorithm and agents settings)."""
-    cfg = read_train_run(run_dir, "run")["config"]
+    run's task, its algorithm, one agent per keeper, and what was loaded (folder, the run's status, the
+    checkpoint folder (find_checkpoint), simulated hours and episodes of training, the run's task,
+    algorithm and agents settings)."""
+    meta = read_train_run(run_dir, "run")
+    cfg = meta["config"]
     task, entry, agent_cfg = validate(cfg)
     ck = find_checkpoint(run_dir) or run_dir / CHECKPOINT
     state = read_state(ck, "run", task.name)
@@ -499,9 +513,9 @@ def load_agents(run_dir: Path) -> tuple[TaskSpec, base.AlgorithmEntry, list, dic
             except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as e:
                 raise ConfigError(f"run: keeper {k + 1}'s saved agent in {ck} cannot be loaded ({type(e).__name__}: {e})") from None
             a.set_learning(False)
-    return task, entry, agents, {"run": str(run_dir), "sim_hours": state["cycles"] / CYCLES_PER_HOUR,
-                                 "episodes": state["episodes"], "task": cfg["task"], "algorithm": cfg["algorithm"],
-                                 "agents": cfg.get("agents")}
+    return task, entry, agents, {"run": str(run_dir), "status": meta.get("status"), "checkpoint": ck.name,
+                                 "sim_hours": state["cycles"] / CYCLES_PER_HOUR, "episodes": state["episodes"],
+                                 "task": cfg["task"], "algorithm": cfg["algorithm"], "agents": cfg.get("agents")}
 
 
 CHECKPOINT, CHECKPOINT_TMP, CHECKPOINT_OLD = "checkpoint", "checkpoint.tmp", "checkpoint.old"
@@ -649,14 +663,14 @@ class Session:
 
     def step(self, learner: Any, decisions: int = 1) -> bool:
         self.decisions += decisions
-        if budget_spent(self.cfg, self.records):
-            return False
-        if self.sim_hours >= self.next_eval:
+        if due(self.sim_hours, self.next_eval):  # also at the end of a budget that ends on an evaluation
             n_eps = int(self.cfg.get("eval_episodes", 100))
             eps = evaluate_agents(self.task, self.seed, learner.agents(), n_eps, eval_fields(self.cfg))
             add_evaluation(self.eval_rows, self.sim_hours, eps)
             self.next_eval += float(self.cfg["eval_every_sim_hours"])
-        if self.sim_hours >= self.next_checkpoint:
+        if budget_spent(self.cfg, self.records):
+            return False
+        if due(self.sim_hours, self.next_checkpoint):
             self.save(learner)
             self.next_checkpoint += float(self.cfg["checkpoint_every_sim_hours"])
         return True
@@ -758,6 +772,7 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     resume = cfg.get("resume")
     if resume:
         out = Path(resume)
+        compile_notice(progress, ["engine._advance_serial"])
         run, trainer, kwy = resume_run(out)
         cfg = trainer.cfg
     else:
@@ -766,6 +781,9 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         cfg = {**cfg, "out": str(out)}
         run = RunFolder(out, {"command": "train", "config": cfg, "task": task.name, "task_id": task.task_id,
                               "algorithm": entry.name, "seed": cfg["seed"]})
+        compile_notice(progress, ["engine._advance_serial"]
+                       + (["engine._advance_parallel"] if cfg.get("eval_every_sim_hours") is not None else [])
+                       + (["fused._run"] if getattr(entry.agent_cls, "fused", False) and cfg.get("fused", True) else []))
     with run.guard():
         if not resume:  # with teammates=pretrained:<hours> this trains the teammates first
             trainer = FrameworkTrainer(cfg, out) if entry.owns_loop else Trainer(cfg, out)
@@ -788,13 +806,14 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         trainer.checkpoint()
         last = df.iloc[-WINDOW:]
         s = Summary.of(trainer.task.name, last["duration"].to_numpy(), last["reason"].to_numpy())
-        last_eval = evals[evals["evaluation"] == evals["evaluation"].max()] if len(evals) else None
+        last_eval = None
+        if len(evals):  # the last frozen evaluation: its summary at the training hours it was run
+            e = evals[evals["evaluation"] == evals["evaluation"].max()]
+            es = Summary.of(trainer.task.name, e["duration"].to_numpy(), e["reason"].to_numpy(), e["field"].to_numpy())
+            last_eval = {**dataclasses.asdict(es), "sim_hours": float(e["sim_hours"].iloc[0]),
+                         "eval_sim_hours": es.sim_hours}  # (the summary's own sim_hours had hidden the first)
         run.finish("complete", summary_last_window=dataclasses.asdict(s), episodes=len(df), cycles=trainer.cycles,
-                   last_evaluation=None if last_eval is None else {
-                       "sim_hours": float(last_eval["sim_hours"].iloc[0]),
-                       **dataclasses.asdict(Summary.of(trainer.task.name, last_eval["duration"].to_numpy(),
-                                                       last_eval["reason"].to_numpy(), last_eval["field"].to_numpy()))},
-                   **getattr(trainer, "labels", {}),
+                   last_evaluation=last_eval, **getattr(trainer, "labels", {}),
                    sim_hours=trainer.sim_hours, cycles_per_s=round(trainer.cycles / max(trainer.wall_before, 1e-9), 1),
                    decisions=trainer.decisions,
                    decisions_per_s=round(trainer.decisions / max(trainer.wall_before, 1e-9), 1))

@@ -34,7 +34,7 @@ from tqdm import tqdm
 from ..algorithms.baselines import POLICY_HANDCODED
 from ..sim import params as prm_mod
 from ..task import ConfigError, TaskSpec
-from .evaluate import Summary, check_fields, evaluate_into, play_fields
+from .evaluate import Summary, check_fields, compile_notice, evaluate_into, play_fields
 from .run_folder import RunFolder, sigterm_interrupts
 
 LABEL = "hand-coded, tuned by keepaway-bench sweep"  # spec §11, step 4
@@ -110,6 +110,7 @@ def run_tuning(cfg: dict[str, Any]) -> tuple[Path, Summary]:
                           "label": LABEL, "path": "native"})
     progress = bool(cfg.get("progress", True))
     fields = stage_fields(cfg)
+    compile_notice(progress, ["engine._advance_parallel" if fields > 1 else "engine._advance_serial"])
     t0 = time.time()
     with run.guard():
         bar = tqdm(settings, desc=f"tune {task.name}: screen", unit="setting", disable=not progress, file=sys.stderr,
