@@ -6,6 +6,7 @@ Each policy is a numba kernel on the state vector (used by the native runner in
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from importlib import resources
 from typing import Any
@@ -46,6 +47,16 @@ class HandCodedConfig:
     hold_distance: float = 5.0
     dist_weight: float = 4.0
     hold_score: float = 90.0
+
+    def check(self, where: str = "algorithm") -> None:
+        """One-line errors naming the field: every parameter a finite number, the first two > 0 (the
+        tuning grid's ranges, spec §11)."""
+        for name, positive in (("hold_distance", True), ("dist_weight", True), ("hold_score", False)):
+            v = getattr(self, name)
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and (v > 0 or not positive)
+            if not ok:
+                raise ConfigError(f"{where}.{name}: {v!r} is out of range; allowed: a finite number"
+                                  + (" > 0" if positive else ""))
 
 
 class HandCodedAgent:
@@ -102,10 +113,12 @@ class HandCodedTunedConfig:
             raise ConfigError(f"algorithm.params: {task.name!r} has no tuned parameters; tuned: "
                               f"{', '.join(sorted(self.params)) or 'none'} (keepaway-bench tune task=... makes them)")
         try:
-            return HandCodedConfig(float(p["hold_distance"]), float(p["dist_weight"]), float(p["hold_score"]))
+            config = HandCodedConfig(float(p["hold_distance"]), float(p["dist_weight"]), float(p["hold_score"]))
         except (KeyError, TypeError, ValueError):
             raise ConfigError(f"algorithm.params.{task.name}: {p!r} is not allowed; expected hold_distance, "
                               "dist_weight and hold_score numbers") from None
+        config.check(f"algorithm.params.{task.name}")
+        return config
 
 
 @dataclass

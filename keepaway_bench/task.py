@@ -14,6 +14,9 @@ from typing import Any
 PROFILES = ("classic", "modern")
 PERCEPTIONS = ("full", "unrestricted", "narrow")
 SEE_PHASES = ("random", "aligned")
+# the pitch (spec §2.1: |x| <= 52.5, |y| <= 34): a larger region has play the skills cannot follow off the
+# pitch, and takers that need a run across the whole region for each episode (1e9 m: ~28 000 simulated hours)
+PITCH_LENGTH, PITCH_WIDTH = 105.0, 68.0
 
 
 class ConfigError(ValueError):
@@ -29,7 +32,8 @@ def _fmt_len(x: float) -> str:
 class TaskSpec:
     """One keepaway configuration.
 
-    keepers, takers: n >= 3, m >= 2 (§3.1). length, width: region in metres, > 8 (§3.1).
+    keepers, takers: n >= 3, m >= 2 (§3.1). length, width: region in metres, > 8 (§3.1) and within the
+        pitch (length <= 105, width <= 68).
     profile: physics profile `classic` (default) or `modern` (§4.1).
     perception: `unrestricted` (default: 360-degree noisy vision), `narrow` (90-degree cone with
         close sensing and neck control) or `full` (exact state every cycle) (§7.1).
@@ -60,10 +64,12 @@ class TaskSpec:
     def __post_init__(self) -> None:
         _check_int("task.keepers", self.keepers, 3, 11)
         _check_int("task.takers", self.takers, 2, 11)
-        for name in ("length", "width"):
+        for name, most in (("length", PITCH_LENGTH), ("width", PITCH_WIDTH)):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 8:
-                raise ConfigError(f"task.{name}: {v!r} is not allowed; the region needs a number > 8 (metres)")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not 8 < v <= most:
+                raise ConfigError(f"task.{name}: {v!r} is not allowed; allowed: a number in (8, {most:g}] metres "
+                                  f"(the ball starts 4 m in from a corner; the region lies on the "
+                                  f"{PITCH_LENGTH:g} x {PITCH_WIDTH:g} m pitch)")
             object.__setattr__(self, name, float(v))
         if self.profile not in PROFILES:
             raise ConfigError(f"task.profile: {self.profile!r} is unknown; allowed: {', '.join(PROFILES)}")

@@ -515,3 +515,66 @@ def test_a_budget_that_ends_on_an_evaluation_point_is_evaluated_at_the_end(tmp_p
 def test_due_points_absorb_float_accumulation():
     assert 0.1 + 0.1 + 0.1 > 0.3 and train_mod.due(0.3, 0.1 + 0.1 + 0.1) and train_mod.due(10.0, 5.0 + 5.0)
     assert not train_mod.due(10800 / 36000 - 1 / 36000, 0.1 + 0.1 + 0.1)  # one cycle before: not due
+
+
+# -- 9: regions and parameters that never end an episode or are not numbers are refused ------------
+@pytest.mark.parametrize("args,words", [
+    (["task.length=1e9"], "task.length: 1000000000.0 is not allowed; allowed: a number in (8, 105] metres"),
+    (["task.width=69"], "task.width: 69.0 is not allowed; allowed: a number in (8, 68] metres"),
+    (["task.width=inf"], "task.width: inf is not allowed"),
+    (["algorithm.alpha=inf"], "algorithm.alpha: inf is out of range; allowed: a number > 0"),
+    (["algorithm.alpha=nan"], "algorithm.alpha: nan is out of range"),
+    (["algorithm.random_range=inf", "algorithm.state_vars=all+rand2"], "algorithm.random_range: inf is out of range"),
+    (["budget.sim_hours=nan"], "budget.sim_hours: nan is not allowed; allowed: a finite number > 0"),
+    (["budget.sim_hours=inf"], "budget.sim_hours: inf is not allowed"),
+    (["checkpoint_every_sim_hours=nan"], "checkpoint_every_sim_hours: nan is not allowed"),
+    (["eval_every_sim_hours=inf"], "eval_every_sim_hours: inf is not allowed; allowed: a finite number > 0 or null"),
+])
+def test_train_refuses_unbounded_and_non_finite_values(tmp_path, capsys, args, words):
+    out = tmp_path / "run"
+    assert main(["train", "algorithm=sarsa", "progress=false", f"out={out}", *args]) == 2
+    assert words in _one_line_error(capsys) and not out.exists()
+
+
+@pytest.mark.parametrize("args,words", [
+    (["algorithm.hold_distance=nan"], "algorithm.hold_distance: nan is out of range; allowed: a finite number > 0"),
+    (["algorithm.hold_distance=-3"], "algorithm.hold_distance: -3 is out of range"),
+    (["algorithm.dist_weight=0"], "algorithm.dist_weight: 0 is out of range"),
+    (["algorithm.hold_score=inf"], "algorithm.hold_score: inf is out of range; allowed: a finite number\n"),
+    (["task.length=200", "task.width=200"], "task.length: 200.0 is not allowed"),
+])
+def test_eval_refuses_bad_hand_coded_parameters_and_regions(tmp_path, capsys, args, words):
+    out = tmp_path / "e"
+    assert main(["eval", "algorithm=handcoded", "episodes=2", "progress=false", f"out={out}", *args]) == 2
+    assert words in _one_line_error(capsys) and not out.exists()
+
+
+def test_the_largest_region_and_a_tuned_table_with_nan():
+    from keepaway_bench.algorithms.baselines import HandCodedTunedConfig
+    from keepaway_bench.task import ConfigError, TaskSpec
+
+    task = TaskSpec(length=105, width=68)
+    assert task.task_id == "3v2-105x68"
+    bad = HandCodedTunedConfig(params={task.name: {"hold_distance": float("nan"), "dist_weight": 4, "hold_score": 90}})
+    with pytest.raises(ConfigError, match=rf"^algorithm\.params\.{task.name}\.hold_distance: nan is out of range"):
+        bad.for_task(task)
+
+
+# -- 10: a folder with run-folder files but no run.json is listed as excluded -----------------------
+def test_leaderboard_lists_a_run_folder_without_run_json_as_excluded(runs, tmp_path, capsys):
+    from keepaway_bench.analysis.leaderboard import main as leaderboard_main
+
+    kept = _copy(runs, "whole", tmp_path)
+    for name, keep in (("no_meta", "episodes.parquet"), ("kwy_only", "episodes.kwy"), ("ck_only", "checkpoint")):
+        lost = _copy(runs, "whole", tmp_path / name)
+        for p in lost.iterdir():
+            if p.name != keep:
+                shutil.rmtree(p) if p.is_dir() else p.unlink()
+    (tmp_path / "notes").mkdir()  # a folder without run-folder files is no run
+    (tmp_path / "notes" / "readme.txt").write_text("nothing here")
+    assert leaderboard_main([str(tmp_path)]) == 0
+    out, err = capsys.readouterr()
+    for name in ("no_meta", "kwy_only", "ck_only"):
+        assert f"- `{tmp_path / name / 'whole'}`: no run.json\n" in out
+        assert f"warning: {tmp_path / name / 'whole'}: run-folder files but no run.json; run skipped\n" in err
+    assert "notes" not in out and f"`{kept}`" not in out and "| sarsa |" in out

@@ -17,6 +17,7 @@ Weights are saved with numpy's npz format and loaded without pickle.
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Optional, Union
@@ -379,8 +380,8 @@ class SarsaAgent:
 
 def _check(c: SarsaConfig) -> None:
     """One-line errors naming the field and the allowed values (§12.2)."""
-    def number(v: object) -> bool:
-        return isinstance(v, (int, float)) and not isinstance(v, bool)
+    def number(v: object) -> bool:  # finite: nan fails every comparison below, but inf passes "> 0"
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
     def integer(v: object) -> bool:
         return isinstance(v, int) and not isinstance(v, bool)

@@ -4,7 +4,8 @@
         [bootstrap=10000] [seed=0] [nested=true] [out=<path prefix>]
 
 Each folder is a run folder (it has run.json) or a folder searched recursively for run folders (every
-directory with a run.json; ``checkpoint/`` directories are skipped; ``nested=false`` also skips the run folders inside a run folder,
+directory with a run.json; one with episodes.parquet, episodes.kwy or checkpoint/ but no run.json is
+listed as excluded; ``checkpoint/`` directories are skipped; ``nested=false`` also skips the run folders inside a run folder,
 e.g. the ``teammates/`` and ``source/`` runs of §15.2 S6 / S7 jobs, where they repeat other folders' runs), e.g. ``results/`` or
 ``results/compare_3v2_full`` (whose ``<learner>/seed<k>/eval/`` evaluations of saved agents are rows of
 their own, algorithm ``<algorithm> (frozen eval)``). Arguments with '=' are options, the others folders.
@@ -145,14 +146,21 @@ def hours_to(run: Run, threshold: float) -> float | None:
     return float(x[hit[0]]) if len(hit) else None
 
 
+CHECKPOINTS = ("checkpoint", "checkpoint.tmp", "checkpoint.old")  # a train run's saved agents, never runs
+RUN_FILES = ("episodes.parquet", "episodes.kwy")  # with checkpoint/: what a run folder holds beside run.json
+
+
 def _run_folders(root: Path, nested: bool = True) -> list[Path]:
-    """``root`` itself if it has a run.json, and every directory below it that has one, outside
-    ``checkpoint/`` directories, in sorted order. ``nested`` False: not the run folders inside a run
-    folder (a train run's ``teammates/`` or ``source/`` run, §15.2 S6 / S7)."""
+    """``root`` itself if it is a run folder, and every directory below it that is one, outside
+    ``checkpoint/`` directories, in sorted order: a directory with a run.json, or with run-folder files
+    (episodes.parquet, episodes.kwy, checkpoint/) but no run.json (:func:`_read_run` excludes it).
+    ``nested`` False: not the run folders inside a run folder (a train run's ``teammates/`` or
+    ``source/`` run, §15.2 S6 / S7)."""
     found = []
     for dirpath, dirnames, filenames in os.walk(root):
-        dirnames[:] = sorted(d for d in dirnames if d != "checkpoint")
-        if "run.json" in filenames:
+        is_run = "run.json" in filenames or any(f in filenames for f in RUN_FILES) or "checkpoint" in dirnames
+        dirnames[:] = sorted(d for d in dirnames if d not in CHECKPOINTS)
+        if is_run:
             found.append(Path(dirpath))
             if not nested:
                 dirnames[:] = []
@@ -161,6 +169,10 @@ def _run_folders(root: Path, nested: bool = True) -> list[Path]:
 
 def _read_run(path: Path, excluded: list[tuple[str, str]], warnings: list[str]) -> Run | None:
     meta_file = path / "run.json"
+    if not meta_file.exists():
+        warnings.append(f"{path}: run-folder files but no run.json; run skipped")
+        excluded.append((str(path), "no run.json"))
+        return None
     try:
         meta = json.loads(meta_file.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError) as e:

@@ -61,16 +61,11 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
     hours, episodes = budget.get("sim_hours"), budget.get("episodes")
     if hours is None and episodes is None:
         raise ConfigError("budget: give budget.sim_hours or budget.episodes")
-    if hours is not None and (isinstance(hours, bool) or not isinstance(hours, (int, float)) or hours <= 0):
-        raise ConfigError(f"budget.sim_hours: {hours!r} is not allowed; allowed: a number > 0")
+    _check_hours("budget.sim_hours", hours, "")
     if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1):
         raise ConfigError(f"budget.episodes: {episodes!r} is not allowed; allowed: integers >= 1")
-    every = cfg["checkpoint_every_sim_hours"]
-    if isinstance(every, bool) or not isinstance(every, (int, float)) or every <= 0:
-        raise ConfigError(f"checkpoint_every_sim_hours: {every!r} is not allowed; allowed: a number > 0")
-    ev = cfg.get("eval_every_sim_hours")
-    if ev is not None and (isinstance(ev, bool) or not isinstance(ev, (int, float)) or ev <= 0):
-        raise ConfigError(f"eval_every_sim_hours: {ev!r} is not allowed; allowed: a number > 0 or null")
+    _check_hours("checkpoint_every_sim_hours", cfg["checkpoint_every_sim_hours"], None)
+    _check_hours("eval_every_sim_hours", cfg.get("eval_every_sim_hours"), " or null")
     n_ev = cfg.get("eval_episodes", 100)
     if isinstance(n_ev, bool) or not isinstance(n_ev, int) or n_ev < 1:
         raise ConfigError(f"eval_episodes: {n_ev!r} is not allowed; allowed: integers >= 1")
@@ -89,6 +84,15 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
             raise ConfigError("init_from: a transferred team and fixed teammates exclude each other; use teammates=null")
         transfer_source(cfg, task)
     return task, entry, agent_cfg
+
+
+def _check_hours(name: str, v: Any, or_null: str | None) -> None:
+    """``v`` is a finite number of hours > 0 (nan and inf too are refused: a budget or interval that is
+    never reached), or None where ``or_null`` is not None (its words end the allowed values)."""
+    if v is None and or_null is not None:
+        return
+    if not (_number(v) and v > 0):
+        raise ConfigError(f"{name}: {v!r} is not allowed; allowed: a finite number > 0{or_null or ''}")
 
 
 def transfer_source(cfg: dict[str, Any], task: TaskSpec) -> tuple[dict[str, Any], Path | None]:
