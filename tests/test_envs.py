@@ -832,11 +832,12 @@ def test_parallel_env_refuses_bad_action_dicts():
     (KeepawayVectorEnv, {"reward_unit": "minutes"}, "reward_unit"),
     (aec_env, {"reward_unit": "minutes"}, "reward_unit"),
     (parallel_env, {"reward_unit": "minutes"}, "reward_unit"),
-    (KeepawayEnv, {"colour": "red"}, "task.colour"),
-    (KeepawayVectorEnv, {"colour": "red"}, "task.colour"),
-    (aec_env, {"colour": "red"}, "task.colour"),
-    (parallel_env, {"colour": "red"}, "task.colour"),
-    (lambda **kw: gymnasium.make("keepaway_bench/Keepaway-4v3-v0", **kw), {"colour": "red"}, "task.colour"),
+    (KeepawayEnv, {"colour": "red"}, "colour"),
+    (KeepawayVectorEnv, {"colour": "red"}, "colour"),
+    (aec_env, {"colour": "red"}, "colour"),
+    (parallel_env, {"colour": "red"}, "colour"),
+    (lambda **kw: gymnasium.make("keepaway_bench/Keepaway-4v3-v0", **kw), {"colour": "red"}, "colour"),
+    (KeepawayEnv, {"mode": "learner", "teammates": "sarsa"}, "teammates"),
 ])
 def test_bad_configuration_raises_config_error_naming_the_field(make, kwargs, name):
     with pytest.raises(ConfigError, match=rf"^{name}:"):

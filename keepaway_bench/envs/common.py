@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import inspect
 import math
-from typing import Any
+from dataclasses import fields
+from typing import Any, Sequence
 
 import numpy as np
 from gymnasium import spaces
@@ -15,8 +17,52 @@ from ..task import ConfigError, TaskSpec
 REWARD_UNITS = {"seconds": 0.1, "cycles": 1.0}  # one cycle is 100 ms (§3.2)
 
 
-def make_task(task: TaskSpec | None, task_kwargs: dict[str, Any]) -> TaskSpec:
-    """A TaskSpec from an instance or from TaskSpec keyword arguments (not both)."""
+class ArgumentError(ConfigError, TypeError):
+    """An env argument that cannot be taken: an unknown keyword or a render mode the env cannot honour.
+
+    A TypeError, as Python raises for an unexpected keyword argument: gymnasium's ``make`` passes it on,
+    and SB3's ``make_vec_env`` (``render_mode="rgb_array"``) and TorchRL's ``GymEnv`` (``frameskip``)
+    retry without the keyword on a TypeError. Also a ConfigError: one line naming the argument.
+    """
+
+
+def check_keywords(owner: type, task_kwargs: dict[str, Any]) -> None:
+    """The keywords an env did not name itself must be TaskSpec fields; any other one is refused with
+    Python's wording ("got an unexpected keyword argument 'x'", which TorchRL's GymEnv looks for)."""
+    allowed = {f.name for f in fields(TaskSpec)}
+    extra = sorted(set(task_kwargs) - allowed)
+    if extra:
+        own = [p.name for p in list(inspect.signature(owner.__init__).parameters.values())[1:]
+               if p.kind is not p.VAR_KEYWORD]
+        raise ArgumentError(f"{extra[0]}: {owner.__name__}() got an unexpected keyword argument {extra[0]!r}; "
+                            f"allowed: {', '.join(own)}, or TaskSpec fields ({', '.join(sorted(allowed))})")
+
+
+def check_render_mode(render_mode: Any, metadata: dict[str, Any]) -> str | None:
+    """gymnasium's ``render_mode`` (Env API, "Rendering"): None, or one of ``metadata["render_modes"]``.
+    The keepaway envs render nothing (their list is empty): episodes are drawn from a run folder's
+    records (``keepaway-bench render``)."""
+    modes = list(metadata.get("render_modes", []))
+    if render_mode is not None and render_mode not in modes:
+        raise ArgumentError(f"render_mode: {render_mode!r} is not supported; allowed: "
+                            f"{', '.join(map(repr, [None, *modes]))} (metadata['render_modes'] is {modes})")
+    return render_mode
+
+
+def check_seed(seed: Any, name: str = "seed") -> int | None:
+    """A reset seed: None or an integer >= 0 (gymnasium's ``Env.reset``; a bool, a float or a string is
+    refused, numpy integers are taken). Every env checks its seed here, so all refuse alike."""
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"{name}: {seed!r} is not allowed; allowed: integers >= 0 or None")
+    return int(seed)
+
+
+def make_task(task: TaskSpec | None, task_kwargs: dict[str, Any], owner: type) -> TaskSpec:
+    """A TaskSpec from an instance or from TaskSpec keyword arguments (not both); ``owner`` is the env
+    class whose unknown keywords are refused (:func:`check_keywords`)."""
+    check_keywords(owner, task_kwargs)
     if task is not None:
         if task_kwargs:
             raise ConfigError(f"task: give a TaskSpec or TaskSpec fields, not both (got {sorted(task_kwargs)})")
@@ -67,15 +113,38 @@ def check_action(action: Any, n: int) -> int:
     return v
 
 
-def check_teammates(spec: Any, task: TaskSpec) -> None:
-    """``teammates``: a registered algorithm name (e.g. 'handcoded') or a sequence of n agent objects."""
+def benchmark_policies() -> list[str]:
+    """The registered algorithms that do not learn (``handcoded``, ...): the named fixed teammates."""
+    return sorted(name for name, e in base.load_all().items() if not e.learner)
+
+
+def check_teammates(spec: Any, task: TaskSpec, learner: int) -> None:
+    """``teammates`` of learner mode (``learner``: the 0-based learning keeper, whose slot is not used):
+
+    * a benchmark policy by name (:func:`benchmark_policies`), one agent per keeper;
+    * or a sequence of n agent objects (``start_episode``, ``step``, ``end_episode``: DESIGN.md §4),
+      e.g. the frozen agents of a train run folder (``keepaway_bench.experiment.train.load_agents``).
+
+    A learner's name is refused: it would give untrained teammates that learn, not fixed ones (the
+    train runner refuses it too, ``teammates=``; it trains ``pretrained:<hours>`` teammates first).
+    """
+    n = task.keepers
+    allowed = (f"a benchmark policy ({', '.join(benchmark_policies())}) or a sequence of {n} agent objects "
+               "(start_episode, step, end_episode)")
     if isinstance(spec, str):
-        try:
-            base.get(spec)
-        except KeyError as e:
-            raise ConfigError(f"teammates: {e.args[0]}") from None
-    elif len(list(spec)) != task.keepers:
-        raise ConfigError(f"teammates: {len(list(spec))} agents given; expected {task.keepers} (one per keeper)")
+        registry = base.load_all()
+        if spec not in registry:
+            raise ConfigError(f"teammates: {spec!r} is unknown; allowed: {allowed}")
+        if registry[spec].learner:
+            raise ConfigError(f"teammates: {spec!r} is a learner (untrained teammates that learn); allowed: {allowed}")
+        return
+    if not isinstance(spec, Sequence):
+        raise ConfigError(f"teammates: {type(spec).__name__} is not allowed; allowed: {allowed}")
+    if len(spec) != n:
+        raise ConfigError(f"teammates: {len(spec)} agents given; expected {n} (one per keeper)")
+    for k, agent in enumerate(spec):
+        if k != learner and not isinstance(agent, base.Agent):
+            raise ConfigError(f"teammates: item {k} ({type(agent).__name__}) is not an agent; allowed: {allowed}")
 
 
 def make_teammates(spec: Any, task: TaskSpec, seed: int) -> list:

@@ -10,7 +10,8 @@ from gymnasium import spaces
 
 from ..game import Decisions, Episode, Game
 from ..task import ConfigError, TaskSpec
-from .common import check_action, check_teammates, end_info, make_task, make_teammates, observation_space, reward_scale
+from .common import (check_action, check_render_mode, check_seed, check_teammates, end_info, make_task, make_teammates,
+                     observation_space, reward_scale)
 
 MODES = ("shared", "learner")
 
@@ -70,16 +71,24 @@ class KeepawayEnv(gym.Env):
 
     ``task`` (a TaskSpec) or TaskSpec fields as keywords (``keepers``, ``takers``, ``length``,
     ``width``, ``profile``, ``perception``, ...); ``mode``; ``learner`` (uniform number, default 1);
-    ``teammates`` (default `handcoded`); ``reward_unit``; ``on_episode_end``, called with every episode
-    the field plays (:class:`~keepaway_bench.game.Episode`, also those without a decision of the agent).
+    ``teammates`` (learner mode; default `handcoded`): a benchmark policy by name (a registered algorithm
+    that does not learn, e.g. `handcoded`) or n agent objects, checked when the env is built (a learner's
+    name is refused: it would give untrained teammates that learn);
+    ``reward_unit``; ``on_episode_end``, called with every episode the field plays
+    (:class:`~keepaway_bench.game.Episode`, also those without a decision of the agent); ``render_mode``:
+    None only, the env draws nothing (``metadata["render_modes"]`` is empty; ``keepaway-bench render``
+    replays a run's episodes). Any other keyword raises a TypeError, as for any Python callable (gymnasium
+    tools such as SB3's ``make_vec_env`` and TorchRL's ``GymEnv`` retry without theirs on a TypeError).
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, task: TaskSpec | None = None, mode: str = "shared", learner: int = 1,
                  teammates: Any = "handcoded", reward_unit: str = "seconds",
-                 on_episode_end: Callable[[Episode], None] | None = None, **task_kwargs: Any) -> None:
-        self.task = make_task(task, task_kwargs)
+                 on_episode_end: Callable[[Episode], None] | None = None, render_mode: str | None = None,
+                 **task_kwargs: Any) -> None:
+        self.render_mode = check_render_mode(render_mode, self.metadata)
+        self.task = make_task(task, task_kwargs, type(self))
         self._on_episode_end = on_episode_end
         n = self.task.keepers
         if mode not in MODES:
@@ -89,7 +98,7 @@ class KeepawayEnv(gym.Env):
         self.mode = mode
         self.learner = learner - 1 if mode == "learner" else -1
         if mode == "learner":
-            check_teammates(teammates, self.task)
+            check_teammates(teammates, self.task, learner - 1)
         self._teammates_spec = teammates
         self._scale = reward_scale(reward_unit)
         self.reward_unit = reward_unit
@@ -105,6 +114,7 @@ class KeepawayEnv(gym.Env):
 
     # -- gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        seed = check_seed(seed)
         super().reset(seed=seed)
         if seed is not None or self.game is None:
             s = seed if seed is not None else int(self.np_random.integers(2**62))

@@ -15,6 +15,11 @@ its last decision (0 if it did not decide). Observations, actions and info are t
 Info keys are fixed and numeric (for TorchRL): ``cycle``, ``episode_number``, ``episode_cycles``, ``keeper``,
 ``deciding``, ``action_mask``, ``reason`` (0 while running; 1 'o', 2 't', 3 'x' at the end) and
 ``duration`` (cycles, at the end).
+
+The AEC env is not ``is_parallelizable``: PettingZoo's ``aec_to_parallel`` steps every live agent once per
+parallel step, each while it is ``agent_selection``, which here is only ever a deciding keeper (the
+others are not selected, yet stay in ``agents`` until the episode ends). :class:`KeepawayParallelEnv` is
+the parallel view of the same game: the same seed and actions give the same play (tests/test_envs.py).
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ from pettingzoo import AECEnv, ParallelEnv
 from ..game import Episode, Game
 from ..sim.world import REASON_CHARS
 from ..task import TaskSpec
-from .common import check_action, make_task, observation_space, reward_scale
+from .common import check_action, check_render_mode, check_seed, make_task, observation_space, reward_scale
 
 
 REASON_CODES = {c: code for code, c in REASON_CHARS.items()}  # 'o' 1, 't' 2, 'x' 3
@@ -101,8 +106,10 @@ class _KeeperField:
 class _Keepers:
     """What both PettingZoo envs share: the task, the field, agent names and the (one) spaces object each."""
 
-    def _setup(self, task: TaskSpec | None, reward_unit: str, task_kwargs: dict[str, Any]) -> None:
-        self.task = make_task(task, task_kwargs)
+    def _setup(self, task: TaskSpec | None, reward_unit: str, render_mode: str | None,
+               task_kwargs: dict[str, Any]) -> None:
+        self.render_mode = check_render_mode(render_mode, self.metadata)
+        self.task = make_task(task, task_kwargs, type(self))
         self._field = _KeeperField(self.task, reward_unit)
         self.possible_agents = list(self._field.agents)
         self._index = {a: k for k, a in enumerate(self.possible_agents)}
@@ -118,18 +125,22 @@ class _Keepers:
 
 class KeepawayAECEnv(_Keepers, AECEnv):
     """Keepaway as an AEC game of the n keepers (module docstring). Arguments as KeepawayEnv:
-    ``task`` or TaskSpec fields, ``reward_unit`` (`seconds` or `cycles`)."""
+    ``task`` or TaskSpec fields, ``reward_unit`` (`seconds` or `cycles`), ``render_mode`` (None only);
+    any other keyword raises a TypeError. Not ``is_parallelizable`` (module docstring): use
+    :class:`KeepawayParallelEnv`."""
 
-    metadata = {"name": "keepaway_v0", "render_modes": [], "is_parallelizable": True}
+    metadata = {"name": "keepaway_v0", "render_modes": [], "is_parallelizable": False}
 
-    def __init__(self, task: TaskSpec | None = None, reward_unit: str = "seconds", **task_kwargs: Any) -> None:
+    def __init__(self, task: TaskSpec | None = None, reward_unit: str = "seconds", render_mode: str | None = None,
+                 **task_kwargs: Any) -> None:
         super().__init__()
-        self._setup(task, reward_unit, task_kwargs)
+        self._setup(task, reward_unit, render_mode, task_kwargs)
         self._queue: list[int] = []
         self._running = False  # an episode is in play
         self.agents = []
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> None:
+        seed = check_seed(seed)
         rng = np.random.default_rng(seed)
         self._field.start(seed, int(rng.integers(2**62)), self._running)
         self._running = True
@@ -192,12 +203,14 @@ class KeepawayParallelEnv(_Keepers, ParallelEnv):
 
     metadata = {"name": "keepaway_v0", "render_modes": []}
 
-    def __init__(self, task: TaskSpec | None = None, reward_unit: str = "seconds", **task_kwargs: Any) -> None:
-        self._setup(task, reward_unit, task_kwargs)
+    def __init__(self, task: TaskSpec | None = None, reward_unit: str = "seconds", render_mode: str | None = None,
+                 **task_kwargs: Any) -> None:
+        self._setup(task, reward_unit, render_mode, task_kwargs)
         self.agents: list[str] = []
         self._ended = True
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        seed = check_seed(seed)
         rng = np.random.default_rng(seed)
         self._field.start(seed, int(rng.integers(2**62)), not self._ended)
         self._ended = False

@@ -13,7 +13,7 @@ from gymnasium.vector.utils import batch_space
 from ..game import Episode, Game
 from ..sim.world import CYCLE, EP_NUMBER, EP_START
 from ..task import TaskSpec
-from .common import end_info, make_task, observation_space, reward_scale
+from .common import check_render_mode, check_seed, end_info, make_task, observation_space, reward_scale
 
 
 class KeepawayVectorEnv(VectorEnv):
@@ -26,17 +26,19 @@ class KeepawayVectorEnv(VectorEnv):
     observation is in ``info["final_obs"]`` and its info in ``info["final_info"]`` (gymnasium's
     layout: a dict of batched arrays with ``_key`` masks).
     ``parallel=True`` spreads the fields over all cores (numba prange). ``on_episode_end`` is called with
-    every episode a field plays (:class:`~keepaway_bench.game.Episode`).
+    every episode a field plays (:class:`~keepaway_bench.game.Episode`). ``render_mode``: None only.
+    Other keywords: TaskSpec fields.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.SAME_STEP}
 
     def __init__(self, num_envs: int = 64, task: TaskSpec | None = None, reward_unit: str = "seconds",
                  parallel: bool = True, on_episode_end: Callable[[Episode], None] | None = None,
-                 **task_kwargs: Any) -> None:
+                 render_mode: str | None = None, **task_kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs: {num_envs!r} is not allowed; allowed: integers >= 1")
-        self.task = make_task(task, task_kwargs)
+        self.render_mode = check_render_mode(render_mode, self.metadata)
+        self.task = make_task(task, task_kwargs, type(self))
         self.num_envs = num_envs
         self._scale = reward_scale(reward_unit)
         self.parallel = parallel
@@ -57,6 +59,7 @@ class KeepawayVectorEnv(VectorEnv):
         if isinstance(seed, (list, tuple)):
             raise ValueError("seed: one integer seeds the whole batch (fields get independent streams, §2.3); "
                              "a list of seeds is not supported")
+        seed = check_seed(seed)
         if seed is None:
             seed = int(np.random.default_rng().integers(2**62)) if self.game is None else None
         if seed is not None:
