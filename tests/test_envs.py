@@ -29,7 +29,7 @@ PZ_REASONS = {1: "o", 2: "t", 3: "x"}  # info["reason"] codes of the PettingZoo 
 # Seeds (env seed = action-rng seed) whose first episode has two keepers deciding in one cycle (§13),
 # found by searching the shared env with uniform random actions; the alignment test asserts it.
 MULTI_DECISION_SEEDS = {"full": 932, "unrestricted": 2943}
-KINDS = ("gym", "aec", "parallel", "vector")
+KINDS = ("gym", "aec", "parallel", "vector", "vector_next")  # vector_next: NEXT_STEP autoreset
 
 
 # -- records ------------------------------------------------------------------------------------
@@ -190,19 +190,45 @@ class VectorDriver:
 
     def act(self, actions: list[int]) -> End | None:
         i = self.index
-        acts = self.others.integers(self.env.single_action_space.n, size=self.env.num_envs)
-        acts[i] = actions[0]
         last_obs = self.obs[i].copy()
-        self.obs, rewards, terminated, truncated, self.infos = self.env.step(acts)
+        rewards, terminated, truncated = self._step(actions[0])
         if not (terminated[i] or truncated[i]):
             self.reward = float(rewards[i])
             return None
+        fi = self._ended(last_obs)
+        assert terminated[i] == (fi["reason"] != "x") and truncated[i] == (fi["reason"] == "x")
+        self.reward = 0.0
+        return End(fi["episode_number"], fi["cycle"], fi["reason"], fi["duration"], float(rewards[i]), fi["elapsed_cycles"])
+
+    def _step(self, action: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Step every field: field ``index`` takes ``action``, the others random actions."""
+        acts = self.others.integers(self.env.single_action_space.n, size=self.env.num_envs)
+        acts[self.index] = action
+        self.obs, rewards, terminated, truncated, self.infos = self.env.step(acts)
+        return rewards, terminated, truncated
+
+    def _ended(self, last_obs: np.ndarray) -> dict:
+        """The ended episode's info. SAME_STEP autoreset: obs is already the next episode's first decision."""
+        i = self.index
         np.testing.assert_array_equal(self.infos["final_obs"][i], last_obs)
         assert self.infos["_final_info"][i] and self.infos["elapsed_cycles"][i] == 0
-        fi = {k: v[i] for k, v in self.infos["final_info"].items() if not k.startswith("_")}
-        assert terminated[i] == (fi["reason"] != "x") and truncated[i] == (fi["reason"] == "x")
-        self.reward = 0.0  # SAME_STEP autoreset: obs is already the next episode's first decision
-        return End(fi["episode_number"], fi["cycle"], fi["reason"], fi["duration"], float(rewards[i]), fi["elapsed_cycles"])
+        return {k: v[i] for k, v in self.infos["final_info"].items() if not k.startswith("_")}
+
+
+class NextStepVectorDriver(VectorDriver):
+    """Field ``index`` of a NEXT_STEP KeepawayVectorEnv (gymnasium's default autoreset): the step that
+    ends an episode returns its last observation and end info; the next step, whose action for the
+    field is ignored, presents the next episode's first decision with reward 0."""
+
+    def _ended(self, last_obs: np.ndarray) -> dict:
+        i = self.index
+        np.testing.assert_array_equal(self.obs[i], last_obs)
+        assert "final_obs" not in self.infos and "final_info" not in self.infos
+        fi = env_entry(self.infos, i)
+        rewards, terminated, truncated = self._step(0)  # the action is ignored: the next episode starts
+        assert (rewards[i], terminated[i], truncated[i], self.infos["elapsed_cycles"][i]) == (0.0, False, False, 0)
+        assert "reason" not in env_entry(self.infos, i)
+        return fi
 
 
 class GameDriver:
@@ -258,6 +284,8 @@ def make_driver(kind: str, perception: str = "full", **kw):
         return ParallelDriver(parallel_env(perception=perception, **kw))
     if kind == "vector":
         return VectorDriver(KeepawayVectorEnv(4, perception=perception, **kw))
+    if kind == "vector_next":
+        return NextStepVectorDriver(KeepawayVectorEnv(4, perception=perception, autoreset_mode="NextStep", **kw))
     raise ValueError(kind)
 
 
@@ -401,8 +429,8 @@ def paired_vector_steps(n_steps: int = 150, seed: int = 4):
     yield both step results. Field 0 of both is KeepawayEnv(seed) (vector env docstring)."""
     from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
-    ours = gymnasium.make_vec("keepaway_bench/Keepaway-3v2-v0", num_envs=4,
-                              vectorization_mode="vector_entry_point", perception="full")
+    ours = gymnasium.make_vec("keepaway_bench/Keepaway-3v2-v0", num_envs=4, vectorization_mode="vector_entry_point",
+                              autoreset_mode=AutoresetMode.SAME_STEP, perception="full")
     assert isinstance(ours, KeepawayVectorEnv) and ours.task.perception == "full"
     theirs = SyncVectorEnv([lambda: KeepawayEnv(perception="full") for _ in range(4)],
                            autoreset_mode=AutoresetMode.SAME_STEP)
@@ -591,12 +619,12 @@ def test_torchrl_pettingzoo_wrapper(make):
 def test_one_action_sequence_gives_the_same_play_in_every_interface(perception):
     """§13: the same seed and action sequence give the same decision points (cycle, keeper, exact
     observations) and episode ends in the gym env, the AEC env, the parallel env and field 0 of the
-    vector env over 10 episodes, including a cycle where two keepers decide (increasing uniform
+    vector env (either autoreset mode) over 10 episodes, including a cycle where two keepers decide (increasing uniform
     number); rewards follow the team (gym, vector) and per-keeper (AEC, parallel) conventions."""
     seed = MULTI_DECISION_SEEDS[perception]
     traces = {kind: replay(make_driver(kind, perception), seed, random_policy(seed), n_episodes=10) for kind in KINDS}
     gym_trace = traces["gym"]
-    for kind in ("aec", "parallel", "vector"):
+    for kind in ("aec", "parallel", "vector", "vector_next"):
         assert_same_play(gym_trace, traces[kind])
     assert [e.episode for e in gym_trace.ends] == list(range(1, 11))
     assert all(e.reason in "ot" for e in gym_trace.ends)
@@ -606,13 +634,14 @@ def test_one_action_sequence_gives_the_same_play_in_every_interface(perception):
     assert all(k1 < k2 for k1, k2 in same_cycle)
 
     assert_same_rewards(gym_trace, traces["vector"])
+    assert_same_rewards(gym_trace, traces["vector_next"])
     assert_same_rewards(traces["aec"], traces["parallel"])
     assert_team_rewards(gym_trace)
     assert_keeper_rewards(traces["aec"], keepers=range(1, N_KEEPERS + 1))
     # info["elapsed_cycles"] of the shared env is the team reward in cycles
-    for d in gym_trace.decisions + traces["vector"].decisions:
+    for d in gym_trace.decisions + traces["vector"].decisions + traces["vector_next"].decisions:
         assert d.elapsed == round(d.reward * 10)
-    for e in gym_trace.ends + traces["vector"].ends:
+    for e in gym_trace.ends + traces["vector"].ends + traces["vector_next"].ends:
         assert e.elapsed == round(e.final * 10)
 
 
@@ -621,13 +650,14 @@ def test_truncation_is_aligned_across_interfaces():
     identically in every interface, with the same reward conventions as a terminated one."""
     traces = {kind: replay(make_driver(kind, max_episode_cycles=40), 8, random_policy(8), n_episodes=8)
               for kind in KINDS}
-    for kind in ("aec", "parallel", "vector"):
+    for kind in ("aec", "parallel", "vector", "vector_next"):
         assert_same_play(traces["gym"], traces[kind])
     reasons = [e.reason for e in traces["gym"].ends]
     assert "x" in reasons and ("o" in reasons or "t" in reasons)
     assert all(e.duration <= 40 and (e.reason != "x" or e.duration == 40) for e in traces["gym"].ends)
     assert_team_rewards(traces["gym"])
     assert_same_rewards(traces["gym"], traces["vector"])
+    assert_same_rewards(traces["gym"], traces["vector_next"])
     assert_keeper_rewards(traces["aec"], keepers=range(1, N_KEEPERS + 1))
     assert_same_rewards(traces["aec"], traces["parallel"])
 
@@ -837,6 +867,7 @@ def test_parallel_env_refuses_bad_action_dicts():
     (aec_env, {"colour": "red"}, "colour"),
     (parallel_env, {"colour": "red"}, "colour"),
     (lambda **kw: gymnasium.make("keepaway_bench/Keepaway-4v3-v0", **kw), {"colour": "red"}, "colour"),
+    (KeepawayVectorEnv, {"autoreset_mode": "Disabled"}, "autoreset_mode"),
     (KeepawayEnv, {"mode": "learner", "teammates": "sarsa"}, "teammates"),
 ])
 def test_bad_configuration_raises_config_error_naming_the_field(make, kwargs, name):
@@ -860,7 +891,7 @@ def test_reward_unit_cycles_is_ten_times_seconds(kind):
     assert c.sum() > 0
     np.testing.assert_array_equal(c, np.round(c))
     np.testing.assert_allclose(c, 10 * s, rtol=0, atol=1e-9)
-    if kind in ("gym", "vector"):
+    if kind in ("gym", "vector", "vector_next"):
         assert_team_rewards(cycles, unit=1.0)
         assert all(d.elapsed == d.reward for d in cycles.decisions)
         assert all(e.elapsed == e.final for e in cycles.ends)

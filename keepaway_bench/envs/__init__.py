@@ -1,7 +1,8 @@
 """Environments over the one keepaway game (DESIGN.md §3): gymnasium, PettingZoo, vector, SB3.
 
 Registered gymnasium ids (the standard tasks of spec §3.1; any TaskSpec field can be overridden
-through ``gymnasium.make(id, **kwargs)``):
+through ``gymnasium.make(id, **kwargs)`` and ``gymnasium.make_vec(id, num_envs, **kwargs)``, which builds
+:class:`KeepawayVectorEnv` with NEXT_STEP autoreset, the semantics ``make_vec`` gives in every mode):
 
     keepaway_bench/Keepaway-3v2-v0   3v2 on 20x20
     keepaway_bench/Keepaway-4v3-v0   4v3 on 30x30
@@ -43,6 +44,6 @@ for _name, (_n, _m, _size) in STANDARD_TASKS.items():
     if _id not in gymnasium.registry:
         gymnasium.register(_id, entry_point="keepaway_bench.envs.gym_env:KeepawayEnv",
                            kwargs={"keepers": _n, "takers": _m, "length": _size, "width": _size},
-                           vector_entry_point="keepaway_bench.envs.vector_env:KeepawayVectorEnv")
+                           vector_entry_point="keepaway_bench.envs.vector_env:make_vector_env")
 
 __all__ = ["KeepawayEnv", "KeepawayAECEnv", "KeepawayParallelEnv", "KeepawayVectorEnv", "aec_env", "parallel_env"]

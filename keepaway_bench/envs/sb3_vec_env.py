@@ -7,6 +7,7 @@ from typing import Any, Sequence
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 from .vector_env import KeepawayVectorEnv
@@ -18,11 +19,15 @@ class KeepawaySB3VecEnv(VecEnv):
     the ended one's last, with ``infos[i]["TimeLimit.truncated"]`` for a truncation, and
     ``infos[i]["episode"]`` SB3's episode record (``r`` return, ``l`` decisions, ``t`` episode duration
     in seconds), which SB3 logs as ep_rew_mean / ep_len_mean (SB3 conventions).
-    ``seed(s)`` seeds the whole batch with s at the next reset (field i = field i of seed s)."""
+    ``seed(s)`` seeds the whole batch with s at the next reset (field i = field i of seed s).
+    SB3's protocol is the vector env's SAME_STEP autoreset (its default); a NEXT_STEP one is refused."""
 
     def __init__(self, venv: KeepawayVectorEnv) -> None:
         if not isinstance(venv, KeepawayVectorEnv):
             raise TypeError(f"venv: {type(venv).__name__} is not a KeepawayVectorEnv")
+        if venv.autoreset_mode != AutoresetMode.SAME_STEP:
+            raise ValueError(f"venv: autoreset_mode {venv.autoreset_mode} is not allowed; SB3's VecEnv protocol "
+                             "needs AutoresetMode.SAME_STEP (KeepawayVectorEnv's default)")
         self.venv = venv
         self.render_mode = None
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
