@@ -93,6 +93,26 @@ def test_an_unknown_keyword_is_a_type_error_in_pythons_words(cls):
         gymnasium.make(ID, frameskip=4)
 
 
+# -- 2. registration on import ------------------------------------------------------------------------
+def run_python(code: str) -> str:
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return done.stdout.strip()
+
+
+def test_import_keepaway_bench_registers_the_ids_and_loads_no_env_module():
+    """gymnasium finds the ids after ``import keepaway_bench`` alone; the string entry points leave the
+    env modules and PettingZoo unloaded until make."""
+    out = run_python(
+        "import sys, gymnasium as gym, keepaway_bench\n"
+        "print(sorted(k for k in gym.registry if k.startswith('keepaway_bench/')))\n"
+        "print(any(m.startswith(('keepaway_bench.envs', 'pettingzoo')) for m in sys.modules))\n"
+        "env = gym.make('keepaway_bench/Keepaway-3v2-v0')\n"
+        "print(env.reset(seed=0)[0].shape, type(env.unwrapped).__module__)\n"
+        "print(type(gym.make_vec('keepaway_bench/Keepaway-4v3-v0', num_envs=2)).__name__)")
+    assert out.splitlines() == [str(sorted(IDS)), "False", "(13,) keepaway_bench.envs.gym_env", "KeepawayVectorEnv"]
+
+
 # -- 3. PettingZoo's aec_to_parallel ------------------------------------------------------------------
 def test_aec_env_is_not_parallelizable_because_only_deciding_keepers_are_selected():
     """aec_to_parallel steps every agent of ``agents`` once per parallel step, each while selected; the AEC
