@@ -44,7 +44,8 @@ class TaskSpec:
     soccer_artifacts: reproduce the UvA soccer heuristics (§17, Q13).
     controlled_ball_stops: project rule for `full` perception (README, Fidelity): a player without
         the ball acts on a ball that an opponent has within kickable distance as stopped. The noisy
-        modes have the same rule in their world model (§7.5), so the switch only acts in `full`.
+        modes have the same rule in their world model (§7.5), so the switch only acts in `full`; false
+        with another mode is refused, as are communication=false and see_phase=aligned with `full`.
     """
 
     keepers: int = 3
@@ -86,6 +87,15 @@ class TaskSpec:
         for name in ("soccer_artifacts", "controlled_ball_stops", "communication"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"task.{name}: {getattr(self, name)!r} is not allowed; allowed: true, false")
+        # an option that does not act in this perception mode is refused, not ignored
+        if self.perception != "full" and not self.controlled_ball_stops:
+            raise ConfigError(f"task.controlled_ball_stops: false acts only with task.perception=full (the noisy "
+                              f"modes' world model stops the ball itself, §7.5); this task has {self.perception!r}")
+        if self.perception == "full":
+            for name, default in (("communication", True), ("see_phase", "random")):
+                if getattr(self, name) != default:
+                    raise ConfigError(f"task.{name}: {getattr(self, name)!r} acts only in the noisy perception modes "
+                                      f"(§7.2, §7.6); with task.perception=full leave it at {default!r}")
 
     @property
     def n_players(self) -> int:

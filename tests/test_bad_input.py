@@ -52,3 +52,20 @@ def test_readme_sb3_ppo_snippet_collects_what_it_says() -> None:
                 device="cpu", seed=0)
     model.learn(total)
     assert model.num_timesteps == claimed == -(-total // (n_envs * n_steps)) * n_envs * n_steps
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(controlled_ball_stops=False), r"^task.controlled_ball_stops: false acts only with task.perception=full"),
+    (dict(perception="narrow", controlled_ball_stops=False), r"^task.controlled_ball_stops: false acts only"),
+    (dict(perception="full", communication=False), r"^task.communication: False acts only in the noisy"),
+    (dict(perception="full", see_phase="aligned"), r"^task.see_phase: 'aligned' acts only in the noisy"),
+])
+def test_options_a_perception_mode_cannot_honour_are_refused(kwargs: dict, message: str) -> None:
+    """The README's controlled_ball_stops example printed its number only with task.perception=full and
+    silently ignored the switch under the default perception (issue 14)."""
+    from keepaway_bench.task import TaskSpec
+
+    with pytest.raises(ConfigError, match=message):
+        TaskSpec(**kwargs)
+    assert TaskSpec(perception="full", controlled_ball_stops=False).controlled_ball_stops is False
+    assert TaskSpec(perception="unrestricted", communication=False, see_phase="aligned").see_phase == "aligned"
