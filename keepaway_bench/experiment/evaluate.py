@@ -132,6 +132,12 @@ def field_quotas(episodes: int, fields: int) -> list[int]:
     return [base + (f < extra) for f in range(fields)]
 
 
+def fields_apart(policy: int, team: Sequence[Any] | None) -> bool:
+    """Whether each field gets its own players (a native policy, or agents with ``for_field``), so the
+    fields of an evaluation can run in one batch; else one set of agents plays them one after another."""
+    return policy != POLICY_EXTERNAL or all(hasattr(a, "for_field") for a in team or ())
+
+
 def play_fields(task: TaskSpec, seed: int, episodes: int, fields: int, *, first_field: int = 0,
                 policy: int = POLICY_EXTERNAL, team: Sequence[Any] | None = None, prm: np.ndarray | None = None,
                 batch: int | None = None, parallel: bool = True,
@@ -144,7 +150,7 @@ def play_fields(task: TaskSpec, seed: int, episodes: int, fields: int, *, first_
     changes an episode. ``on_episode(f, episode)`` sees each episode as it ends. Returns the episodes
     of each field in order."""
     quotas = field_quotas(episodes, fields)
-    per_field = policy != POLICY_EXTERNAL or all(hasattr(a, "for_field") for a in team or ())
+    per_field = fields_apart(policy, team)
     if not per_field:
         batch = 1  # one set of agents: the fields one after another
     elif batch is None:
@@ -256,7 +262,8 @@ def evaluate_into(out: Path, task: TaskSpec, seed: int, episodes: int, fields: i
     t0 = time.time()
     ended: dict[tuple[int, int], float] = {}
     cycles = 0
-    compile_notice(progress, ["engine._advance_parallel" if fields > 1 else "engine._advance_serial"])
+    batched = fields > 1 and fields_apart(policy, team)
+    compile_notice(progress, ["engine._reset_all", "engine._advance_parallel" if batched else "engine._advance_serial"])
     bar = tqdm(total=episodes, desc=desc, unit="ep", disable=not progress, file=sys.stderr, dynamic_ncols=True)
 
     def on_episode(f: int, ep: Episode) -> None:

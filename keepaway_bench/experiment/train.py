@@ -776,7 +776,7 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     resume = cfg.get("resume")
     if resume:
         out = Path(resume)
-        compile_notice(progress, ["engine._advance_serial"])
+        compile_notice(progress, ["engine._reset_all"])
         run, trainer, kwy = resume_run(out)
         cfg = trainer.cfg
     else:
@@ -785,9 +785,8 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         cfg = {**cfg, "out": str(out)}
         run = RunFolder(out, {"command": "train", "config": cfg, "task": task.name, "task_id": task.task_id,
                               "algorithm": entry.name, "seed": cfg["seed"]})
-        compile_notice(progress, ["engine._advance_serial"]
-                       + (["engine._advance_parallel"] if cfg.get("eval_every_sim_hours") is not None else [])
-                       + (["fused._run"] if getattr(entry.agent_cls, "fused", False) and cfg.get("fused", True) else []))
+        fused = getattr(entry.agent_cls, "fused", False) and cfg.get("fused", True) and cfg.get("teammates") is None
+        compile_notice(progress, ["engine._reset_all"] + (["fused._run"] if fused else []))
     with run.guard():
         if not resume:  # with teammates=pretrained:<hours> this trains the teammates first
             trainer = FrameworkTrainer(cfg, out) if entry.owns_loop else Trainer(cfg, out)

@@ -110,7 +110,7 @@ def run_tuning(cfg: dict[str, Any]) -> tuple[Path, Summary]:
                           "label": LABEL, "path": "native"})
     progress = bool(cfg.get("progress", True))
     fields = stage_fields(cfg)
-    compile_notice(progress, ["engine._advance_parallel" if fields > 1 else "engine._advance_serial"])
+    compile_notice(progress, ["engine._reset_all", "engine._advance_parallel" if fields > 1 else "engine._advance_serial"])
     t0 = time.time()
     with run.guard():
         bar = tqdm(settings, desc=f"tune {task.name}: screen", unit="setting", disable=not progress, file=sys.stderr,
