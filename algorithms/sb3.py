@@ -24,6 +24,7 @@ that holds only a ``model.zip`` (the format before) is refused.
 from __future__ import annotations
 
 import json
+import math
 import pickle
 import warnings
 import zipfile
@@ -76,9 +77,9 @@ class ScaledPolicy:
 
 
 def _check_positive(name: str, value: Any, integer: bool = False, zero: bool = False) -> None:
-    ok = not isinstance(value, bool) and isinstance(value, int if integer else (int, float))
+    ok = not isinstance(value, bool) and isinstance(value, int if integer else (int, float)) and math.isfinite(value)
     if not ok or value < 0 or (value == 0 and not zero):
-        kind = "integers" if integer else "numbers"
+        kind = "integers" if integer else "finite numbers"
         raise ConfigError(f"algorithm.{name}: {value!r} is out of range; allowed: {kind} {'>= 0' if zero else '> 0'}")
 
 

@@ -69,3 +69,23 @@ def test_options_a_perception_mode_cannot_honour_are_refused(kwargs: dict, messa
         TaskSpec(**kwargs)
     assert TaskSpec(perception="full", controlled_ball_stops=False).controlled_ball_stops is False
     assert TaskSpec(perception="unrestricted", communication=False, see_phase="aligned").see_phase == "aligned"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["eval", "task=null"], "error: task: 'null' is not allowed; allowed: a name from configs/task/"),
+    (["train", "algorithm=null"], "error: algorithm: 'null' is not allowed; allowed: a name from configs/algorithm/"),
+    (["train", "algorithm=dqn", "algorithm.learning_rate=nan"],
+     "error: algorithm.learning_rate: nan is out of range; allowed: finite numbers > 0"),
+    (["train", "algorithm=ppo", "algorithm.max_grad_norm=inf"],
+     "error: algorithm.max_grad_norm: inf is out of range; allowed: finite numbers > 0"),
+    (["train", "algorithm=torchrl_ppo", "algorithm.learning_rate=nan"],
+     "error: algorithm.learning_rate: nan is out of range; allowed: finite numbers > 0"),
+])
+def test_null_groups_and_non_finite_framework_settings_are_one_line(args: list[str], message: str, tmp_path,
+                                                                    capsys) -> None:
+    """task=null was Hydra's bare ValueError traceback; nan and inf passed the frameworks' `< 0` checks."""
+    out = tmp_path / "run"
+    assert main([*args, f"out={out}", "progress=false"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(message)
+    assert not out.exists()

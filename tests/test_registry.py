@@ -53,7 +53,7 @@ def test_an_unknown_algorithm_lists_the_registered_ones():
     (["algorithm=dqn", "agents=independent"], "agents: 'dqn' does not support 'independent' keepers; allowed: shared"),
     (["algorithm=ppo", "agents=independent"], "agents: 'ppo' does not support 'independent' keepers; allowed: shared"),
     (["algorithm=sarsa", "agents=team"], "agents: 'team' is unknown; allowed: independent, shared"),
-    (["algorithm=dqn", "algorithm.learning_rate=-1"], "algorithm.learning_rate: -1 is out of range; allowed: numbers > 0"),
+    (["algorithm=dqn", "algorithm.learning_rate=-1"], "algorithm.learning_rate: -1 is out of range; allowed: finite numbers > 0"),
     (["algorithm=ppo", "algorithm.net_arch=[]"], "algorithm.net_arch: [] is not allowed"),
     (["algorithm=ppo", "algorithm.gamma=1.5"], "algorithm.gamma: 1.5 is out of range; allowed: a number in [0, 1]"),
 ])
@@ -168,7 +168,7 @@ def test_frozen_evaluations_of_a_framework_learner(tmp_path):
     out = tmp_path / "run"
     _train(out, "dqn", "eval_every_sim_hours=0.01", "eval_episodes=3")
     ev = pd.read_parquet(out / "evaluations.parquet")
-    assert ev.groupby("evaluation").size().tolist() == [3, 3]
+    assert ev.groupby("evaluation").size().tolist() == [3, 3, 3]  # at 0.01, 0.02 h and at the end (0.03 h)
     assert TaskSpec(perception="full").name == json.loads((out / "run.json").read_text())["task"]
 
 

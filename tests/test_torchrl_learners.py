@@ -118,7 +118,7 @@ def test_a_checkpoint_of_another_task_or_a_corrupt_one_is_refused(runs, name, tm
 
 @pytest.mark.parametrize("args, message", [
     (["algorithm=torchrl_dqn", "algorithm.learning_rate=-1"],
-     "algorithm.learning_rate: -1 is out of range; allowed: numbers > 0"),
+     "algorithm.learning_rate: -1 is out of range; allowed: finite numbers > 0"),
     (["algorithm=torchrl_dqn", "algorithm.exploration_final_eps=2"],
      "algorithm.exploration_final_eps: 2 is out of range; allowed: a number in [0, 1]"),
     (["algorithm=torchrl_ppo", "algorithm.n_envs=0"], "algorithm.n_envs: 0 is out of range; allowed: integers > 0"),

@@ -102,6 +102,7 @@ def store_schemas() -> None:
     cs.store(group="task", name="task_schema", node=TaskConfig)
 
 
+CONFIG_GROUPS = ("task", "algorithm")
 SCHEMAS = {"eval": EvalConfig, "train": TrainConfig, "tune": TuneConfig}
 
 
@@ -132,6 +133,11 @@ def compose_config(config_name: str, overrides: list[str]) -> DictConfig:
     """Compose configs/<config_name>.yaml with command-line overrides; ConfigError on a bad one.
     Plugins' config packages (algorithms/base.py ``config_module``) are on Hydra's search path."""
     store_schemas()
+    for o in overrides:  # Hydra answers a null group with a bare ValueError that names no group
+        key, _, value = o.lstrip("+~").partition("=")
+        if key in CONFIG_GROUPS and value in ("null", ""):
+            raise ConfigError(f"{key}: {value or 'empty'!r} is not allowed; allowed: a name from configs/{key}/ "
+                              f"(keepaway-bench {config_name} --help lists them)")
     overrides = [*plugin_overrides(), *overrides]
     try:
         with initialize_config_module(config_module="keepaway_bench.configs", version_base="1.3"):
