@@ -1,6 +1,7 @@
-"""Episode replays of a run folder: an animated GIF or a self-contained HTML player (``keepaway-bench render``).
+"""Episode replays of a run folder: an animated GIF, a self-contained HTML player or an rcssserver game log
+(rcg, for rcssmonitor and :func:`rcg.read_rcg`) (``keepaway-bench render``).
 
-    keepaway-bench render run=<eval or train run folder> [episode=1] out=replay.html [fps=10]
+    keepaway-bench render run=<eval or train run folder> [episode=1] out=replay.html|.gif|.rcg|.rcg.gz [fps=10]
 
 The episode is re-simulated from what the run folder recorded (:func:`replay.capture`); an eval run's
 episode is checked against its episodes.parquet row.
@@ -14,19 +15,27 @@ import tempfile
 from pathlib import Path
 
 from ..task import ConfigError, parse_options
+from .rcg import RcgError, RcgLog, read_rcg, write_rcg
 from .replay import Decision, Replay, capture
 
-__all__ = ["Decision", "Replay", "capture", "main", "render", "write"]
+__all__ = ["Decision", "RcgError", "RcgLog", "Replay", "capture", "main", "read_rcg", "render", "write", "write_rcg"]
 
-SUFFIXES = (".gif", ".html")
+SUFFIXES = (".gif", ".html", ".rcg", ".rcg.gz")
 DEFAULTS = {"run": "", "episode": "1", "out": "", "fps": "10"}
 MAX_FPS = 50.0  # GIF delays below 20 ms are not shown as such by browsers
 
 
+def suffix(path: Path) -> str:
+    """The output kind of ``path``: one of SUFFIXES (.rcg.gz counts as one suffix), else its last suffix."""
+    name = path.name.lower()
+    return next((s for s in SUFFIXES if name.endswith(s) and len(name) > len(s)), path.suffix.lower())
+
+
 def check_out(out: str | os.PathLike) -> Path:
     path = Path(out)
-    if not str(out) or path.suffix.lower() not in SUFFIXES:
-        raise ConfigError(f"out: {str(out)!r} is not allowed; allowed: a file ending in {' or '.join(SUFFIXES)}")
+    if not str(out) or suffix(path) not in SUFFIXES:
+        raise ConfigError(f"out: {str(out)!r} is not allowed; allowed: a file ending in {', '.join(SUFFIXES[:-1])} "
+                          f"or {SUFFIXES[-1]}")
     return path
 
 
@@ -41,14 +50,18 @@ def check_fps(fps: object) -> float:
 
 
 def write(replay: Replay, out: str | os.PathLike, fps: float = 10.0) -> int:
-    """Write ``replay`` to ``out`` (.gif or .html by its suffix) atomically (a temporary file renamed over it);
-    returns the file's size in bytes."""
+    """Write ``replay`` to ``out`` (.gif, .html, .rcg or .rcg.gz by its suffix; fps does not apply to a game
+    log) atomically (a temporary file renamed over it); returns the file's size in bytes."""
     path = check_out(out)
     fps = check_fps(fps)
     from .gif import write_gif
     from .html import write_html
 
-    writer = write_gif if path.suffix.lower() == ".gif" else write_html
+    kind = suffix(path)
+    writers = {".gif": write_gif, ".html": write_html,
+               ".rcg": lambda r, p, _fps: write_rcg(p, r, gz=False),
+               ".rcg.gz": lambda r, p, _fps: write_rcg(p, r, gz=True)}
+    writer = writers[kind]
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
