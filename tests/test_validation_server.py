@@ -74,9 +74,18 @@ def test_build_errors_are_one_line(tmp_path, capsys, monkeypatch):
     assert vbuild.main([f"server_src={tmp_path / 'srv'}", f"player_src={tmp_path}", f"prefix={tmp_path / 'p'}"]) == 1
     assert "not an rcssserver source tree" in capsys.readouterr().err
     assert vbuild.main(["server_src=x"]) == 1 and "missing player_src" in capsys.readouterr().err
+    srv = tmp_path / "srv"
+    (srv / "CMakeLists.txt").write_text("project(RCSSServer VERSION 19.0.0)\n")
+    check_tools = vbuild.check_tools
+    monkeypatch.setattr(vbuild, "check_tools", lambda: None)
+    with pytest.raises(vbuild.BuildError, match="not a keepaway player source tree"):
+        vbuild.build(srv, tmp_path / "srv", tmp_path / "p")
+    ply = _player_tree(tmp_path / "ka", {"KeepawayPlayer.cc": "", "Makefile": ""})
+    with pytest.raises(vbuild.BuildError, match=r"server=false needs .*/p/bin/rcssserver"):
+        vbuild.build(srv, ply, tmp_path / "p", server=False)
     monkeypatch.setattr(vbuild.shutil, "which", lambda t: None if t in ("flex", "bison") else "/usr/bin/" + t)
     with pytest.raises(vbuild.BuildError, match=r"missing build tools: flex, bison.*apt-get install bison flex"):
-        vbuild.check_tools()
+        check_tools()
 
 
 def test_server_command_is_keepaway_sh():

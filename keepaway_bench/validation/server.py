@@ -327,7 +327,7 @@ def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: flo
     ep = read_kwy(kwy).episodes
     end_cycle = int(ep["end"].iloc[episodes])
     cps = (end_cycle - mark[1]) / (t_end - mark[0]) if mark and t_end > mark[0] else math.nan
-    rcg_path = work / f"{LOG_NAME}.rcg"
+    has_rcg = (work / f"{LOG_NAME}.rcg").is_file()
     d = kept_durations(kwy, episodes)
     mean_s, ci_s = mean_ci(d)
     info = {
@@ -343,7 +343,7 @@ def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: flo
     shutil.rmtree(work / "~", ignore_errors=True)  # rcssserver 19 writes its .conf files under a literal "~/" in cwd
     (work / "pids").unlink(missing_ok=True)
     os.replace(work, out)  # complete: rename into place
-    return RealGame(out=out, kwy=out / kwy.name, rcg=(out / rcg_path.name) if rcg_path.exists() else None,
+    return RealGame(out=out, kwy=out / kwy.name, rcg=out / f"{LOG_NAME}.rcg" if has_rcg else None,
                     episodes=episodes, cycles_per_s=cps, illegal_commands=illegal, missed_cycles=missed,
                     wall_s=t_end - t0, server_seed=info["server_seed"], commands=info["commands"])
 
