@@ -89,3 +89,14 @@ def test_null_groups_and_non_finite_framework_settings_are_one_line(args: list[s
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(message)
     assert not out.exists()
+
+
+@pytest.mark.parametrize("kwargs", [dict(teammates="random"), dict(learner=2)])
+def test_learner_mode_options_are_refused_in_shared_mode(kwargs: dict) -> None:
+    """KeepawayEnv(mode="shared", teammates=...) ignored teammates (every keeper is the agent there)."""
+    from keepaway_bench.envs.gym_env import KeepawayEnv
+
+    name = next(iter(kwargs))
+    with pytest.raises(ConfigError, match=rf"^{name}: .* is not allowed in mode='shared'"):
+        KeepawayEnv(**kwargs)
+    assert KeepawayEnv(mode="learner", **kwargs).mode == "learner"

@@ -70,8 +70,8 @@ class KeepawayEnv(gym.Env):
     ## Arguments
 
     ``task`` (a TaskSpec) or TaskSpec fields as keywords (``keepers``, ``takers``, ``length``,
-    ``width``, ``profile``, ``perception``, ...); ``mode``; ``learner`` (uniform number, default 1);
-    ``teammates`` (learner mode; default `handcoded`): a benchmark policy by name (a registered algorithm
+    ``width``, ``profile``, ``perception``, ...); ``mode``; ``learner`` (learner mode: uniform number, default 1);
+    ``teammates`` (learner mode; default `handcoded`; both are refused in shared mode): a benchmark policy by name (a registered algorithm
     that does not learn, e.g. `handcoded`) or n agent objects, checked when the env is built (a learner's
     name is refused: it would give untrained teammates that learn);
     ``reward_unit``; ``on_episode_end``, called with every episode the field plays
@@ -83,8 +83,8 @@ class KeepawayEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, task: TaskSpec | None = None, mode: str = "shared", learner: int = 1,
-                 teammates: Any = "handcoded", reward_unit: str = "seconds",
+    def __init__(self, task: TaskSpec | None = None, mode: str = "shared", learner: int | None = None,
+                 teammates: Any = None, reward_unit: str = "seconds",
                  on_episode_end: Callable[[Episode], None] | None = None, render_mode: str | None = None,
                  **task_kwargs: Any) -> None:
         self.render_mode = check_render_mode(render_mode, self.metadata)
@@ -93,6 +93,13 @@ class KeepawayEnv(gym.Env):
         n = self.task.keepers
         if mode not in MODES:
             raise ConfigError(f"mode: {mode!r} is unknown; allowed: {', '.join(MODES)}")
+        if mode == "shared":  # options only learner mode honours are refused, not ignored
+            for name, value in (("learner", learner), ("teammates", teammates)):
+                if value is not None:
+                    raise ConfigError(f"{name}: {value!r} is not allowed in mode='shared' (every keeper is the "
+                                      f"agent); allowed: None, or mode='learner'")
+        learner = 1 if learner is None else learner
+        teammates = "handcoded" if teammates is None else teammates
         if mode == "learner" and (isinstance(learner, bool) or not isinstance(learner, int) or not 1 <= learner <= n):
             raise ConfigError(f"learner: {learner!r} is not allowed; allowed: keeper uniform numbers 1..{n}")
         self.mode = mode
