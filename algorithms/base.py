@@ -151,6 +151,11 @@ def load_all() -> dict[str, AlgorithmEntry]:
     return REGISTRY
 
 
+def benchmark_policies() -> list[str]:
+    """The registered algorithms that do not learn (``handcoded``, ...): the named fixed teammates."""
+    return sorted(name for name, e in load_all().items() if not e.learner)
+
+
 def get(name: str) -> AlgorithmEntry:
     """The registered algorithm ``name``; an unknown name lists the registered ones."""
     registry = load_all()

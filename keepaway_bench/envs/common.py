@@ -113,15 +113,10 @@ def check_action(action: Any, n: int) -> int:
     return v
 
 
-def benchmark_policies() -> list[str]:
-    """The registered algorithms that do not learn (``handcoded``, ...): the named fixed teammates."""
-    return sorted(name for name, e in base.load_all().items() if not e.learner)
-
-
 def check_teammates(spec: Any, task: TaskSpec, learner: int) -> None:
     """``teammates`` of learner mode (``learner``: the 0-based learning keeper, whose slot is not used):
 
-    * a benchmark policy by name (:func:`benchmark_policies`), one agent per keeper;
+    * a benchmark policy by name (``algorithms.base.benchmark_policies``), one agent per keeper;
     * or a sequence of n agent objects (``start_episode``, ``step``, ``end_episode``: DESIGN.md §4),
       e.g. the frozen agents of a train run folder (``keepaway_bench.experiment.train.load_agents``).
 
@@ -129,7 +124,7 @@ def check_teammates(spec: Any, task: TaskSpec, learner: int) -> None:
     train runner refuses it too, ``teammates=``; it trains ``pretrained:<hours>`` teammates first).
     """
     n = task.keepers
-    allowed = (f"a benchmark policy ({', '.join(benchmark_policies())}) or a sequence of {n} agent objects "
+    allowed = (f"a benchmark policy ({', '.join(base.benchmark_policies())}) or a sequence of {n} agent objects "
                "(start_episode, step, end_episode)")
     if isinstance(spec, str):
         registry = base.load_all()

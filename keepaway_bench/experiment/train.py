@@ -132,7 +132,7 @@ def check_teammates(cfg: dict[str, Any], task: TaskSpec, entry: base.AlgorithmEn
     if spec is None:
         return
     registry = base.load_all()
-    policies = ", ".join(sorted(name for name, e in registry.items() if not e.learner))
+    policies = ", ".join(base.benchmark_policies())
     allowed = f"null, a benchmark policy ({policies}), {PRETRAINED}<hours>, or a train run folder"
     if not isinstance(spec, str) or not spec:
         raise ConfigError(f"teammates: {spec!r} is not allowed; allowed: {allowed}")
