@@ -578,3 +578,23 @@ def test_leaderboard_lists_a_run_folder_without_run_json_as_excluded(runs, tmp_p
         assert f"- `{tmp_path / name / 'whole'}`: no run.json\n" in out
         assert f"warning: {tmp_path / name / 'whole'}: run-folder files but no run.json; run skipped\n" in err
     assert "notes" not in out and f"`{kept}`" not in out and "| sarsa |" in out
+
+
+def test_a_rerun_does_not_delete_a_folder_another_process_writes(tmp_path, holder):
+    """reproduce, compare, fidelity and train's nested runs delete an incomplete folder to start it
+    again; remove_run_folder refuses while the folder's lock is held, and deletes it once free."""
+    from keepaway_bench.experiment.run_folder import remove_run_folder
+    from keepaway_bench.task import ConfigError
+
+    folder = tmp_path / "run"
+    folder.mkdir()
+    (folder / "run.json").write_text('{"status": "running"}')
+    other = holder(folder)
+    with pytest.raises(ConfigError, match=rf"^run folder {folder} is in use by another process \(pid {other.pid}\)$"):
+        remove_run_folder(folder)
+    assert (folder / "run.json").exists()
+    other.kill()
+    other.wait()
+    remove_run_folder(folder)
+    assert not folder.exists()
+    remove_run_folder(folder)  # an absent folder is nothing to do

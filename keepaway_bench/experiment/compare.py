@@ -29,6 +29,7 @@ import pandas as pd
 
 from ..analysis.curves import WINDOW, mean_ci
 from ..task import ConfigError, parse_options
+from .run_folder import remove_run_folder
 
 DEFAULTS = {"learners": "sarsa,dqn,ppo,torchrl_dqn,torchrl_ppo", "policies": "random,always_hold,handcoded",
             "seeds": "3", "sim_hours": "10", "eval_episodes": "1000", "task": "3v2", "perception": "full",
@@ -54,8 +55,7 @@ def _learner_job(name: str, seed: int, opts: dict[str, str], out: Path) -> None:
     run = out / name / f"seed{seed}"
     if opts["rerun"] == "false" and _complete(run / "eval"):
         return
-    if run.exists():
-        shutil.rmtree(run)
+    remove_run_folder(run)
     task = [f"task={opts['task']}", f"task.perception={opts['perception']}"]
     _cli(["train", f"algorithm={name}", *task, f"seed={seed}", f"budget.sim_hours={opts['sim_hours']}", f"out={run}"])
     _cli(["eval", f"run={run}", f"episodes={opts['eval_episodes']}", f"out={run / 'eval'}"])
@@ -68,8 +68,7 @@ def _policy_job(name: str, seed: int, opts: dict[str, str], out: Path) -> None:
     run = out / name / f"seed{seed}"
     if opts["rerun"] == "false" and _complete(run):
         return
-    if run.exists():
-        shutil.rmtree(run)
+    remove_run_folder(run)
     _cli(["eval", f"algorithm={name}", f"task={opts['task']}", f"task.perception={opts['perception']}",
           f"seed={seed}", f"episodes={opts['eval_episodes']}", f"out={run}"])
     (run / "episodes.kwy").unlink()

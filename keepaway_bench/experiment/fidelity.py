@@ -11,7 +11,6 @@ the three modes, and the pass times of R7.
 from __future__ import annotations
 
 import bisect
-import shutil
 import sys
 from pathlib import Path
 
@@ -26,6 +25,7 @@ from ..sim.world import CYCLE, World, field_seeds
 from ..task import PERCEPTIONS, ConfigError, TaskSpec, parse_options
 from .config import compose_config, to_container
 from .evaluate import Summary, check_counts, field_quotas, run_eval
+from .run_folder import remove_run_folder
 
 # spec §16, R8: aabayomi/keepaway FS logs (different fork, newer server; not comparable)
 REFERENCE_R8 = {"random": "6.6 / 6.4, 3% o", "always_hold": "16.7 / 12.3, 25% o", "handcoded": "32.9 / 24.8, 28% o"}
@@ -87,8 +87,7 @@ def belief_stats(task: TaskSpec, cycles: int, seed: int) -> tuple[float, float]:
 
 def _run(root: Path, mode: str, name: str, episodes: str, fields: str, seed: str) -> Summary:
     run_dir = root / mode / name
-    if run_dir.exists():
-        shutil.rmtree(run_dir)
+    remove_run_folder(run_dir)
     cfg = to_container(compose_config("eval", [f"task.perception={mode}", f"algorithm={name}",
                                                f"episodes={episodes}", f"fields={fields}", f"seed={seed}",
                                                f"out={run_dir}", "progress=false"]))

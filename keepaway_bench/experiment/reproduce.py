@@ -27,6 +27,7 @@ import pandas as pd
 
 from ..analysis.curves import WINDOW, learning_curve, t95
 from ..task import ConfigError, parse_options
+from .run_folder import remove_run_folder
 
 # spec §16 R3: keepaway-0.6 tools/example.kwy, 1000-episode window means at h simulated hours
 R3 = [(1, 7.1), (2, 8.3), (4, 8.8), (6, 9.5), (8, 10.2), (12, 11.1), (15, 11.1), (20, 12.0), (30, 12.0),
@@ -48,8 +49,7 @@ def _train(mode: str, seed: int, hours: float, out: Path, rerun: bool) -> Path:
     run = out / mode / f"seed{seed}"
     if not rerun and _complete(run, hours):
         return run
-    if run.exists():
-        shutil.rmtree(run)
+    remove_run_folder(run)
     cmd = [sys.executable, "-m", "keepaway_bench.cli", "train", f"task.perception={mode}", f"seed={seed}",
            f"budget.sim_hours={hours}", "progress=false", f"out={run}"]
     subprocess.run(cmd, check=True, capture_output=True, text=True)

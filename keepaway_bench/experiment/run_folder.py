@@ -7,6 +7,7 @@ import json
 import os
 import platform
 import signal
+import shutil
 import socket
 import subprocess
 import sys
@@ -88,6 +89,18 @@ class FolderLock:
             pass  # a folder made read-only since: the lock file stays, unlocked
         os.close(self._fd)
         self._fd = None
+
+
+def remove_run_folder(folder: Path, option: str = "out") -> None:
+    """Delete an incomplete run folder to start it again, unless a process holds its lock (a one-line
+    ConfigError then): a rerun must not pull a folder from under a run that is still writing it."""
+    if not folder.exists():
+        return
+    lock = FolderLock(folder, option)
+    try:
+        shutil.rmtree(folder)
+    finally:
+        lock.release()
 
 
 class Terminated(KeyboardInterrupt):

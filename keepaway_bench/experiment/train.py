@@ -36,7 +36,7 @@ from ..game import Episode, Game
 from ..task import ConfigError, TaskSpec
 from .evaluate import Summary, check_fields, compile_notice, play_fields, resolve_algorithm, restart_clock
 from .records import KwyWriter, episodes_frame, write_parquet_atomic
-from .run_folder import RunFolder, sigterm_interrupts, write_json_atomic
+from .run_folder import RunFolder, remove_run_folder, sigterm_interrupts, write_json_atomic
 
 EVAL_FIELD = 2**30  # field index of the evaluation episodes (seeded apart from the training field, §2.3)
 EVAL_COLUMNS = ["sim_hours", "evaluation", "field", "episode", "duration", "reason"]
@@ -222,8 +222,7 @@ def _nested_run(cfg: dict[str, Any], folder: Path) -> Path:
     except (OSError, ValueError):
         status = None
     if status != "complete":
-        if folder.exists():
-            shutil.rmtree(folder)
+        remove_run_folder(folder)
         run_train({**cfg, "out": str(folder)})
     return folder
 
