@@ -302,10 +302,32 @@ def show_config(name: str, what: str, args: list[str]) -> int:
         raise ConfigError(f"--cfg{' ' + what if what else ''}: not supported; allowed: --cfg job (the run's config; "
                           "Hydra's own part: --hydra-help)")
     multirun, args = _multirun(args)
+    if not multirun:
+        _check_conflicts(name, args)
+        resume = next((a.split("=", 1)[1] for a in args if a.startswith("resume=")), None)
+        if name == "train" and resume:  # a resumed run goes on with its own config (run.json's)
+            from .experiment.train import read_train_run
+
+            print(f"# resume: the config of {resume}'s run.json")
+            print(OmegaConf.to_yaml(read_train_run(Path(resume), "resume")["config"]), end="")
+            return 0
     if multirun:
         print("# -m: every sweep at its first value (the first job's config)")
     print(OmegaConf.to_yaml(compose_config(name, first_values(args) if multirun else args), resolve=True), end="")
     return 0
+
+
+def _check_conflicts(name: str, args: list[str]) -> None:
+    """Options that exclude each other: ``eval run=`` takes the run's task and algorithm; ``train
+    resume=`` keeps the run's configuration."""
+    if name == "eval" and any(a.startswith("run=") for a in args):
+        other = [a for a in args if a.startswith(("task", "algorithm", "native="))]
+        if other:
+            raise ConfigError(f"run: a saved agent is evaluated on its own task with its own algorithm; remove {other[0]!r}")
+    if name == "train" and any(a.startswith("resume=") for a in args):
+        others = [a for a in args if not a.startswith(("resume=", "progress="))]
+        if others:
+            raise ConfigError(f"resume: a resumed run keeps its own configuration; remove {others[0]!r}")
 
 
 def _run(config_name: str, args: list[str], runner: Callable, what: str) -> int:
@@ -334,10 +356,7 @@ def cmd_eval(args: list[str]) -> int:
         from .experiment.sweep import run_multirun
 
         return run_multirun("eval", "eval", args, run_eval, check_eval)
-    if any(a.startswith("run=") for a in args):
-        other = [a for a in args if a.startswith(("task", "algorithm", "native="))]
-        if other:
-            raise ConfigError(f"run: a saved agent is evaluated on its own task with its own algorithm; remove {other[0]!r}")
+    _check_conflicts("eval", args)
     return _run("eval", args, run_eval, "")
 
 
@@ -349,10 +368,7 @@ def cmd_train(args: list[str]) -> int:
         from .experiment.sweep import run_multirun
 
         return run_multirun("train", "train", args, run_train, validate)
-    resume = [a for a in args if a.startswith("resume=")]
-    others = [a for a in args if not a.startswith(("resume=", "progress="))]
-    if resume and others:
-        raise ConfigError(f"resume: a resumed run keeps its own configuration; remove {others[0]!r}")
+    _check_conflicts("train", args)
     return _run("train", args, run_train, ", last {n} episodes")
 
 

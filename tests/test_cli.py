@@ -118,6 +118,23 @@ def test_cfg_job_prints_the_resolved_config_and_runs_nothing(capsys, tmp_path, m
     assert list(tmp_path.iterdir()) == []  # no outputs/ folder
 
 
+def test_cfg_job_checks_the_same_conflicts_and_shows_a_resumed_runs_own_config(capsys, tmp_path):
+    """--cfg job printed a composed config for `eval run=<x> task=4v3` and for `train resume=<x>`, which
+    the runs themselves refuse or ignore."""
+    import json
+
+    assert cli.main(["eval", "--cfg", "job", "run=somewhere", "task=4v3"]) == 2
+    assert "error: run: a saved agent is evaluated on its own task" in capsys.readouterr().err
+    assert cli.main(["train", "--cfg", "job", "resume=somewhere", "seed=2"]) == 2
+    assert "error: resume: a resumed run keeps its own configuration; remove 'seed=2'" in capsys.readouterr().err
+    run = tmp_path / "run"
+    run.mkdir()
+    own = {"seed": 7, "task": {"keepers": 3}, "budget": {"sim_hours": 1.5}}
+    (run / "run.json").write_text(json.dumps({"command": "train", "config": own, "status": "running"}))
+    text = _help(capsys, "train", "--cfg", "job", f"resume={run}")
+    assert text.startswith(f"# resume: the config of {run}'s run.json") and yaml.safe_load(text) == own
+
+
 @pytest.mark.parametrize("argv, words", [
     (["train", "--cfg", "all"], "--cfg all"),
     (["train", "--cfg", "hydra"], "--cfg hydra"),
