@@ -110,22 +110,38 @@ class Terminated(KeyboardInterrupt):
     exit_code = 143
 
 
+_SIGTERM = {"handled": False}  # set by RunFolder.guard once a Terminated has reached it
+
+
 @contextmanager
 def sigterm_interrupts() -> Iterator[None]:
-    """While the body runs, SIGTERM raises :class:`Terminated` in the main thread (a second one, while
-    the run is being marked, is ignored); outside the main thread nothing changes. Also a decorator."""
+    """While the body runs, SIGTERM raises :class:`Terminated` in the main thread; outside the main
+    thread nothing changes. Also a decorator. An exception raised inside a ctypes callback (numba's
+    compiler calls back into Python while it loads its cache) is printed and dropped by ctypes, so until
+    the run's guard has the Terminated the signal is sent again every 0.5 s; after that (while the run is
+    being marked) further SIGTERMs are ignored."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    _SIGTERM["handled"] = False
+    done = threading.Event()
+
+    def redeliver() -> None:
+        while not done.wait(0.5) and not _SIGTERM["handled"]:
+            os.kill(os.getpid(), signal.SIGTERM)
 
     def terminate(signum: int, frame: Any) -> None:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if _SIGTERM["handled"] or done.is_set():
+            return
+        if not any(t.name == "sigterm-redeliver" for t in threading.enumerate()):
+            threading.Thread(target=redeliver, name="sigterm-redeliver", daemon=True).start()
         raise Terminated("SIGTERM")
 
     previous = signal.signal(signal.SIGTERM, terminate)
     try:
         yield
     finally:
+        done.set()
         signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
 
 
@@ -205,6 +221,8 @@ class RunFolder:
         try:
             yield
         except BaseException as e:
+            if isinstance(e, Terminated):
+                _SIGTERM["handled"] = True
             self.finish("interrupted" if isinstance(e, KeyboardInterrupt) else "failed",
                         error=f"{type(e).__name__}: {e}")
             raise
