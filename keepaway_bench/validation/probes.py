@@ -1,0 +1,927 @@
+"""Scripted physics probes on the real rcssserver and on the simulator, from identical initial states (issue 15).
+
+Each probe is a list of `Scenario`s: an initial state (players with position, body and velocity;
+the ball with position and velocity) and one command per player per cycle (kick, dash, turn or
+nothing), observed after every step. Each repetition starts again from the same initial state.
+
+Real side (`run_real`): rcssserver in coach mode and synch mode (`server::coach=1
+server::synch_mode=1 server::keepaway=0 server::stamina_inc_max=3500`, everything else
+rcssserver 19's defaults) in its own loopback-only network namespace (`unshare -n`, `ip link set
+lo up`). Coach mode removes every referee (src/stadium.cpp `Stadium::init`), so no drop ball,
+kick-in or half time interrupts a probe. A trainer (offline coach, `coach_port`, `(init (version
+15))`) places the objects with `(move (ball) x y 0 vx vy)` (the third number is an angle the ball
+ignores: src/coach.cpp `Coach::parse_move` needs five numbers for a velocity) and `(move (player
+TEAM UNUM) x y body vx vy)`, sets `(change_mode play_on)` and turns `(eye on)`, which gives one
+`(see_global ...)` per cycle and makes the server wait for the trainer's `(done)`. Scripted
+players (`(init probe (version 15))`) send the scenario's command and `(done)`. In synch mode the
+server steps only when every client has sent `(done)` after its `(think)` (src/stadium.cpp
+`Stadium::doSendThink`), so the probe runs as fast as the messages go. Order inside one cycle: the
+trainer's moves first, each confirmed by `(ok move)`; only then the players' commands, because a
+kick reads the ball's position and velocity and a turn the player's speed when the command is
+parsed (src/player.cpp `Player::kick`, `Player::turn`); a dash is applied at the start of the
+next step (src/player.cpp `Player::applyDashEffect`, src/leg.cpp). Every placement begins with
+`(recover)`: without it a player's stamina capacity (130 600, §4.2) runs out after about 1300
+full-power dashes of a probe, effort falls towards 0.6 and the dash probes measure a tired player
+(keepaway refills it at every episode reset). It then parks all players and the ball on fixed
+far-apart spots, because `Stadium::movePlayer` resolves collisions at once (src/stadium.cpp). A repetition whose see_global times are not consecutive
+(the server stopped waiting for a late client) is discarded and repeated.
+
+Sim side (`run_sim`): the same initial state and commands through `sim/physics.step` with the
+`task.profile=modern` parameters (`sim/params.build`) and the project's own random streams
+(`sim/world.stream_states`), one field, the repetitions one after another on that field's stream.
+The simulator's observations go through the same quantisation as the server's see_global
+(src/serializercoachstdv14.cpp, v7/v8: positions and velocities printed by an ostream with 6
+significant digits; body angles in whole degrees, rounded by rint: src/visualsendercoach.h
+`VisualSenderCoachV7::rad2Deg`, utility.h `Rad2IDegRound`).
+
+Statistics (`compare`): one row per measured quantity, a per-repetition value on each side.
+`inside_noise` is defined as follows, with n repetitions per side, sd the sample standard deviation
+(ddof 1), se = sd / sqrt(n) and q the quantum of the logged value (1e-5 * max(1, |real mean|) for
+the 6-digit numbers; for body angles 1 degree where both sides are noise-free, else 0, because the
+simulator's angles are rounded the same way; 0 for counts):
+
+- mean_ok: |sim mean - real mean| <= tol, tol = max(2 * sqrt(se_real^2 + se_sim^2), q);
+- sd_ok (only where noise is the point, i.e. either sd > q): |sim sd - real sd| <= max(2 *
+  sqrt(se_sd_real^2 + se_sd_sim^2), q), with the large-sample standard error of a sample sd from
+  the fourth central moment m4: se_sd = sqrt(max(m4 - sd^4, 0) / (4 sd^2 n));
+- inside_noise = mean_ok and (sd_ok where it applies).
+
+`z` is the mean difference in combined standard errors; `ks_d` / `ks_p` are the two-sample
+Kolmogorov-Smirnov distance and its asymptotic p-value (reported, not part of inside_noise). With
+about a hundred quantities at two standard errors, about five rows are expected outside the
+noise by chance alone; a |z| far above 2 is a real difference.
+
+    python -m keepaway_bench.validation.probes prefix=/work/rcss out=DIR [reps=200] [probes=ball,kick,...]
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import re
+import select
+import shlex
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .server import READY_LINE, _alive, _stop
+
+PROBES = ("ball", "kick", "dash", "turn", "collide")
+TEAM = "probe"
+# observation columns: obs[rep, k, obj, col]; obj 0 = ball, 1..N = players by uniform number
+X, Y, VX, VY, BODY = range(5)
+BALL = 0
+BALL_PARK = (45.0, -30.0)
+CMD_NAMES = ("", "kick", "dash", "turn")
+
+
+def _park(unum: int) -> tuple[float, float]:
+    """Parking spot of player `unum`: far from every scene and 4 m from the next spot."""
+    return (-45.0 + 4.0 * unum, -30.0)
+
+
+class ProbeError(RuntimeError):
+    """A probe run that could not be completed, as one line (every started process stopped)."""
+
+
+# ------------------------------------------------------------------------------------------------
+# scenarios and quantities
+# ------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Quantity:
+    """One measured number per repetition: `fn(obs)` -> (reps,) values; `quantum` of the logged value."""
+
+    name: str
+    unit: str
+    fn: Callable[[np.ndarray], np.ndarray]
+    kind: str = "num"  # "num": a 6-digit see_global number; "deg": a body angle in whole degrees
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """An initial state, one command per player per cycle, and what is measured after the steps.
+
+    players[i] = (x, y, body, vx, vy) of uniform number i + 1; ball = (x, y, vx, vy) or None (parked);
+    commands[k][i] = (name, a, b) with name in "", "kick", "dash", "turn", sent by player i + 1 before
+    step k + 1 (cycles = len(commands)).
+    """
+
+    probe: str
+    name: str
+    what: str
+    source: str
+    players: tuple[tuple[float, float, float, float, float], ...]
+    ball: tuple[float, float, float, float] | None
+    commands: tuple[tuple[tuple[str, float, float], ...], ...]
+    quantities: tuple[Quantity, ...] = field(default_factory=tuple)
+
+    @property
+    def cycles(self) -> int:
+        return len(self.commands)
+
+
+def _num(v: float) -> str:
+    """A number as the server's sscanf reads it."""
+    return repr(float(v)) if not float(v).is_integer() else str(int(v))
+
+
+def _speed(obj: int, k: int) -> Callable[[np.ndarray], np.ndarray]:
+    return lambda o: np.hypot(o[:, k - 1, obj, VX], o[:, k - 1, obj, VY])
+
+
+def _vdir(obj: int, k: int, ref: float = 0.0) -> Callable[[np.ndarray], np.ndarray]:
+    """Direction of the velocity relative to `ref`, in (-180, 180] degrees."""
+    def f(o: np.ndarray) -> np.ndarray:
+        d = np.degrees(np.arctan2(o[:, k - 1, obj, VY], o[:, k - 1, obj, VX])) - ref
+        return (d + 180.0) % 360.0 - 180.0
+    return f
+
+
+def _col(obj: int, k: int, col: int) -> Callable[[np.ndarray], np.ndarray]:
+    return lambda o: o[:, k - 1, obj, col].copy()
+
+
+def _gap(a: int, b: int, k: int) -> Callable[[np.ndarray], np.ndarray]:
+    return lambda o: np.hypot(o[:, k - 1, a, X] - o[:, k - 1, b, X], o[:, k - 1, a, Y] - o[:, k - 1, b, Y])
+
+
+def _decay(obj: int, k0: int, k1: int) -> Callable[[np.ndarray], np.ndarray]:
+    """Per-cycle decay of the speed between cycles k0 and k1: (|v_k1| / |v_k0|) ** (1 / (k1 - k0))."""
+    return lambda o: (_speed(obj, k1)(o) / _speed(obj, k0)(o)) ** (1.0 / (k1 - k0))
+
+
+# modern (rcssserver 19) constants used only for the noise-free reference of the kick noise (§4.1, §5.3)
+_KPR, _KM, _PS, _BS, _BSM, _BAM, _BD = 0.027, 0.7, 0.3, 0.085, 3.0, 2.7, 0.94
+
+
+def nominal_kick_velocity(player: tuple[float, float, float], ball: tuple[float, float, float, float],
+                          power: float, kdir: float) -> tuple[float, float]:
+    """Noise-free ball velocity right after a kick, before decay (§5.3, §5.6; src/player.cpp `Player::kick`,
+    src/object.cpp `MPObject::_inc`): ball velocity + the kick's acceleration (capped at ball_accel_max),
+    capped at ball_speed_max. player = (x, y, body); ball = (x, y, vx, vy)."""
+    px, py, body = player
+    bx, by, bvx, bvy = ball
+    rx, ry = bx - px, by - py
+    d = math.hypot(rx, ry)
+    if d > _PS + _BS + _KM:
+        return bvx, bvy
+    dir_diff = abs((math.degrees(math.atan2(ry, rx)) - body + 180.0) % 360.0 - 180.0)
+    eff = power * _KPR * (1.0 - 0.25 * dir_diff / 180.0 - 0.25 * (d - _PS - _BS) / _KM)
+    ax, ay = eff * math.cos(math.radians(body + kdir)), eff * math.sin(math.radians(body + kdir))
+    a = math.hypot(ax, ay)
+    if a > _BAM:
+        ax, ay = ax * _BAM / a, ay * _BAM / a
+    vx, vy = bvx + ax, bvy + ay
+    v = math.hypot(vx, vy)
+    if v > _BSM:
+        vx, vy = vx * _BSM / v, vy * _BSM / v
+    return vx, vy
+
+
+def _kick_dev(player: tuple[float, float, float], ball: tuple[float, float, float, float], power: float,
+              kdir: float) -> Callable[[np.ndarray], np.ndarray]:
+    """|v_1 / ball_decay - nominal|: the kick noise plus the ball's motion noise of that step (§5.3, §5.6)."""
+    nx, ny = nominal_kick_velocity(player, ball, power, kdir)
+    return lambda o: np.hypot(o[:, 0, BALL, VX] / _BD - nx, o[:, 0, BALL, VY] / _BD - ny)
+
+
+def _cmds(n_cycles: int, *per_player: tuple[str, float, float]) -> tuple:
+    return tuple(tuple(per_player) for _ in range(n_cycles))
+
+
+NONE = ("", 0.0, 0.0)
+
+
+def _ball_scenarios() -> list[Scenario]:
+    src = "§4.1, §5.6; src/object.cpp MPObject::_inc, MPObject::noise"
+    out = []
+    for name, ball, ks in (("roll_v2", (-20.0, 0.0, 2.0, 0.0), (1, 5, 10, 20)),
+                           ("roll_v3_37deg", (-25.0, -10.0, 2.4, 1.8), (1, 10, 20))):
+        ref = math.degrees(math.atan2(ball[3], ball[2]))
+        q = [Quantity(f"speed after {k} cycles", "m/cycle", _speed(BALL, k)) for k in ks]
+        q += [Quantity(f"direction after {k} cycles (rel. to start)", "deg", _vdir(BALL, k, ref)) for k in ks[1:]]
+        q += [Quantity("decay per cycle, cycles 1..20", "1", _decay(BALL, 1, 20)),
+              Quantity("x after 20 cycles", "m", _col(BALL, 20, X)),
+              Quantity("y after 20 cycles", "m", _col(BALL, 20, Y))]
+        out.append(Scenario("ball", name, f"ball at ({ball[0]:g}, {ball[1]:g}) with velocity ({ball[2]:g}, {ball[3]:g}), "
+                            "no player near, 20 cycles", src, ((*_park(1), 0.0, 0.0, 0.0),), ball, _cmds(20, NONE), tuple(q)))
+    return out
+
+
+def _kick_scenarios() -> list[Scenario]:
+    src = "§5.3, §5.6; src/player.cpp Player::kick, Player::ballKickable, src/object.cpp MPObject::_inc"
+    rows = [  # name, ball (x, y, vx, vy) with the player at (0, 0) body 0, power, direction
+        ("p100_ahead0.6", (0.6, 0.0, 0.0, 0.0), 100.0, 0.0),
+        ("p50_ahead0.6", (0.6, 0.0, 0.0, 0.0), 50.0, 0.0),
+        ("p100_dir60_ahead0.6", (0.6, 0.0, 0.0, 0.0), 100.0, 60.0),
+        ("p100_side0.8", (0.0, 0.8, 0.0, 0.0), 100.0, 0.0),
+        ("p100_behind1.0_dir180", (-1.0, 0.0, 0.0, 0.0), 100.0, 180.0),
+        ("p100_edge1.08", (1.08, 0.0, 0.0, 0.0), 100.0, 0.0),
+        ("p100_moving_ball_1.0_side", (0.5, 0.0, 0.0, 1.0), 100.0, 0.0),
+        ("p100_moving_ball_2.0_cap", (0.5, 0.0, 2.0, 0.0), 100.0, 0.0),
+    ]
+    out = []
+    for name, ball, power, kdir in rows:
+        pl = (0.0, 0.0, 0.0)
+        nx, ny = nominal_kick_velocity(pl, ball, power, kdir)
+        ref = math.degrees(math.atan2(ny, nx))
+        q = (Quantity("ball speed after 1 cycle", "m/cycle", _speed(BALL, 1)),
+             Quantity("ball direction after 1 cycle (rel. to noise-free)", "deg", _vdir(BALL, 1, ref)),
+             Quantity("|v1/decay - noise-free|: kick + motion noise", "m/cycle", _kick_dev(pl, ball, power, kdir)))
+        out.append(Scenario("kick", name, f"player (0, 0) body 0, ball ({ball[0]:g}, {ball[1]:g}) velocity "
+                            f"({ball[2]:g}, {ball[3]:g}), kick {power:g} {kdir:g}; noise-free result "
+                            f"|v| {math.hypot(nx, ny) * _BD:.4f} after decay", src,
+                            ((0.0, 0.0, 0.0, 0.0, 0.0),), ball, _cmds(1, ("kick", power, kdir)), q))
+    # a ball just outside the kickable area: the kick does nothing (src/player.cpp Player::ballKickable)
+    out.append(Scenario("kick", "p100_outside1.10", "player (0, 0) body 0, ball (1.1, 0) at rest, kick 100 0: "
+                        "not kickable (1.1 > 1.085)", src, ((0.0, 0.0, 0.0, 0.0, 0.0),), (1.1, 0.0, 0.0, 0.0),
+                        _cmds(1, ("kick", 100.0, 0.0)),
+                        (Quantity("ball speed after 1 cycle", "m/cycle", _speed(BALL, 1)),
+                         Quantity("ball x after 1 cycle", "m", _col(BALL, 1, X)))))
+    return out
+
+
+def _dash_scenarios() -> list[Scenario]:
+    src = "§5.4, §5.6; src/player.cpp Player::dash, Player::applyDashEffect, src/leg.cpp Leg::calcDashAccel"
+    P = 1
+    out = [
+        Scenario("dash", "p100_from_rest", "player (0, 0) body 0 at rest, dash 100 for 10 cycles", src,
+                 ((0.0, 0.0, 0.0, 0.0, 0.0),), None, _cmds(10, ("dash", 100.0, 0.0)),
+                 tuple([Quantity(f"speed after {k} cycles", "m/cycle", _speed(P, k)) for k in (1, 2, 3, 10)]
+                       + [Quantity(f"x after {k} cycles", "m", _col(P, k, X)) for k in (1, 2, 3, 5, 10)]
+                       + [Quantity("y after 10 cycles", "m", _col(P, 10, Y)),
+                          Quantity("body after 10 cycles", "deg", _col(P, 10, BODY), "deg")])),
+        Scenario("dash", "p50_from_rest", "player (0, 0) body 0 at rest, dash 50 for 5 cycles", src,
+                 ((0.0, 0.0, 0.0, 0.0, 0.0),), None, _cmds(5, ("dash", 50.0, 0.0)),
+                 (Quantity("speed after 1 cycle", "m/cycle", _speed(P, 1)),
+                  Quantity("speed after 5 cycles", "m/cycle", _speed(P, 5)),
+                  Quantity("x after 5 cycles", "m", _col(P, 5, X)))),
+        Scenario("dash", "p100_from_0.8_cap", "player (0, 0) body 0 moving (0.8, 0), dash 100: 1.4 capped at "
+                 "player_speed_max 1.05", src, ((0.0, 0.0, 0.0, 0.8, 0.0),), None, _cmds(1, ("dash", 100.0, 0.0)),
+                 (Quantity("speed after 1 cycle", "m/cycle", _speed(P, 1)),
+                  Quantity("x after 1 cycle", "m", _col(P, 1, X)))),
+        Scenario("dash", "p-100_from_rest", "player (0, 0) body 0 at rest, dash -100: min_dash_power 0 in v19",
+                 src, ((0.0, 0.0, 0.0, 0.0, 0.0),), None, _cmds(3, ("dash", -100.0, 0.0)),
+                 (Quantity("speed after 3 cycles", "m/cycle", _speed(P, 3)),
+                  Quantity("x after 3 cycles", "m", _col(P, 3, X)))),
+        Scenario("dash", "p100_body45", "player (0, 0) body 45 at rest, dash 100 for 5 cycles", src,
+                 ((0.0, 0.0, 45.0, 0.0, 0.0),), None, _cmds(5, ("dash", 100.0, 0.0)),
+                 (Quantity("speed after 5 cycles", "m/cycle", _speed(P, 5)),
+                  Quantity("direction after 5 cycles (rel. to 45)", "deg", _vdir(P, 5, 45.0)),
+                  Quantity("x after 5 cycles", "m", _col(P, 5, X)),
+                  Quantity("y after 5 cycles", "m", _col(P, 5, Y)))),
+    ]
+    return out
+
+
+def _turn_scenarios() -> list[Scenario]:
+    src = "§5.5; src/player.cpp Player::turn (moment / (1 + inertia_moment * |v|), noise 1 + U(-player_rand, player_rand))"
+    out = []
+    for speed, moment in ((0.0, 60.0), (0.0, 120.0), (0.0, -90.0), (0.2, 120.0), (0.4, 180.0), (1.0, 180.0)):
+        nominal = moment / (1.0 + 5.0 * speed)
+        out.append(Scenario("turn", f"m{moment:g}_v{speed:g}", f"player (0, 0) body 0 moving ({speed:g}, 0), turn "
+                            f"{moment:g}: noise-free {nominal:g} deg", src, ((0.0, 0.0, 0.0, speed, 0.0),), None,
+                            _cmds(1, ("turn", moment, 0.0)),
+                            (Quantity("body after 1 cycle", "deg", _col(1, 1, BODY), "deg"),)))
+    return out
+
+
+def _collide_scenarios() -> list[Scenario]:
+    src = "§5.7; src/stadium.cpp Stadium::collisions, calcCollisionPos, src/object.h MPObject::updateCollisionVel"
+    return [
+        Scenario("collide", "ball_into_player", "player (0, 0) at rest, ball (-1.5, 0) moving (1.3, 0): overlap "
+                 "after the step", src, ((0.0, 0.0, 0.0, 0.0, 0.0),), (-1.5, 0.0, 1.3, 0.0), _cmds(1, NONE),
+                 (Quantity("ball x", "m", _col(BALL, 1, X)), Quantity("ball vx", "m/cycle", _col(BALL, 1, VX)),
+                  Quantity("player x", "m", _col(1, 1, X)), Quantity("player vx", "m/cycle", _col(1, 1, VX)),
+                  Quantity("ball-player distance", "m", _gap(BALL, 1, 1)))),
+        Scenario("collide", "player_into_player", "player 1 (0, 0) at rest, player 2 (1.0, 0) moving (-0.7, 0): "
+                 "overlap after the step", src, ((0.0, 0.0, 0.0, 0.0, 0.0), (1.0, 0.0, 180.0, -0.7, 0.0)), None,
+                 _cmds(1, NONE, NONE),
+                 (Quantity("player 1 x", "m", _col(1, 1, X)), Quantity("player 2 x", "m", _col(2, 1, X)),
+                  Quantity("player 1 vx", "m/cycle", _col(1, 1, VX)), Quantity("player 2 vx", "m/cycle", _col(2, 1, VX)),
+                  Quantity("distance", "m", _gap(1, 2, 1)))),
+        Scenario("collide", "head_on_offset", "player 1 (-0.5, 0) moving (0.5, 0), player 2 (0.5, 0.1) moving (-0.5, 0): "
+                 "overlap after the step", src, ((-0.5, 0.0, 0.0, 0.5, 0.0), (0.5, 0.1, 180.0, -0.5, 0.0)), None,
+                 _cmds(1, NONE, NONE),
+                 (Quantity("player 1 y", "m", _col(1, 1, Y)), Quantity("player 2 y", "m", _col(2, 1, Y)),
+                  Quantity("player 1 vx", "m/cycle", _col(1, 1, VX)), Quantity("player 2 vx", "m/cycle", _col(2, 1, VX)),
+                  Quantity("distance", "m", _gap(1, 2, 1)))),
+        Scenario("collide", "placed_overlap", "player 1 (0, 0), player 2 (0.3, 0), both at rest, placed overlapping "
+                 "(the server separates them in the move, the simulator in the step)", src,
+                 ((0.0, 0.0, 0.0, 0.0, 0.0), (0.3, 0.0, 0.0, 0.0, 0.0)), None, _cmds(1, NONE, NONE),
+                 (Quantity("player 1 x", "m", _col(1, 1, X)), Quantity("player 2 x", "m", _col(2, 1, X)),
+                  Quantity("distance", "m", _gap(1, 2, 1)))),
+    ]
+
+
+def scenarios(probes: tuple[str, ...] | list[str] | None = None) -> list[Scenario]:
+    """The scenarios of the named probes (all of PROBES when None), in PROBES order."""
+    chosen = _check_probes(probes)
+    make = {"ball": _ball_scenarios, "kick": _kick_scenarios, "dash": _dash_scenarios, "turn": _turn_scenarios,
+            "collide": _collide_scenarios}
+    return [s for p in PROBES if p in chosen for s in make[p]()]
+
+
+def _check_probes(probes: tuple[str, ...] | list[str] | None) -> tuple[str, ...]:
+    if probes is None:
+        return PROBES
+    probes = tuple(probes)
+    bad = [p for p in probes if p not in PROBES]
+    if bad or not probes:
+        raise ValueError(f"probes={','.join(probes)!r}: expected a comma-separated subset of {','.join(PROBES)}")
+    return probes
+
+
+def n_players(scs: list[Scenario]) -> int:
+    return max(len(s.players) for s in scs)
+
+
+# ------------------------------------------------------------------------------------------------
+# statistics
+# ------------------------------------------------------------------------------------------------
+def quantum(kind: str, real_mean: float, noisy: bool = False) -> float:
+    """Allowance for the log's resolution: 6 significant digits (num); whole degrees (deg), needed only where
+    both sides are noise-free (a noisy angle is rounded the same way on both sides)."""
+    if kind == "deg":
+        return 0.0 if noisy else 1.0
+    if kind == "count":
+        return 0.0
+    return 1e-5 * max(1.0, abs(real_mean)) if math.isfinite(real_mean) else 0.0
+
+
+def se_of_sd(x: np.ndarray) -> float:
+    """Large-sample standard error of the sample sd, from the fourth central moment (0 for constant data)."""
+    x = np.asarray(x, dtype=float)
+    n = len(x)
+    if n < 2:
+        return math.nan
+    s = float(x.std(ddof=1))
+    if s == 0.0:
+        return 0.0
+    m4 = float(np.mean((x - x.mean()) ** 4))
+    return math.sqrt(max(m4 - s ** 4, 0.0) / (4.0 * s * s * n))
+
+
+def ks_2samp(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """Two-sample Kolmogorov-Smirnov distance and its asymptotic p-value (Kolmogorov's series)."""
+    a, b = np.sort(np.asarray(a, dtype=float)), np.sort(np.asarray(b, dtype=float))
+    if len(a) == 0 or len(b) == 0:
+        return math.nan, math.nan
+    grid = np.concatenate([a, b])
+    d = float(np.max(np.abs(np.searchsorted(a, grid, side="right") / len(a)
+                            - np.searchsorted(b, grid, side="right") / len(b))))
+    ne = len(a) * len(b) / (len(a) + len(b))
+    lam = (math.sqrt(ne) + 0.12 + 0.11 / math.sqrt(ne)) * d
+    if lam < 1e-3:
+        return d, 1.0
+    p = 2.0 * sum((-1) ** (k - 1) * math.exp(-2.0 * k * k * lam * lam) for k in range(1, 101))
+    return d, float(min(max(p, 0.0), 1.0))
+
+
+COLUMNS = ("probe", "scenario", "quantity", "unit", "n_real", "n_sim", "real_mean", "real_sd", "sim_mean", "sim_sd",
+           "diff", "tol", "z", "sd_ok", "ks_d", "ks_p", "inside_noise")
+
+
+def compare(real: np.ndarray, sim: np.ndarray, kind: str = "num") -> dict:
+    """Statistics of one quantity, real vs sim (per-repetition values); see the module docstring for inside_noise."""
+    real, sim = np.asarray(real, dtype=float), np.asarray(sim, dtype=float)
+    if real.ndim != 1 or sim.ndim != 1 or len(real) < 2 or len(sim) < 2:
+        raise ValueError(f"compare: expected two 1-D samples of at least 2 values, got shapes {real.shape} and {sim.shape}")
+    if not (np.all(np.isfinite(real)) and np.all(np.isfinite(sim))):
+        raise ValueError("compare: non-finite values")
+    if kind not in ("num", "deg", "count"):
+        raise ValueError(f"compare: kind={kind!r}; expected num, deg or count")
+    rm, sm = float(real.mean()), float(sim.mean())
+    rs, ss = float(real.std(ddof=1)), float(sim.std(ddof=1))
+    noisy = rs > quantum(kind, rm) or ss > quantum(kind, rm)
+    q = quantum(kind, rm, noisy)
+    se = math.sqrt(rs ** 2 / len(real) + ss ** 2 / len(sim))
+    tol = max(2.0 * se, q)
+    diff = sm - rm
+    mean_ok = abs(diff) <= tol
+    sd_ok: bool | None = None
+    if noisy:
+        sd_ok = abs(ss - rs) <= max(2.0 * math.hypot(se_of_sd(real), se_of_sd(sim)), q)
+    ks_d, ks_p = ks_2samp(real, sim) if noisy else (math.nan, math.nan)
+    return {"n_real": len(real), "n_sim": len(sim), "real_mean": rm, "real_sd": rs, "sim_mean": sm, "sim_sd": ss,
+            "diff": diff, "tol": tol, "z": diff / se if se > 0 else (0.0 if diff == 0 else math.inf),
+            "sd_ok": sd_ok, "ks_d": ks_d, "ks_p": ks_p, "inside_noise": bool(mean_ok and (sd_ok is not False))}
+
+
+def table(scs: list[Scenario], real: dict[str, np.ndarray], sim: dict[str, np.ndarray]) -> list[dict]:
+    """One row per quantity of every scenario; real[name] / sim[name] are observation arrays (reps, K, 1+N, 5)."""
+    rows = []
+    for s in scs:
+        for q in s.quantities:
+            r = compare(q.fn(real[s.name]), q.fn(sim[s.name]), q.kind)
+            rows.append({"probe": s.probe, "scenario": s.name, "quantity": q.name, "unit": q.unit, **r})
+    return rows
+
+
+def control_table(scs: list[Scenario], real: dict[str, np.ndarray]) -> list[dict]:
+    """The same table for the real server against itself (odd vs even repetitions): the test's false-alarm rate."""
+    return table(scs, {k: v[0::2] for k, v in real.items()}, {k: v[1::2] for k, v in real.items()})
+
+
+# ------------------------------------------------------------------------------------------------
+# sim side
+# ------------------------------------------------------------------------------------------------
+def quantise(obs: np.ndarray) -> np.ndarray:
+    """The see_global's resolution: 6 significant digits for x, y, vx, vy; body in whole degrees (rint)."""
+    out = np.array([float(f"{v:.6g}") for v in obs.ravel()]).reshape(obs.shape)
+    out[..., BODY] = np.rint(obs[..., BODY])
+    return out
+
+
+def run_sim(scs: list[Scenario], reps: int, seed: int = 0, n: int | None = None) -> dict[str, np.ndarray]:
+    """Each scenario `reps` times through sim/physics.step (profile modern), quantised like the see_global.
+
+    Every scenario has its own field stream (`field_seeds(seed, 1, first=i)`, i its index in
+    `scenarios()`) and simulates only its own players (the real side's other players stand parked and
+    at rest, so they change nothing but the order of random draws), so a scenario's numbers do not
+    depend on which other probes run. `n` pads the observations to the real side's player count.
+    """
+    from ..sim import params, physics
+    from ..sim.world import field_seeds, stream_states, PX, PY, PVX, PVY, PBODY, BX, BY, BVX, BVY
+    from ..task import TaskSpec
+
+    if reps < 2:
+        raise ValueError(f"reps={reps}: expected at least 2")
+    prm = params.build(TaskSpec(profile="modern"))
+    n_all = n_players(scs) if n is None else n
+    names = {"": physics.CMD_NONE, "kick": physics.CMD_KICK, "dash": physics.CMD_DASH, "turn": physics.CMD_TURN}
+    out: dict[str, np.ndarray] = {}
+    every = [s.name for s in scenarios(None)]
+    for i, sc in enumerate(scs):
+        rng = stream_states(field_seeds(seed, 1, first=every.index(sc.name) if sc.name in every else 1000 + i))
+        n = len(sc.players)
+        players = np.zeros((n, 6))
+        ball = np.zeros(4)
+        cmds = np.zeros((n, 3))
+        scratch = np.zeros((n + 1, 5))
+        obs = np.zeros((reps, sc.cycles, 1 + n_all, 5))
+        for u in range(n + 1, n_all + 1):
+            obs[:, :, u, X], obs[:, :, u, Y] = _park(u)
+        for r in range(reps):
+            players[:] = 0.0
+            for p, (x, y, body, vx, vy) in enumerate(sc.players):
+                players[p, PX], players[p, PY], players[p, PBODY], players[p, PVX], players[p, PVY] = x, y, body, vx, vy
+            ball[:] = (*BALL_PARK, 0.0, 0.0) if sc.ball is None else sc.ball
+            for k, row in enumerate(sc.commands):
+                cmds[:] = 0.0
+                for p, (c, a, b) in enumerate(row):
+                    cmds[p] = (names[c], a, b)
+                physics.step(rng, 0, prm, players, ball, cmds, scratch)
+                obs[r, k, BALL, :4] = ball[[BX, BY, BVX, BVY]]
+                obs[r, k, 1:1 + n, :] = players[:, [PX, PY, PVX, PVY, PBODY]]
+            obs[r, :, BALL, BODY] = np.nan
+        out[sc.name] = quantise(obs)
+    return out
+
+
+# ------------------------------------------------------------------------------------------------
+# real side: the UDP clients (run inside the network namespace by _worker_main)
+# ------------------------------------------------------------------------------------------------
+_NUM = r"(-?[0-9.]+(?:e[-+]?[0-9]+)?)"
+_BALL_RE = re.compile(r"\(\(b\) " + " ".join([_NUM] * 4) + r"\)")
+_PLAYER_RE = re.compile(r"\(\(p \"([^\"]+)\" (\d+)(?: goalie)?\) " + " ".join([_NUM] * 6))
+_TIME_RE = re.compile(r"^\(see_global (\d+)")
+
+
+def parse_see_global(msg: str, n: int, team: str = TEAM) -> tuple[int, np.ndarray]:
+    """(time, state (1 + n, 5)) from a trainer's see_global (src/visualsendercoach.cpp, serializercoachstdv*.cpp):
+    row 0 the ball (x, y, vx, vy, nan), row u player u of `team` (x, y, vx, vy, body); missing players nan."""
+    m = _TIME_RE.match(msg)
+    b = _BALL_RE.search(msg)
+    if not m or not b:
+        raise ProbeError(f"unreadable see_global: {msg[:120]!r}")
+    st = np.full((1 + n, 5), np.nan)
+    st[0, :4] = [float(v) for v in b.groups()]
+    for pm in _PLAYER_RE.finditer(msg):
+        u = int(pm.group(2))
+        if pm.group(1) == team and 1 <= u <= n:
+            x, y, vx, vy, body, _neck = (float(v) for v in pm.groups()[2:])
+            st[u] = (x, y, vx, vy, body)
+    return int(m.group(1)), st
+
+
+class _Client:
+    """One UDP client of the server; after the init reply it talks to the server's dedicated port."""
+
+    def __init__(self, name: str, port: int) -> None:
+        self.name = name
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.dest = ("127.0.0.1", port)
+        self.inbox: list[str] = []
+
+    def send(self, msg: str) -> None:
+        self.sock.sendto(msg.encode() + b"\0", self.dest)
+
+    def recv(self, timeout: float) -> str | None:
+        r, _, _ = select.select([self.sock], [], [], max(timeout, 0.0))
+        if not r:
+            return None
+        data, addr = self.sock.recvfrom(65536)
+        self.dest = addr
+        return data.split(b"\0", 1)[0].decode(errors="replace")
+
+    def wait_for(self, pred: Callable[[str], bool], timeout: float, what: str) -> str:
+        deadline = time.monotonic() + timeout
+        while True:
+            left = deadline - time.monotonic()
+            msg = self.recv(left) if left > 0 else None
+            if msg is None:
+                raise ProbeError(f"{self.name}: no {what} from rcssserver within {timeout:g} s")
+            if msg.startswith("(error"):
+                raise ProbeError(f"{self.name}: rcssserver answered {msg[:100]}")
+            self.inbox.append(msg)
+            if pred(msg):
+                return msg
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def _params(msg: str) -> dict[str, str]:
+    return dict(re.findall(r"\((\w+) ([^()\s]+)\)", msg))
+
+
+class RealSession:
+    """A trainer and `n` scripted players connected to a server in synch mode (inside its network namespace)."""
+
+    def __init__(self, port: int, n: int, msg_timeout: float = 10.0) -> None:
+        self.n, self.timeout = n, msg_timeout
+        self.coach = _Client("trainer", port + 1)
+        self.players: list[_Client] = []
+        self.time = -1
+        self.info: dict = {}
+        try:
+            self._connect(port)
+        except BaseException:
+            self.close()
+            raise
+
+    def _connect(self, port: int) -> None:
+        for attempt in range(int(self.timeout)):  # the server may still be opening its sockets
+            self.coach.send("(init (version 15))")
+            try:
+                self.coach.wait_for(lambda m: m.startswith("(init ok"), 1.0, "(init ok)")
+                break
+            except ProbeError:
+                if attempt == int(self.timeout) - 1:
+                    raise ProbeError(f"trainer: no (init ok) from rcssserver within {self.timeout:g} s")
+        sp = self.coach.wait_for(lambda m: m.startswith("(server_param"), self.timeout, "server_param")
+        self.info["server_param"] = _params(sp)
+        for u in range(1, self.n + 1):
+            c = _Client(f"player {u}", port)
+            self.players.append(c)
+            c.send(f"(init {TEAM} (version 15))")
+            c.wait_for(lambda m: m.startswith("(init "), self.timeout, "(init ...) reply")
+            if u == 1:
+                pt = c.wait_for(lambda m: m.startswith("(player_type (id 0)"), self.timeout, "player_type 0")
+                self.info["player_type_0"] = _params(pt)
+        self.coach.send("(eye on)")
+        self.coach.wait_for(lambda m: m.startswith("(ok eye on"), self.timeout, "(ok eye on)")
+        self._wait_think()
+
+    def _wait_think(self) -> np.ndarray:
+        """Wait for every client's (think); the trainer's last see_global before it is the state."""
+        see: str | None = None
+        while True:
+            m = self.coach.wait_for(lambda m: m.startswith("(see_global") or m == "(think)", self.timeout,
+                                    "(think) or see_global")
+            if m == "(think)":
+                break
+            see = m
+        for c in self.players:
+            c.wait_for(lambda m: m == "(think)", self.timeout, "(think)")
+        for c in [self.coach] + self.players:
+            c.inbox.clear()
+        if see is None:
+            raise ProbeError("trainer: (think) without a see_global before it")
+        t, st = parse_see_global(see, self.n)
+        self.time = t
+        return st
+
+    def cycle(self, moves: list[str], cmds: list[str]) -> tuple[int, np.ndarray]:
+        """One cycle after a (think): trainer commands (each confirmed), player commands, every (done); then
+        the next (think). Returns (see_global time, state after the step)."""
+        for m in moves:
+            self.coach.send(m)
+        for m in moves:
+            self.coach.wait_for(lambda r: r.startswith("(ok "), self.timeout, f"ok for {m}")
+        for c, cmd in zip(self.players, cmds):
+            if cmd:
+                c.send(cmd)
+            c.send("(done)")
+        self.coach.send("(done)")
+        st = self._wait_think()
+        return self.time, st
+
+    def placement(self, sc: Scenario) -> list[str]:
+        """Trainer commands for the scenario's initial state: `(recover)` (stamina, effort, recovery and the
+        stamina capacity back to their start values, src/stadium.cpp `Stadium::recoveryPlayers`, as at every
+        keepaway reset), park the ball and every player, then place."""
+        mv = ["(recover)", f"(move (ball) {BALL_PARK[0]:g} {BALL_PARK[1]:g} 0 0 0)"]
+        mv += [f"(move (player {TEAM} {u}) {_park(u)[0]:g} {_park(u)[1]:g} 0 0 0)" for u in range(1, self.n + 1)]
+        for u, (x, y, body, vx, vy) in enumerate(sc.players, start=1):
+            mv.append(f"(move (player {TEAM} {u}) {_num(x)} {_num(y)} {_num(body)} {_num(vx)} {_num(vy)})")
+        if sc.ball is not None:
+            x, y, vx, vy = sc.ball
+            mv.append(f"(move (ball) {_num(x)} {_num(y)} 0 {_num(vx)} {_num(vy)})")
+        return mv
+
+    def run(self, sc: Scenario, reps: int, max_redo: int = 20) -> tuple[np.ndarray, int]:
+        """`reps` repetitions of one scenario; (observations (reps, K, 1 + n, 5), repetitions redone)."""
+        obs = np.full((reps, sc.cycles, 1 + self.n, 5), np.nan)
+        redo = 0
+        r = 0
+        while r < reps:
+            t0 = self.time
+            ok = True
+            for k, row in enumerate(sc.commands):
+                cmds = [_command(*c) for c in row] + [""] * (self.n - len(row))
+                t, st = self.cycle(self.placement(sc) if k == 0 else [], cmds)
+                ok = ok and t == t0 + k + 1
+                obs[r, k] = st
+            if ok:
+                r += 1
+            else:
+                redo += 1
+                if redo > max_redo:
+                    raise ProbeError(f"{sc.name}: more than {max_redo} repetitions with a skipped cycle (a late client)")
+        return obs, redo
+
+    def close(self) -> None:
+        for c in [self.coach] + self.players:
+            try:
+                c.send("(bye)")
+            except OSError:
+                pass
+            c.close()
+
+
+def _command(name: str, a: float, b: float) -> str:
+    if name == "":
+        return ""
+    if name == "kick":
+        return f"(kick {_num(a)} {_num(b)})"
+    return f"({name} {_num(a)})"
+
+
+def server_command(server: str | Path, port: int = 6000) -> list[str]:
+    """The probe server's command line: coach mode, synch mode, no keepaway, keepaway.sh's stamina_inc_max,
+    no logs; everything else rcssserver 19's defaults."""
+    opts = {"port": port, "coach_port": port + 1, "olcoach_port": port + 2, "coach": 1, "synch_mode": 1,
+            "keepaway": 0, "stamina_inc_max": 3500, "game_logging": 0, "text_logging": 0, "keepaway_logging": 0}
+    return [str(server)] + [f"server::{k}={v}" for k, v in opts.items()]
+
+
+def _worker_main(argv: list[str] | None = None) -> int:
+    """Inside the network namespace: start rcssserver, run the job, write the observations (job.json -> obs.npz)."""
+    job = json.loads(Path((sys.argv[1:] if argv is None else argv)[0]).read_text())
+    work = Path(job["work"])
+    scs = [s for s in scenarios(job["probes"])]
+    n = n_players(scs)
+    srv: subprocess.Popen | None = None
+    sess: RealSession | None = None
+    try:
+        cmd = ["stdbuf", "-oL", "-eL"] + server_command(job["server"], job["port"])
+        srv = subprocess.Popen(cmd, cwd=work, env={**os.environ, "HOME": str(work / "home")},
+                               stdin=subprocess.DEVNULL, stdout=open(work / "server.out", "w"),
+                               stderr=open(work / "server.err", "w"))
+        with open(work / "pids", "a") as f:
+            f.write(f"server {srv.pid}\n")
+        deadline = time.monotonic() + job["startup_s"]
+        while READY_LINE not in (work / "server.out").read_text(errors="replace"):
+            if srv.poll() is not None:
+                err = (work / "server.err").read_text(errors="replace").strip().splitlines()
+                raise ProbeError(f"rcssserver exited at start-up ({srv.returncode})" + (f": {err[-1][:200]}" if err else ""))
+            if time.monotonic() > deadline:
+                raise ProbeError(f"rcssserver not up within {job['startup_s']:g} s")
+            time.sleep(0.05)
+        sess = RealSession(job["port"], n, job["msg_timeout_s"])
+        sess.cycle(["(change_mode play_on)"], [""] * n)
+        arrays, redo, t0 = {}, {}, time.monotonic()
+        cycles0 = sess.time
+        for sc in scs:
+            arrays[sc.name], redo[sc.name] = sess.run(sc, job["reps"])
+        wall = time.monotonic() - t0
+        np.savez_compressed(work / "obs.npz", **arrays)
+        info = {**sess.info, "redone": redo, "cycles": sess.time - cycles0, "real_wall_s": wall,
+                "cycles_per_s": (sess.time - cycles0) / wall if wall > 0 else math.nan,
+                "server_command": shlex.join(server_command(job["server"], job["port"]))}
+        (work / "real.json").write_text(json.dumps(info, indent=1))
+        return 0
+    except ProbeError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    finally:
+        if sess is not None:
+            sess.close()
+        if srv is not None:
+            _stop([srv.pid])
+            srv.wait(timeout=10)
+
+
+def run_real(prefix: str | Path, scs: list[Scenario], reps: int, work: Path, *, port: int = 6000,
+             timeout_s: float = 1800.0, startup_s: float = 20.0, msg_timeout_s: float = 10.0,
+             netns: bool = True) -> tuple[dict[str, np.ndarray], dict]:
+    """The scenarios on the real server (`<prefix>/bin/rcssserver`), run by a worker in its own network namespace.
+
+    One-line ProbeError, every started process stopped, when the binary is missing, the server does not come
+    up within `startup_s`, a message does not come within `msg_timeout_s`, or the run exceeds `timeout_s`.
+    """
+    server = Path(prefix).resolve() / "bin" / "rcssserver"
+    if not (server.is_file() and os.access(server, os.X_OK)):
+        raise ProbeError(f"missing binary: {server}; build with python -m keepaway_bench.validation.build ...")
+    if netns and shutil.which("unshare") is None:
+        raise ProbeError("unshare not found (util-linux); pass netns=False to probe on the host's loopback")
+    (work / "home").mkdir(exist_ok=True)
+    names = sorted({s.probe for s in scs}, key=PROBES.index)
+    if [s.name for s in scenarios(names)] != [s.name for s in scs]:
+        raise ValueError("run_real: scs must be scenarios(probes) for some probes")
+    job = {"work": str(work), "server": str(server), "probes": names, "reps": reps, "port": port,
+           "startup_s": startup_s, "msg_timeout_s": msg_timeout_s}
+    (work / "job.json").write_text(json.dumps(job))
+    code = "import sys; from keepaway_bench.validation.probes import _worker_main; raise SystemExit(_worker_main())"
+    argv = [sys.executable, "-c", code, str(work / "job.json")]
+    if netns:
+        argv = ["unshare", "-n", "sh", "-c", 'ip link set lo up || { echo "error: ip link set lo up failed" >&2; exit 97; }; '
+                'exec "$@"', "sh"] + argv
+    pkg_root = str(Path(__file__).resolve().parents[2])
+    env = {**os.environ, "PYTHONPATH": pkg_root + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    w = subprocess.Popen(argv, cwd=work, env=env, stdin=subprocess.DEVNULL, stdout=open(work / "worker.out", "w"),
+                         stderr=open(work / "worker.err", "w"), start_new_session=True)
+    try:
+        try:
+            rc = w.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            raise ProbeError(f"real probes exceeded timeout_s={timeout_s:g}")
+    finally:
+        pids = [int(p) for ln in (work / "pids").read_text().splitlines() if (p := ln.split()[-1]).isdigit()] \
+            if (work / "pids").is_file() else []
+        _stop([p for p in pids if _alive(p)])
+        if w.poll() is None:
+            _stop([w.pid])
+        try:
+            os.killpg(w.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        w.wait(timeout=10)
+    if rc != 0:
+        err = [ln for ln in (work / "worker.err").read_text(errors="replace").splitlines() if ln.strip()]
+        line = next((ln for ln in reversed(err) if ln.startswith("error: ")), err[-1] if err else f"exit {rc}")
+        raise ProbeError(line.removeprefix("error: ")[:300])
+    with np.load(work / "obs.npz") as z:
+        obs = {k: z[k] for k in z.files}
+    return obs, json.loads((work / "real.json").read_text())
+
+
+# ------------------------------------------------------------------------------------------------
+# the whole run and its files
+# ------------------------------------------------------------------------------------------------
+def _fmt(v: object) -> str:
+    if isinstance(v, bool) or v is None:
+        return "" if v is None else ("yes" if v else "no")
+    if isinstance(v, float):
+        if math.isnan(v):
+            return ""
+        if math.isinf(v):
+            return "inf"
+        return f"{v:.6g}"
+    return str(v)
+
+
+def _markdown(rows: list[dict], command: str, meta: dict) -> str:
+    cols = ("probe", "scenario", "quantity", "unit", "n_real", "real_mean", "real_sd", "sim_mean", "sim_sd", "diff",
+            "tol", "z", "sd_ok", "ks_p", "inside_noise")
+    out = ["# Physics probes: rcssserver 19 vs the simulator (task.profile=modern)", "",
+           f"Made by `{command}` ({meta['wall_s']:.0f} s wall; real server {meta['real'].get('cycles_per_s', math.nan):.0f} "
+           f"cycles/s; {meta['reps']} repetitions per scenario on each side; sim seed {meta['seed']}).", "",
+           f"Server: rcssserver {meta.get('server_version') or '?'} ({meta.get('server_flags') or '?'}), "
+           f"`{meta['real'].get('server_command', '')}`.", "",
+           "Each repetition starts from the same initial state. inside_noise: |sim mean - real mean| <= tol = "
+           "max(2 combined standard errors, the log's quantum), and where there is noise |sim sd - real sd| <= "
+           "2 combined standard errors of the sd (sd_ok); z = difference / combined standard error; ks_p = two-sample "
+           "Kolmogorov-Smirnov p-value (information only). Details: keepaway_bench/validation/probes.py.", "",
+           f"Outside the noise: {sum(not r['inside_noise'] for r in rows)} of {len(rows)} rows. Control, the same test "
+           f"on the real server against itself (odd vs even repetitions, half the sample each): "
+           f"{meta['control_outside_noise']} of {len(rows)} rows outside; that many are expected by chance.", "",
+           "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows:
+        out.append("| " + " | ".join(_fmt(r[c]) if c != "inside_noise" else ("yes" if r[c] else "**no**") for c in cols) + " |")
+    out += ["", "## Scenarios", ""]
+    for s in meta["scenarios"]:
+        out.append(f"- `{s['name']}` ({s['probe']}): {s['what']}. Source: {s['source']}.")
+    return "\n".join(out) + "\n"
+
+
+def run_probes(prefix: str | Path, out: str | Path, reps: int = 200, probes: list[str] | tuple[str, ...] | None = None,
+               *, seed: int = 0, port: int = 6000, timeout_s: float = 1800.0, startup_s: float = 20.0,
+               msg_timeout_s: float = 10.0, netns: bool = True, command: str | None = None) -> list[dict]:
+    """Run the probes on both sides and write out/physics.{csv,md,json} and out/real_probes.npz; returns the rows.
+
+    Everything is written into a temporary folder beside `out` and renamed to `out` at the end (an existing
+    `out` is replaced only then); on any error the temporary folder is removed and `out` is untouched.
+    """
+    if isinstance(reps, bool) or not isinstance(reps, int) or reps < 2:
+        raise ValueError(f"reps={reps!r}: expected an integer >= 2")
+    scs = scenarios(probes)
+    out = Path(out).resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    t0 = time.monotonic()
+    complete = False
+    try:
+        real_dir = tmp / "real"
+        real_dir.mkdir()
+        real, info = run_real(prefix, scs, reps, real_dir, port=port, timeout_s=timeout_s, startup_s=startup_s,
+                              msg_timeout_s=msg_timeout_s, netns=netns)
+        sim = run_sim(scs, reps, seed=seed)
+        rows = table(scs, real, sim)
+        control = control_table(scs, real)
+        build_json = Path(prefix).resolve() / "build.json"
+        build = json.loads(build_json.read_text()) if build_json.is_file() else None
+        command = command or ("python -m keepaway_bench.validation.probes " + " ".join(
+            [f"prefix={prefix}", f"out={out}", f"reps={reps}"] + ([f"probes={','.join(probes)}"] if probes else [])
+            + ([f"seed={seed}"] if seed else [])))
+        meta = {"command": command, "reps": reps, "seed": seed, "probes": sorted({s.probe for s in scs}, key=PROBES.index),
+                "wall_s": time.monotonic() - t0, "server_version": (build or {}).get("server_version"),
+                "server_flags": (build or {}).get("server_flags"), "build": build, "real": info,
+                "sim": {"profile": "modern", "seed": seed, "quantised_like_see_global": True},
+                "outside_noise": sum(not r["inside_noise"] for r in rows), "rows": len(rows),
+                "control_outside_noise": sum(not r["inside_noise"] for r in control),
+                "scenarios": [{"probe": s.probe, "name": s.name, "what": s.what, "source": s.source,
+                               "players": s.players, "ball": s.ball, "commands": s.commands[0],
+                               "cycles": s.cycles} for s in scs]}
+        with open(tmp / "physics.csv", "w", newline="") as f:
+            wr = csv.DictWriter(f, fieldnames=COLUMNS)
+            wr.writeheader()
+            for r in rows:
+                wr.writerow({c: ("" if r[c] is None else r[c]) for c in COLUMNS})
+        (tmp / "physics.md").write_text(_markdown(rows, command, meta))
+        (tmp / "physics.json").write_text(json.dumps({**meta, "table": rows}, indent=1, default=float) + "\n")
+        np.savez_compressed(tmp / "real_probes.npz", **real)
+        shutil.rmtree(real_dir)
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+            os.replace(out, old / "x")
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+        complete = True
+        return rows
+    finally:
+        if not complete:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m keepaway_bench.validation.probes prefix=DIR out=DIR [reps=200] [probes=ball,kick,...] [seed=0]`"""
+    kinds: dict[str, Callable[[str], object]] = {
+        "prefix": str, "out": str, "reps": int, "probes": lambda v: [p for p in v.split(",") if p],
+        "seed": int, "port": int, "timeout_s": float}
+    kw: dict = {}
+    args = sys.argv[1:] if argv is None else argv
+    try:
+        for a in args:
+            k, sep, v = a.partition("=")
+            if not sep or k not in kinds:
+                raise ValueError(f"unknown argument {a!r}; expected key=value with key in {sorted(kinds)}")
+            try:
+                kw[k] = kinds[k](v)
+            except ValueError:
+                raise ValueError(f"{k}={v!r}: not a valid {kinds[k].__name__ if hasattr(kinds[k], '__name__') else 'value'}")
+        if "prefix" not in kw or "out" not in kw:
+            raise ValueError("missing prefix=DIR or out=DIR")
+        if "probes" in kw:
+            _check_probes(kw["probes"])
+        rows = run_probes(kw.pop("prefix"), kw.pop("out"), command="python -m keepaway_bench.validation.probes "
+                          + " ".join(args), **kw)
+    except (ProbeError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    bad = [r for r in rows if not r["inside_noise"]]
+    print(f"{len(rows)} quantities, {len(bad)} outside the noise")
+    for r in bad:
+        print(f"  {r['probe']}/{r['scenario']}: {r['quantity']}: real {r['real_mean']:.6g} +- {r['real_sd']:.3g}, "
+              f"sim {r['sim_mean']:.6g} +- {r['sim_sd']:.3g} (z {r['z']:.3g}, sd_ok {r['sd_ok']})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
