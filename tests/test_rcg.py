@@ -74,8 +74,8 @@ def test_hand_written_v6_log_reads_exact_values():
     assert list(log.side) == ["l", "l", "r"] and list(log.unum) == [1, 2, 1] and list(log.ptype) == [0, 0, 1]
     assert np.array_equal(log.ball, [[-6, -6, 0, 0], [-5.8, -5.9, 0.188, 0.094], [0, 0, 0, 0]])
     # (l 1): the point-to pair of show 2 is not taken for body / neck
-    assert np.array_equal(log.players[:, 0], [[-9.1, -8.25, 0, 0, 45, 0], [-9.05, -8.2, 0.05, 0.05, 45, -20.5],
-                                              [-9.05, -8.2, 0, 0, 45, -20.5]])
+    assert np.array_equal(log.players[:2, 0], [[-9.1, -8.25, 0, 0, 45, 0], [-9.05, -8.2, 0.05, 0.05, 45, -20.5]])
+    assert np.isnan(log.players[2, 0]).all()  # state 0: a slot not in the game (the server prints all 22)
     assert np.array_equal(log.players[1, 1], [8.0001, -7.9999, -0.0001, 0, 179.999, -90])
     assert np.isnan(log.players[[0, 2], 1]).all() and list(log.state[:, 1]) == [-1, 1, -1]  # (l 2) absent
     assert np.array_equal(log.players[:2, 2], [[-8.5, 8.5, 0, 0, -90.5, 10.125],
@@ -83,6 +83,24 @@ def test_hand_written_v6_log_reads_exact_values():
     assert list(log.state[:, 0]) == [1, 3, 0] and list(log.state[:, 2]) == [1, 1, -1]
     assert np.array_equal(log.stamina[0, 2], [7999.5, 0.9, 0.95, 130599])
     assert np.array_equal(log.team("r"), [2])
+    assert list(log.counts[0, 2]) == [1, 2, 3, 0, 0, 4, 0, 0, 0, 0, 0, 0]  # (c ..): kick dash turn ..
+    assert list(log.counts[1, 0]) == [1, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0]
+    assert (log.counts[2, 0] == -1).all()  # the disabled slot's counts are not taken
+
+
+@pytest.mark.parametrize("name", ["keepaway_v5.rcg", "keepaway_v6.rcg"])
+def test_the_fast_show_parser_reads_what_the_full_parser_reads(name, monkeypatch):
+    import keepaway_bench.render.rcg as rcg
+    shows = [ln.strip() for ln in (DATA / name).read_text().splitlines() if ln.startswith("(show")]
+    assert all(rcg._fast_show(ln, [], [], []) for ln in shows)  # the server's own layout takes the fast path
+    fast = read_rcg(DATA / name)
+    calls = []
+    monkeypatch.setattr(rcg, "_fast_show", lambda *a: calls.append(1) or False)
+    slow = read_rcg(DATA / name)
+    assert calls  # the show lines went through the full parser this time
+    for k in ("cycles", "ball", "players", "state", "stamina", "counts", "ptype", "unum", "side"):
+        a, b = getattr(fast, k), getattr(slow, k)
+        assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), k
 
 
 def test_hand_written_v5_log_reads_exact_values():
@@ -93,6 +111,7 @@ def test_hand_written_v5_log_reads_exact_values():
     assert np.array_equal(log.ball[0], [1.5, -2.25, 0.5, -0.25])
     assert np.array_equal(log.players[0], [[3, 4, 0.1, -0.2, 12.5, -45], [-3, -4, 0, 0, 180, 90]])
     assert np.array_equal(log.stamina[0, 0], [4000, 1, 1, -1])
+    assert list(log.counts[0, 0]) == [*range(11), -1]  # 11 counts before version 6
 
 
 def test_server_params_follow_the_profile():

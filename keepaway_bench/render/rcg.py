@@ -58,7 +58,7 @@ from ..sim.world import N_PCOLS, PBODY, PNECK, PVX, PVY, PX, PY
 from ..task import ConfigError
 from .replay import Replay
 
-__all__ = ["RcgError", "RcgLog", "read_rcg", "write_rcg", "player_ids", "server_params", "VERSIONS"]
+__all__ = ["RcgError", "RcgLog", "read_rcg", "write_rcg", "write_trace_rcg", "trace_lines", "player_ids", "server_params", "VERSIONS"]
 
 VERSIONS = (4, 5, 6)  # text game logs; 6 is the server's default
 WRITE_VERSION = 6
@@ -78,6 +78,9 @@ PLAYMODES = (
     "penalty_score_l", "penalty_score_r", "illegal_defense_l", "illegal_defense_r",
 )
 KEEPERS, TAKERS = "keepers", "takers"  # the team names write_rcg gives
+# the (c ...) command counts (src/serializermonitor.cpp: SerializerMonitorStdv3::serializePlayerCounts)
+COUNT_KICK, COUNT_DASH, COUNT_TURN, COUNT_CATCH, COUNT_MOVE, COUNT_TURN_NECK = range(6)
+N_COUNTS = 12
 
 
 class RcgError(ValueError):
@@ -88,9 +91,13 @@ class RcgError(ValueError):
 class RcgLog:
     """A game log, one row per show line. ``ball`` (T, 4): x, y, vx, vy; ``players`` (T, P, 6): columns PX,
     PY, PVX, PVY, PBODY, PNECK as in :class:`replay.Replay`, NaN where player p is not in the show;
-    ``side`` (P,) 'l' / 'r' and ``unum`` (P,): the players, left team then right, each by uniform number;
+    ``side`` (P,) 'l' / 'r' and ``unum`` (P,): the players, left team then right, each by uniform number
+    (state 0 is a slot not in the game, which the server prints too: its values are NaN, its state 0, and
+    a player that is never in the game is left out);
     ``state`` (T, P) the state flags (-1 absent); ``stamina`` (T, P, 4): stamina, effort, recovery,
-    capacity (NaN where not logged); ``cycles`` (T,) the show times; ``playmode`` (T,) the play mode in
+    capacity (NaN where not logged); ``counts`` (T, P, 12): the player's command counts since the game began
+    (kick, dash, turn, catch, move, turn_neck, change_view, say, tackle, pointto, attentionto and, from
+    version 6, the 12th; -1 where not logged; ``COUNT_KICK``.. name the columns); ``cycles`` (T,) the show times; ``playmode`` (T,) the play mode in
     force at each show; ``playmodes``: every (time, play mode) line; ``teams``: every (time, left name,
     right name, left score, right score) line; ``messages``: (time, board, text)."""
 
@@ -107,6 +114,7 @@ class RcgLog:
     ptype: np.ndarray
     state: np.ndarray
     stamina: np.ndarray
+    counts: np.ndarray
     playmode: np.ndarray
     playmodes: list[tuple[int, str]] = field(default_factory=list)
     teams: list[tuple[int, str, str, int, int]] = field(default_factory=list)
@@ -189,9 +197,10 @@ def _params(rec: list) -> dict[str, Any]:
     return out
 
 
-def _player(item: Any) -> tuple[tuple[str, int], int, int, list[float], list[float]]:
+def _player(item: Any) -> tuple[tuple[str, int], int, int, list[float], list[float], list[int]]:
     """((side unum) type state x y vx vy body neck [px py] (v ..) [(fp ..)] (s ..) [(f ..)] (c ..)):
-    (side, unum), type, state, the six numbers, stamina/effort/recovery/capacity (NaN if absent)."""
+    (side, unum), type, state, the six numbers, stamina/effort/recovery/capacity (NaN if absent), the
+    command counts (-1 if absent)."""
     if not isinstance(item, list) or not item or not isinstance(item[0], list) or len(item[0]) != 2:
         raise _Bad(f"expected a player ((side unum) ...), got {str(item)[:60]}")
     side, unum_tok = item[0]
@@ -210,6 +219,7 @@ def _player(item: Any) -> tuple[tuple[str, int], int, int, list[float], list[flo
     state = _int(atoms[1], f"{who} state", 16)
     nums = [_num(t, f"{who} x y vx vy body neck") for t in atoms[2:8]]
     stam = [math.nan] * 4
+    counts = [-1] * N_COUNTS
     for sub in item[1 + len(atoms):]:
         if not isinstance(sub, list) or not sub or isinstance(sub[0], list):
             raise _Bad(f"{who}: unexpected {sub!r}")
@@ -217,9 +227,13 @@ def _player(item: Any) -> tuple[tuple[str, int], int, int, list[float], list[flo
             if len(sub) not in (4, 5):
                 raise _Bad(f"{who}: (s stamina effort recovery [capacity]) has {len(sub) - 1} values")
             stam[:len(sub) - 1] = [_num(t, f"{who} stamina") for t in sub[1:]]
-        elif sub[0] not in ("v", "fp", "f", "c"):
+        elif sub[0] == "c":
+            if len(sub) - 1 not in (N_COUNTS - 1, N_COUNTS):
+                raise _Bad(f"{who}: (c ...) has {len(sub) - 1} counts; expected {N_COUNTS - 1} or {N_COUNTS}")
+            counts[:len(sub) - 1] = [_int(t, f"{who} count") for t in sub[1:]]
+        elif sub[0] not in ("v", "fp", "f"):
             raise _Bad(f"{who}: unknown field ({sub[0]} ...)")
-    return (side, unum), ptype, state, nums, stam
+    return (side, unum), ptype, state, nums, stam, counts
 
 
 def _open_text(path: Path) -> IO[bytes]:
@@ -279,6 +293,9 @@ def read_rcg(path: str | os.PathLike) -> RcgLog:
                             raise _Bad('malformed or truncated (msg <time> <board> "<text>")')
                         messages.append((int(m[1]), int(m[2]), m[3]))
                         continue
+                    if line.startswith("(show ") and _fast_show(line, cycles, balls, shows):
+                        pm_at.append(pm)
+                        continue
                     rec = _sexp(line)
                     head = rec[0]
                     if head == "show":
@@ -312,6 +329,64 @@ def read_rcg(path: str | os.PathLike) -> RcgLog:
         raise RcgError(f"{path}:{n}: {e}") from None
     return _arrays(path, version, sp, pp, types, cycles, balls, shows, pm_at, playmodes, teams, messages)
 
+# The fast path for the show lines of versions 4-6 as the server prints them (one space between fields,
+# no (pm ..) / (tm ..)); a line it does not take whole goes through _sexp / _show, which name the error.
+_F = r"(-?[0-9.e+-]+)"
+_FAST_BALL = re.compile(rf"\(show (\d+) \(\(b\) {_F} {_F} {_F} {_F}\)")
+_FAST_OFF = re.compile(r" \(\(([lr]) (\d+)\) \d+ 0 ")  # state 0: a slot not in the game
+_FAST_PLAYER = re.compile(
+    rf" \(\(([lr]) (\d+)\) (\d+) (0x[0-9a-f]+|0) {_F} {_F} {_F} {_F} {_F} {_F}(?: {_F} {_F})?"
+    rf" \(v [hl] {_F}\)(?: \(fp {_F} {_F}\))? \(s {_F} {_F} {_F}(?: {_F})?\)(?: \(f [lr] \d+\))?"
+    rf" \(c ((?:\d+ ){{10,11}}\d+)\)\)")
+
+
+def _fast_show(line: str, cycles: list, balls: list, shows: list) -> bool:
+    """Parse a show line the regular way the server writes it; False (nothing appended) if it is not."""
+    m = _FAST_BALL.match(line)
+    if not m:
+        return False
+    t = int(m[1])
+    if cycles and t < cycles[-1]:
+        return False
+    pos, end = m.end(), len(line) - 1
+    players: dict[tuple[str, int], tuple | int] = {}
+    try:
+        ball = [float(m[i]) for i in range(2, 6)]
+        while pos < end:
+            off = _FAST_OFF.match(line, pos)
+            if off:  # a disabled slot: only its end is looked for
+                c = line.find(" (c ", off.end())
+                stop = line.find("))", c) + 2 if c > 0 else 1
+                if stop < 2 or line[pos:stop].count("(") != line[pos:stop].count(")"):
+                    return False
+                key, pos = (off[1], int(off[2])), stop
+                if key in players or not 1 <= key[1] <= MAX_PLAYER:
+                    return False
+                players[key] = 0  # disabled: its state only
+                continue
+            pm = _FAST_PLAYER.match(line, pos)
+            if not pm:
+                return False
+            pos = pm.end()
+            g = pm.groups()
+            # g: side unum type state x y vx vy body neck [px py] view_width [fp fp] stamina effort
+            # recovery [capacity] counts
+            key = (g[0], int(g[1]))
+            if key in players or not 1 <= key[1] <= MAX_PLAYER:
+                return False
+            stam = [float(v) for v in g[15:18]] + [float(g[18]) if g[18] is not None else math.nan]
+            counts = [int(v) for v in g[19].split()]
+            counts += [-1] * (N_COUNTS - len(counts))
+            players[key] = (int(g[2]), int(g[3], 16), [float(v) for v in g[4:10]], stam, counts)
+    except ValueError:
+        return False
+    if pos != end or line[end] != ")":
+        return False
+    cycles.append(t)
+    balls.append(ball)
+    shows.append(players)
+    return True
+
 
 def _show(rec: list, cycles: list, balls: list, shows: list, pm: str) -> str:
     """Parse one show record into the lists; returns the play mode in force ((pm id) if the show has one)."""
@@ -334,10 +409,10 @@ def _show(rec: list, cycles: list, balls: list, shows: list, pm: str) -> str:
     ball = [_num(v, "ball x y vx vy") for v in b[1:]]
     players: dict[tuple[str, int], tuple] = {}
     for item in rest[1:]:
-        key, ptype, state, nums, stam = _player(item)
+        key, ptype, state, nums, stam, counts = _player(item)
         if key in players:
             raise _Bad(f"player ({key[0]} {key[1]}) twice in one show")
-        players[key] = (ptype, state, nums, stam)
+        players[key] = (ptype, state, nums, stam, counts) if state else 0  # state 0: not in the game
     cycles.append(t)
     balls.append(ball)
     shows.append(players)
@@ -345,25 +420,30 @@ def _show(rec: list, cycles: list, balls: list, shows: list, pm: str) -> str:
 
 
 def _arrays(path, version, sp, pp, types, cycles, balls, shows, pm_at, playmodes, teams, messages) -> RcgLog:
-    keys = sorted({k for s in shows for k in s})  # ('l', u) before ('r', u)
+    # ('l', u) before ('r', u); a slot whose state is 0 in every show never joined (the server prints all 22)
+    keys = sorted({k for s in shows for k, v in s.items() if v != 0})
     col = {k: i for i, k in enumerate(keys)}
     T, P = len(shows), len(keys)
     players = np.full((T, P, N_PCOLS), np.nan)
     stamina = np.full((T, P, 4), np.nan)
+    counts = np.full((T, P, N_COUNTS), -1, dtype=np.int64)
     state = np.full((T, P), -1, dtype=np.int64)
     ptype = np.full(P, -1, dtype=np.int64)
-    for i, s in enumerate(shows):
-        for k, (pt, st, nums, stam) in s.items():
-            j = col[k]
-            players[i, j, [PX, PY, PVX, PVY, PBODY, PNECK]] = nums
-            stamina[i, j] = stam
-            state[i, j] = st
-            ptype[j] = pt
+    cols = [PX, PY, PVX, PVY, PBODY, PNECK]
+    for k, j in col.items():  # one player at a time: whole columns, not T x P small assignments
+        rows = [(i, s[k]) for i, s in enumerate(shows) if s.get(k, 0) != 0]
+        state[[i for i, s in enumerate(shows) if s.get(k) == 0], j] = 0
+        at = np.array([i for i, _ in rows], dtype=np.int64)
+        players[at[:, None], j, cols] = np.array([r[2] for _, r in rows], dtype=np.float64)
+        stamina[at, j] = np.array([r[3] for _, r in rows], dtype=np.float64)
+        counts[at, j] = np.array([r[4] for _, r in rows], dtype=np.int64)
+        state[at, j] = [r[1] for _, r in rows]
+        ptype[j] = rows[-1][1][0]
     return RcgLog(
         path=str(path), version=version, server_params=sp, player_params=pp, player_types=types,
         cycles=np.array(cycles, dtype=np.int64), ball=np.array(balls, dtype=np.float64).reshape(T, 4),
         players=players, side=np.array([k[0] for k in keys], dtype="<U1"),
-        unum=np.array([k[1] for k in keys], dtype=np.int64), ptype=ptype, state=state, stamina=stamina,
+        unum=np.array([k[1] for k in keys], dtype=np.int64), ptype=ptype, state=state, stamina=stamina, counts=counts,
         playmode=np.array(pm_at, dtype=object), playmodes=playmodes, teams=teams, messages=messages)
 
 
@@ -406,11 +486,6 @@ def server_params(task) -> dict[str, Any]:
     }
 
 
-def _g(v: float, q: float) -> str:
-    """``Quantize(v, q)`` printed as a C++ stream prints a double (6 significant digits, %g)."""
-    return f"{np.rint(v / q) * q:.6g}"
-
-
 def _param_text(v: Any) -> str:
     if isinstance(v, str):
         return f'"{v}"'
@@ -429,7 +504,17 @@ def _pairs(params: dict[str, Any]) -> str:
 def rcg_lines(replay: Replay) -> list[str]:
     """The game log of ``replay``: the header, parameters, a play_on playmode and team line at the first
     cycle, a message naming the source, and one show per frame (module docstring)."""
-    task = replay.task
+    src = replay.source
+    note = (f"keepaway-bench {replay.task.name}: episode {replay.episode.number} of "
+            f"{src.get('run', '?')} ({src.get('algorithm', '?')}), cycles {replay.episode.start}.."
+            f"{replay.episode.end}, ends {replay.episode.reason}")
+    return trace_lines(replay.task, replay.cycles, replay.ball, replay.players, note)
+
+
+def trace_lines(task, cycles: np.ndarray, ball: np.ndarray, players: np.ndarray, note: str) -> list[str]:
+    """The game log of frames ``cycles`` (T,), ``ball`` (T, 4), ``players`` (T, n + m, 6) of ``task``, one
+    episode or many one after another: header, parameters, play_on and team lines at the first cycle,
+    the message ``note``, one show per frame."""
     ids = player_ids(task.keepers, task.takers)
     sp = server_params(task)
     stamina = f"(s {sp['stamina_max']:.6g} 1 1 130600)"  # stamina_inc_max 3500 refills every cycle (§4.2)
@@ -440,34 +525,42 @@ def rcg_lines(replay: Replay) -> list[str]:
              "player_size": prm.PLAYER_SIZE, "kickable_margin": prm.KICKABLE_MARGIN, "kick_rand": sp["kick_rand"],
              "extra_stamina": sp["extra_stamina"], "effort_max": prm.EFFORT, "effort_min": prm.EFFORT,
              "kick_power_rate": prm.KICK_POWER_RATE}
-    t0 = int(replay.cycles[0]) if replay.frames else 0
-    src = replay.source
-    note = (f"keepaway-bench {task.name}: episode {replay.episode.number} of "
-            f"{src.get('run', '?')} ({src.get('algorithm', '?')}), cycles {replay.episode.start}.."
-            f"{replay.episode.end}, ends {replay.episode.reason}").replace('"', "'")
+    t0 = int(cycles[0]) if len(cycles) else 0
     lines = [f"ULG{WRITE_VERSION}", f"(server_param {_pairs(sp)})", "(player_param (player_types 1))",
              f"(player_type (id 0){_pairs(ptype)})", f"(playmode {t0} play_on)",
-             f"(team {t0} {KEEPERS} {TAKERS} 0 0)", f'(msg {t0} 1 "{note}")']
-    for i in range(replay.frames):
-        bx, by, bvx, bvy = replay.ball[i]
-        parts = [f"(show {int(replay.cycles[i])} ((b) {_g(bx, PREC)} {_g(by, PREC)} {_g(bvx, PREC)} {_g(bvy, PREC)})"]
-        for p, (side, unum) in enumerate(ids):
-            r = replay.players[i, p]
-            parts.append(f" (({side} {unum}) 0 0x{STAND:x} {_g(r[PX], PREC)} {_g(r[PY], PREC)} {_g(r[PVX], PREC)} "
-                         f"{_g(r[PVY], PREC)} {_g(r[PBODY], DPREC)} {_g(r[PNECK], DPREC)}{tail}")
+             f"(team {t0} {KEEPERS} {TAKERS} 0 0)", f'(msg {t0} 1 "{note.replace(chr(34), chr(39))}")']
+    # Quantize(v, q) for all frames at once (the same numbers _g prints), then printed as %g
+    qb = (np.rint(np.asarray(ball, dtype=np.float64) / PREC) * PREC).tolist()
+    pl = np.asarray(players, dtype=np.float64)[..., [PX, PY, PVX, PVY, PBODY, PNECK]]
+    qp = np.concatenate([np.rint(pl[..., :4] / PREC) * PREC, np.rint(pl[..., 4:] / DPREC) * DPREC], axis=-1).tolist()
+    heads = [f" (({side} {unum}) 0 0x{STAND:x} " for side, unum in ids]
+    for i, t in enumerate(np.asarray(cycles).tolist()):
+        bx, by, bvx, bvy = qb[i]
+        parts = [f"(show {int(t)} ((b) {bx:.6g} {by:.6g} {bvx:.6g} {bvy:.6g})"]
+        for head, (x, y, vx, vy, body, neck) in zip(heads, qp[i]):
+            parts.append(f"{head}{x:.6g} {y:.6g} {vx:.6g} {vy:.6g} {body:.6g} {neck:.6g}{tail}")
         parts.append(")")
         lines.append("".join(parts))
     return lines
 
 
-def write_rcg(path: str | os.PathLike, replay: Replay, gz: bool | None = None) -> Path:
-    """Write ``replay`` (its frames, one show per simulated cycle) as a version-6 game log that
-    :func:`read_rcg` and rcssmonitor read; gzipped if ``gz`` (default: the path ends in .gz)."""
-    path = Path(path)
-    text = ("\n".join(rcg_lines(replay)) + "\n").encode()
+def write_trace_rcg(path: str | os.PathLike, task, cycles: np.ndarray, ball: np.ndarray, players: np.ndarray,
+                    note: str) -> Path:
+    """Write frames of ``task`` as a version-6 game log (:func:`trace_lines`), gzipped if the path ends in .gz."""
+    return _write_text(Path(path), trace_lines(task, cycles, ball, players, note), None)
+
+
+def _write_text(path: Path, lines: list[str], gz: bool | None) -> Path:
+    text = ("\n".join(lines) + "\n").encode()
     if gz if gz is not None else path.name.lower().endswith(".gz"):
         with gzip.open(path, "wb") as f:
             f.write(text)
     else:
         path.write_bytes(text)
     return path
+
+
+def write_rcg(path: str | os.PathLike, replay: Replay, gz: bool | None = None) -> Path:
+    """Write ``replay`` (its frames, one show per simulated cycle) as a version-6 game log that
+    :func:`read_rcg` and rcssmonitor read; gzipped if ``gz`` (default: the path ends in .gz)."""
+    return _write_text(Path(path), rcg_lines(replay), gz)
