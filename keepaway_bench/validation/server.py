@@ -71,11 +71,12 @@ class RealGame:
 
 def server_command(server: str | Path, *, length: float = 20, width: float = 20, vision: int = 360,
                    port: int = 5800, log_dir: str | Path = ".", log_name: str = LOG_NAME,
-                   rcg: bool = True, rcg_version: int = 5) -> list[str]:
+                   rcg: bool = True, rcg_version: int = 5, fullstate: bool = False) -> list[str]:
     """keepaway.sh's server command line (issue 15), with fixed log names and synch mode on.
 
     `vision=360` adds server::visible_angle=360 (keepaway.sh's unrestricted_vision); 90 leaves the
-    default. The .kwy (and with `rcg` the .rcg, version `rcg_version`) go to `log_dir` as
+    default. `fullstate` adds server::fullstate_l=1 and fullstate_r=1 (noise-free full state to both
+    teams, which the keepaway-0.6 player parses in SenseHandler::analyzeFullStateMessage). The .kwy (and with `rcg` the .rcg, version `rcg_version`) go to `log_dir` as
     `<log_name>.kwy` / `.rcg`; no text (.rcl) log.
     """
     if vision not in (90, 360):
@@ -96,6 +97,8 @@ def server_command(server: str | Path, *, length: float = 20, width: float = 20,
                      "game_log_fixed": 1, "game_log_fixed_name": log_name})
     if vision == 360:
         opts["visible_angle"] = 360
+    if fullstate:
+        opts.update({"fullstate_l": 1, "fullstate_r": 1})
     opts["coach"] = 0
     return [str(server)] + [f"{s}::{k}={v}" for k, v in opts.items()]
 
@@ -218,7 +221,7 @@ def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: flo
               keeper_policy: str = "hand", vision: int = 360, episodes: int = 10, out: str | Path = "real_game",
               timeout_s: float = 3600.0, *, player: str = "keepaway_player", port: int = 5800, rcg: bool = True,
               netns: bool = True, startup_s: float = 30.0, stall_s: float = 60.0,
-              min_episodes: int | None = None) -> RealGame:
+              min_episodes: int | None = None, fullstate: bool = False) -> RealGame:
     """Play one game until its .kwy holds `episodes + 1` episodes; returns the logs and how it ran.
 
     Binaries come from `<prefix>/bin` (`rcssserver`, and `player`: `keepaway_player`, or the
@@ -227,7 +230,8 @@ def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: flo
     within `startup_s`, no new episode ends within `stall_s` (the first within `stall_s` + 8 s
     keepaway_start + 4 s of client start-up), the server exits, or the game exceeds `timeout_s`.
     With `min_episodes`, a game that reaches `timeout_s` with at least that many kept episodes
-    ends normally with the episodes it has (game.json says `stopped_at_timeout`).
+    ends normally with the episodes it has (game.json says `stopped_at_timeout`). `fullstate`: see
+    `server_command`.
     """
     if keeper_policy not in POLICIES:
         raise ValueError(f"keeper_policy={keeper_policy!r}: expected one of {POLICIES}")
@@ -248,7 +252,8 @@ def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: flo
     work = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     (work / "home").mkdir()  # rcssserver writes ~/.rcssserver/*.conf: keep it inside the game
     cmds: list[tuple[str, list[str]]] = [("server", server_command(server, length=length, width=width, vision=vision,
-                                                                     port=port, log_dir=work, rcg=rcg))]
+                                                                     port=port, log_dir=work, rcg=rcg,
+                                                                     fullstate=fullstate))]
     cmds += [(f"keeper{i}", player_command(client, "keepers", keepers=keepers, takers=takers, port=port,
                                            policy=keeper_policy)) for i in range(1, keepers + 1)]
     cmds += [(f"taker{i}", player_command(client, "takers", keepers=keepers, takers=takers, port=port,
@@ -332,7 +337,7 @@ def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: flo
     mean_s, ci_s = mean_ci(d)
     info = {
         "keepers": keepers, "takers": takers, "length": length, "width": width, "keeper_policy": keeper_policy,
-        "taker_policy": "hand", "vision": vision, "player": player, "episodes": episodes,
+        "taker_policy": "hand", "vision": vision, "fullstate": fullstate, "player": player, "episodes": episodes,
         "mean_episode_s": mean_s, "ci95_s": ci_s, "cycles_per_s": cps, "illegal_commands": illegal,
         "missed_cycles": missed, "stopped_at_timeout": stopped_at_timeout, "wall_s": t_end - t0, "server_seed": int(seed.group(1)) if seed else None,
         "netns": netns, "commands": {k: shlex.join(v).replace(str(work), str(out)) for k, v in cmds},
@@ -354,7 +359,7 @@ def main(argv: list[str] | None = None) -> int:
     kinds = {"prefix": str, "out": str, "keepers": int, "takers": int, "length": float, "width": float,
              "keeper_policy": str, "vision": int, "episodes": int, "timeout_s": float, "player": str,
              "port": int, "rcg": lambda v: v.lower() in ("1", "true", "yes"), "stall_s": float,
-             "min_episodes": int}
+             "min_episodes": int, "fullstate": lambda v: v.lower() in ("1", "true", "yes")}
     kw: dict = {}
     try:
         for a in sys.argv[1:] if argv is None else argv:
