@@ -236,7 +236,8 @@ def _player(item: Any) -> tuple[tuple[str, int], int, int, list[float], list[flo
     return (side, unum), ptype, state, nums, stam, counts
 
 
-def _open_text(path: Path) -> IO[bytes]:
+def open_log(path: str | os.PathLike) -> IO[bytes]:
+    """A game log opened for reading bytes, gunzipped if it is gzipped (by its first two bytes)."""
     with open(path, "rb") as f:
         gz = f.read(2) == b"\x1f\x8b"
     return gzip.open(path, "rb") if gz else open(path, "rb")
@@ -264,7 +265,7 @@ def read_rcg(path: str | os.PathLike) -> RcgLog:
     a truncated or malformed line, raises :class:`RcgError` naming the file and the line number."""
     path = Path(path)
     try:
-        f = _open_text(path)
+        f = open_log(path)
     except OSError as e:
         raise RcgError(f"{path}: cannot be read ({type(e).__name__}: {e.strerror or e})") from None
     sp: dict[str, Any] = {}
