@@ -53,9 +53,14 @@ ABOUT: dict[str, tuple[str, list[str]]] = {
     "plot": ("figures from run folders into out=<folder>: curves.png (learning curves), histograms.png (episode "
              "durations of eval runs), summary.png (leaderboard scores); kind=all|curves|histograms|summary",
              ["keepaway-bench plot results/sarsa_3v2_200h results/fidelity out=results/plots window=1000"]),
-    "render": ("replay an episode of an eval or train run folder (re-simulated) as an animated GIF or a "
-               "self-contained HTML player",
+    "render": ("replay an episode of an eval or train run folder (re-simulated) as an animated GIF, a "
+               "self-contained HTML player or an rcssserver game log (.rcg)",
                ["keepaway-bench render run=outputs/eval/3v2-20x20/handcoded/<time> episode=2 out=ep2.html"]),
+    "validate": ("the simulator beside the real rcssserver with the keepaway-0.6 players (a built prefix, see "
+                 "README: Fidelity): physics probes from identical initial states, and the benchmark policies' "
+                 "behaviour statistics (3v2 20x20; 360-degree, 90-degree and full-state vision); writes tables, "
+                 "histograms and the logs' excerpts into out=<folder>",
+                 ["keepaway-bench validate rcss=/work/rcss suite=all out=results/validation/run"]),
 }
 # the small tools' arguments and options (their defaults: the DEFAULTS of their modules)
 TOOLS: dict[str, tuple[str, str | None, dict[str, str]]] = {  # name -> (arguments, module, option meanings)
@@ -81,6 +86,21 @@ TOOLS: dict[str, tuple[str, str | None, dict[str, str]]] = {  # name -> (argumen
         "episode": "the episode to replay (1 = the first)",
         "out": "the file written: .gif or .html (required)",
         "fps": "frames per second, at most 50 (10 is real time)"}),
+    "validate": ("rcss=<prefix> suite=physics|policies|all out=<folder> [key=value ...]",
+                 "keepaway_bench.validation.validate", {
+        "rcss": "the prefix of the built server and players (python -m keepaway_bench.validation.build)",
+        "suite": "physics | policies | all",
+        "out": "the folder written (required; must not exist)",
+        "cells": "the policies suite's cells: <rand|hold|hand><360|90|full>, comma-separated",
+        "games": "real games per cell (each its own see-phase draw)",
+        "episodes": "kept episodes per real game (episode 1 is dropped); the simulator plays as many in all",
+        "fields": "the simulator's fields per cell",
+        "seed": "the simulator's seed (the real server takes none)",
+        "real": "a folder of games already played (<cell>-g<k>, as out/real holds them): used instead of playing",
+        "parallel": "real games played at a time (each in its own network namespace)",
+        "reps": "repetitions of each physics probe",
+        "excerpt": "episodes of each log kept as an rcg excerpt in out",
+        "timeout_s": "the longest a real game may take"}),
 }
 BENCH_DEFAULTS = {"cycles": "300000", "batch": "64", "compile": "true", "perception": ",".join(PERCEPTIONS)}
 FOLDERS = ("FOLDER", "a run folder, or a folder of run folders (one or more)")
@@ -417,8 +437,14 @@ def cmd_render(args: list[str]) -> int:
     return render_main(args)
 
 
+def cmd_validate(args: list[str]) -> int:
+    from .validation.validate import main as validate_main
+
+    return validate_main(args)
+
+
 COMMANDS = {"eval": cmd_eval, "train": cmd_train, "tune": cmd_tune, "bench": cmd_bench, "leaderboard": cmd_leaderboard,
-            "plot": cmd_plot, "render": cmd_render}
+            "plot": cmd_plot, "render": cmd_render, "validate": cmd_validate}
 
 
 def _dispatch(argv: list[str]) -> int:

@@ -14,8 +14,8 @@ mean the same on both sides (the simulator logs no command counts):
 - ``holder`` of a frame: the player nearest the ball among those whose centre is within the kickable
   distance ``KICKABLE_R`` = player_size + kickable_margin + ball_size = 1.085 m (spec §4.1; rcssserver
   ``Player::kickable``), or none.
-- ``first_taker``: cycles from the episode's first frame to the first frame a taker is a holder (the
-  ball within a taker's kickable distance); missing when no taker gets it (the ball went out first).
+- ``first_taker``: cycles from the episode's first frame to the first frame the ball is within a taker's
+  kickable distance; missing when no taker gets it there (the ball went out first).
 - a **kick** at frame f: a holder at f, and the ball's velocity at f + 1 is not the decayed velocity of f
   with the ball's noise: ``|v(f+1) / ball_decay - v(f)| > KICK_RESIDUAL + ball_rand * sqrt(2) *
   |v(f+1) / ball_decay|`` (spec §5.2: the velocity gains the kick's acceleration and the noise of at
@@ -147,7 +147,7 @@ def _episode(ball: np.ndarray, keepers: np.ndarray, takers: np.ndarray):
     n = keepers.shape[1]
     players = np.concatenate([keepers, takers], axis=1)
     holder, d = _holders(ball, players)
-    taker_f = np.flatnonzero(holder >= n)
+    taker_f = np.flatnonzero(d[:, n:].min(axis=1) <= KICKABLE_R)
     first_taker = int(taker_f[0]) if len(taker_f) else math.nan
     kick = kicked(ball, holder)
     kick_speed = np.hypot(*ball[1:, 2:4][kick[:-1]].T) if len(ball) > 1 else np.zeros(0)
@@ -291,7 +291,7 @@ def simulated_traces(task: TaskSpec, policy: int, episodes: int, fields: int, se
 
 def ks_distance(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     """Two-sample Kolmogorov-Smirnov distance D = max |F_a - F_b| and its asymptotic p-value (Kolmogorov's
-    distribution with Stephens' correction, as scipy.stats.ks_2samp's 'asymp' method)."""
+    distribution with Stephens' small-sample correction, Numerical Recipes' probks)."""
     a, b = np.sort(np.asarray(a, dtype=float)), np.sort(np.asarray(b, dtype=float))
     if not len(a) or not len(b):
         return math.nan, math.nan

@@ -177,8 +177,9 @@ def histograms(path: Path, cell: str, real: bh.Stats, sim: bh.Stats) -> Path:
         if len(both):
             hi = float(np.percentile(both, 99)) if len(both) > 10 else float(both.max())
             bins = np.linspace(float(both.min()), max(hi, float(both.min()) + 1e-6), 40)
-            ax.hist(a, bins=bins, density=True, histtype="step", lw=1.6, color="black", label=f"real (n={len(a)})")
-            ax.hist(b, bins=bins, density=True, histtype="step", lw=1.6, color="tab:orange", label=f"simulator (n={len(b)})")
+            for v, colour, who in ((a, "black", "real"), (b, "tab:orange", "simulator")):
+                if len(v):
+                    ax.hist(v, bins=bins, density=True, histtype="step", lw=1.6, color=colour, label=f"{who} (n={len(v)})")
             ax.legend(fontsize=8)
         ax.set_title(title, fontsize=10)
     fig.suptitle(f"{cell}: 3v2 20x20, rcssserver 19 + keepaway-0.6 (real) vs keepaway-bench task.profile=modern")
@@ -228,6 +229,21 @@ def _log_of(folder: Path) -> Path:
                       f"keepaway_bench.validation.server holds one")
 
 
+def _check_game(folder: Path, cell: str) -> None:
+    """A game folder of ``real=`` must have been played in the cell's configuration (its game.json)."""
+    pol, view = cell_parts(cell)
+    try:
+        g = json.loads((folder / "game.json").read_text())
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"validate: real: {folder / 'game.json'} cannot be read ({type(e).__name__})") from None
+    want = {"keepers": 3, "takers": 2, "length": 20, "width": 20, "keeper_policy": pol, "taker_policy": "hand",
+            "vision": 360 if view == "full" else int(view), "fullstate": view == "full"}
+    got = {k: g.get(k, False if k == "fullstate" else None) for k in want}
+    bad = [f"{k}={got[k]!r} (cell {cell} needs {v!r})" for k, v in want.items() if got[k] != v]
+    if bad:
+        raise ConfigError(f"validate: real: {folder} was played with {', '.join(bad)}")
+
+
 def real_games(cells: list[str], games: int, episodes: int, rcss: str, real: str, work: Path, parallel: int,
                timeout_s: float) -> dict[str, list[Path]]:
     """Every cell's game folders: taken from ``real`` where it has them, else played into ``work/played``
@@ -242,6 +258,7 @@ def real_games(cells: list[str], games: int, episodes: int, rcss: str, real: str
             src = Path(real) / name if real else None
             if src is not None and src.is_dir():
                 _log_of(src)
+                _check_game(src, cell)
                 found[cell].append(src)
             else:
                 found[cell].append(None)
