@@ -31,7 +31,7 @@ def test_compare_noise_free_equal_and_different():
     assert r["inside_noise"] and r["diff"] == 0.0 and r["sd_ok"] is None and r["tol"] == pytest.approx(1.5e-5)
     assert math.isnan(r["ks_p"])
     r = P.compare(a, a + 1e-3)  # far above the 6-digit quantum, no noise to hide it
-    assert not r["inside_noise"] and r["z"] == math.inf
+    assert not r["inside_noise"] and math.isnan(r["z"])
     r = P.compare(a, a + 1e-6)  # below the quantum
     assert r["inside_noise"]
 
@@ -137,13 +137,13 @@ def test_nominal_kick_velocity_is_the_spec_formula():
 def test_parse_see_global_and_quantise():
     msg = ('(see_global 12 ((g l) -52.5 0) ((g r) 52.5 0) ((b) 1.23457 -0.5 2.5e-05 -1e-06) '
            '((p "probe" 1) 0.1 0.2 0.3 -0.4 -91 0 k) ((p "probe" 2 goalie) -37 -30 0 0 0 0) ((p "other" 1) 5 5 0 0 0 0))')
-    t, st = P.parse_see_global(msg, 2)
+    t, st = P.parse_see_global(msg, (("probe", 1), ("probe", 2)))
     assert t == 12
     assert st[0, :4] == pytest.approx([1.23457, -0.5, 2.5e-05, -1e-06]) and math.isnan(st[0, 4])
     assert st[1] == pytest.approx([0.1, 0.2, 0.3, -0.4, -91])
     assert st[2] == pytest.approx([-37, -30, 0, 0, 0])
     with pytest.raises(P.ProbeError, match="unreadable see_global"):
-        P.parse_see_global("(see_global 3)", 1)
+        P.parse_see_global("(see_global 3)", (("probe", 1),))
     q = P.quantise(np.array([[1.234567891, 0.000123456789, -12.3456789, 3.0, 59.5]]))
     assert q[0, :4] == pytest.approx([1.23457, 0.000123457, -12.3457, 3.0], rel=0, abs=1e-12)
     assert q[0, 4] == 60.0  # rint: half to even
@@ -154,7 +154,8 @@ def test_scenarios_and_probe_names():
     names = [s.name for s in P.scenarios(None)]
     assert len(names) == len(set(names))
     assert {s.probe for s in P.scenarios(["kick", "turn"])} == {"kick", "turn"}
-    assert P.n_players(P.scenarios(None)) == 2
+    assert {s.mode for s in P.scenarios(None)} == {"physics", "keepaway"}
+    assert all(len(s.players) <= len(P.ROSTERS[s.mode]) for s in P.scenarios(None))
     for bad in (["kick", "spin"], []):
         with pytest.raises(ValueError, match="probes="):
             P.scenarios(bad)
@@ -175,7 +176,7 @@ def test_run_sim_deterministic():
         assert np.array_equal(a[k], b[k], equal_nan=True)
     assert not np.array_equal(a["p100_ahead0.6"], c["p100_ahead0.6"], equal_nan=True)
     # a scenario's numbers do not depend on the other probes run beside it
-    alone = P.run_sim(P.scenarios(["kick"]), 6, seed=4, n=2)
+    alone = P.run_sim(P.scenarios(["kick"]), 6, seed=4)
     assert np.array_equal(alone["p100_ahead0.6"], a["p100_ahead0.6"], equal_nan=True)
     # noise-free outcomes: a placed overlap separated to 0.6 about the midpoint, a kick out of reach
     assert a["placed_overlap"][:, 0, 1, 0] == pytest.approx(np.full(6, -0.15))
@@ -186,6 +187,21 @@ def test_run_sim_deterministic():
     assert len(set(v.tolist())) == 6 and np.all(np.abs(v - 2.7 * (1 - 0.25 * 0.215 / 0.7) * 0.94) < 0.3)
     with pytest.raises(ValueError, match="reps"):
         P.run_sim(scs, 1)
+
+
+def test_run_sim_referee_rules():
+    scs = P.scenarios(["referee"])
+    sim = P.run_sim(scs, 3, seed=1)
+    expect = {"out_ball_at_rest_x9.99": 2, "out_ball_at_rest_x10.0": 1, "out_ball_at_rest_y-10.0": 1,
+              "out_ball_rolling_out": 1, "taker_near_0.5": 5, "taker_and_keeper_near": 5, "taker_at_1.08": 5,
+              "taker_at_1.09": 9, "keeper_only_near": 9, "taker_gap_nobody": 6, "taker_gap_keeper": 8}
+    for name, cycles in expect.items():
+        assert np.all(P._end_cycle(sim[name]) == cycles), name
+    o = sim["reset_layout"]
+    assert np.all(o[:, 0, 0, :4] == [-6.0, -6.0, 0.0, 0.0])
+    slots = np.stack([P._slot(o, k) for k in (1, 2, 3)], axis=1)
+    assert np.all((slots[:, 1] - slots[:, 0]) % 3 == 1) and np.all((slots[:, 2] - slots[:, 0]) % 3 == 2)
+    assert np.all(np.abs(o[:, 0, 4:, 0] + 10) <= 3) and np.all(np.abs(o[:, 0, 4:, 1] - 10) <= 3)  # takers' corner
 
 
 # ------------------------------------------------------------------------------------------------
@@ -255,13 +271,18 @@ def test_run_probes_timeout_stops_everything(tmp_path):
 @needs_unshare
 def test_real_probes_short(tmp_path):
     out = tmp_path / "physics"
-    rows = P.run_probes(PREFIX, out, reps=20, probes=["kick", "collide"], timeout_s=300)
+    rows = P.run_probes(PREFIX, out, reps=20, probes=["kick", "collide", "referee"], timeout_s=300)
     assert sorted(p.name for p in out.iterdir()) == ["physics.csv", "physics.json", "physics.md", "real_probes.npz"]
     meta = json.loads((out / "physics.json").read_text())
     assert meta["reps"] == 20 and meta["real"]["player_type_0"]["kick_rand"] == "0.1"
     assert meta["real"]["server_param"]["ball_speed_max"] == "3"
     with np.load(out / "real_probes.npz") as z:
-        assert z["p100_ahead0.6"].shape == (20, 1, 3, 5)
+        assert z["p100_ahead0.6"].shape == (20, 1, 3, 5) and z["reset_layout"].shape == (20, 1, 6, 5)
+        stored = {k: P.quantise(z[k].astype(float)) for k in z.files}
+    again = P.table(P.scenarios(["kick", "collide", "referee"]), stored, P.run_sim(P.scenarios(["kick", "collide",
+                                                                                            "referee"]), 20))
+    assert [r["real_mean"] for r in again] == [r["real_mean"] for r in rows]  # the table comes from the stored file
+    assert [r["sim_mean"] for r in again] == [r["sim_mean"] for r in rows]
     by = {(r["scenario"], r["quantity"]): r for r in rows}
     # noise-free on both sides: exactly the same numbers
     for key in (("p100_outside1.10", "ball speed after 1 cycle"), ("placed_overlap", "player 1 x"),
@@ -269,6 +290,11 @@ def test_real_probes_short(tmp_path):
         r = by[key]
         assert r["real_sd"] < 1e-5 and r["inside_noise"], key  # 6-digit printing only
     assert by[("placed_overlap", "player 2 x")]["real_mean"] == pytest.approx(0.45)
+    for name, cycles in (("out_ball_at_rest_x9.99", 2), ("out_ball_at_rest_x10.0", 1), ("taker_at_1.09", 9),
+                         ("taker_gap_keeper", 8)):
+        r = by[(name, "cycles until the episode ends")]
+        assert r["real_mean"] == cycles and r["real_sd"] == 0.0 and r["inside_noise"], name
+    assert meta["real"]["modes"]["keepaway"]["cycles"] > 0
     kick = by[("p100_ahead0.6", "ball speed after 1 cycle")]
     assert kick["real_sd"] > 0.01 and abs(kick["real_mean"] - 2.49268 * 0.94) < 0.05
     assert "| probe | scenario |" in (out / "physics.md").read_text()

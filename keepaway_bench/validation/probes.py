@@ -8,7 +8,10 @@ Real side (`run_real`): rcssserver in coach mode and synch mode (`server::coach=
 server::synch_mode=1 server::keepaway=0 server::stamina_inc_max=3500`, everything else
 rcssserver 19's defaults) in its own loopback-only network namespace (`unshare -n`, `ip link set
 lo up`). Coach mode removes every referee (src/stadium.cpp `Stadium::init`), so no drop ball,
-kick-in or half time interrupts a probe. A trainer (offline coach, `coach_port`, `(init (version
+kick-in or half time interrupts a physics probe. The referee probe runs a second server with the
+referees on (`server::coach_w_referee=1 server::keepaway=1`, 20 x 20, `keepaway_start=-1`,
+keepaway.sh's half_time/offside options), 3 keepers (left) and 2 takers (right); an episode end is
+seen in the see_global as the reset layout's ball, exactly (-6, -6) and at rest. A trainer (offline coach, `coach_port`, `(init (version
 15))`) places the objects with `(move (ball) x y 0 vx vy)` (the third number is an angle the ball
 ignores: src/coach.cpp `Coach::parse_move` needs five numbers for a velocity) and `(move (player
 TEAM UNUM) x y body vx vy)`, sets `(change_mode play_on)` and turns `(eye on)`, which gives one
@@ -23,8 +26,10 @@ next step (src/player.cpp `Player::applyDashEffect`, src/leg.cpp). Every placeme
 `(recover)`: without it a player's stamina capacity (130 600, §4.2) runs out after about 1300
 full-power dashes of a probe, effort falls towards 0.6 and the dash probes measure a tired player
 (keepaway refills it at every episode reset). It then parks all players and the ball on fixed
-far-apart spots, because `Stadium::movePlayer` resolves collisions at once (src/stadium.cpp). A repetition whose see_global times are not consecutive
-(the server stopped waiting for a late client) is discarded and repeated.
+far-apart spots, because `Stadium::movePlayer` resolves collisions at once (src/stadium.cpp). A repetition during which the server logged "Someone missed a cycle" (it
+stepped without a late client's `(done)` after 1.25 s, so that cycle's commands landed a step
+late), or whose see_global times are not consecutive, is discarded and repeated after reading
+every queued message (the clients are then one `(think)` behind).
 
 Sim side (`run_sim`): the same initial state and commands through `sim/physics.step` with the
 `task.profile=modern` parameters (`sim/params.build`) and the project's own random streams
@@ -46,7 +51,7 @@ simulator's angles are rounded the same way; 0 for counts):
   the fourth central moment m4: se_sd = sqrt(max(m4 - sd^4, 0) / (4 sd^2 n));
 - inside_noise = mean_ok and (sd_ok where it applies).
 
-`z` is the mean difference in combined standard errors; `ks_d` / `ks_p` are the two-sample
+`z` is the mean difference in combined standard errors (blank where neither side is noisy); `ks_d` / `ks_p` are the two-sample
 Kolmogorov-Smirnov distance and its asymptotic p-value (reported, not part of inside_noise). With
 about a hundred quantities at two standard errors, about five rows are expected outside the
 noise by chance alone; a |z| far above 2 is a real difference.
@@ -77,8 +82,15 @@ import numpy as np
 
 from .server import READY_LINE, _alive, _stop
 
-PROBES = ("ball", "kick", "dash", "turn", "collide")
+PROBES = ("ball", "kick", "dash", "turn", "collide", "referee")
 TEAM = "probe"
+# the players of each server mode, objects 1..N of an observation: (team, uniform number); the first team is left
+ROSTERS = {"physics": ((TEAM, 1), (TEAM, 2)),
+           "keepaway": (("keepers", 1), ("keepers", 2), ("keepers", 3), ("takers", 1), ("takers", 2))}
+KA_HALF = 10.0  # the referee probe's region: keepaway_length = keepaway_width = 20
+KA_RESET_BALL = (-KA_HALF + 4.0, -KA_HALF + 4.0)
+KA_CORNERS = ((-KA_HALF, -KA_HALF), (KA_HALF, -KA_HALF), (KA_HALF, KA_HALF))  # keeper slots 0, 1, 2 (§6.3)
+KA_TAKER_CORNER = (-KA_HALF, KA_HALF)
 # observation columns: obs[rep, k, obj, col]; obj 0 = ball, 1..N = players by uniform number
 X, Y, VX, VY, BODY = range(5)
 BALL = 0
@@ -114,7 +126,9 @@ class Scenario:
 
     players[i] = (x, y, body, vx, vy) of uniform number i + 1; ball = (x, y, vx, vy) or None (parked);
     commands[k][i] = (name, a, b) with name in "", "kick", "dash", "turn", sent by player i + 1 before
-    step k + 1 (cycles = len(commands)).
+    step k + 1 (cycles = len(commands)). moves[k] = trainer placements before step k + 1 (k >= 1), each
+    (object, x, y, vx, vy) with object 0 the ball and i player i. mode: "physics" (coach mode, no referee,
+    players of ROSTERS["physics"]) or "keepaway" (coach_w_referee, keepaway=1, 3 keepers and 2 takers).
     """
 
     probe: str
@@ -125,6 +139,11 @@ class Scenario:
     ball: tuple[float, float, float, float] | None
     commands: tuple[tuple[tuple[str, float, float], ...], ...]
     quantities: tuple[Quantity, ...] = field(default_factory=tuple)
+    mode: str = "physics"
+    moves: tuple[tuple[tuple[int, float, float, float, float], ...], ...] = ()
+
+    def moves_at(self, k: int) -> tuple[tuple[int, float, float, float, float], ...]:
+        return self.moves[k] if k < len(self.moves) else ()
 
     @property
     def cycles(self) -> int:
@@ -325,11 +344,109 @@ def _collide_scenarios() -> list[Scenario]:
     ]
 
 
+def _ended(o: np.ndarray) -> np.ndarray:
+    """(reps, K) True where the see_global after step k shows the reset layout's ball: exactly
+    (-L/2 + 4, -W/2 + 4) and at rest (src/referee.cpp KeepawayRef::resetField; never placed there by a probe)."""
+    return ((o[:, :, BALL, X] == KA_RESET_BALL[0]) & (o[:, :, BALL, Y] == KA_RESET_BALL[1])
+            & (o[:, :, BALL, VX] == 0.0) & (o[:, :, BALL, VY] == 0.0))
+
+
+def _end_cycle(o: np.ndarray) -> np.ndarray:
+    """The first step after which the episode had ended (1-based); K + 1 if none."""
+    e = _ended(o)
+    return np.where(e.any(axis=1), e.argmax(axis=1) + 1, e.shape[1] + 1).astype(float)
+
+
+def _slot(o: np.ndarray, obj: int) -> np.ndarray:
+    """Keeper slot (§6.3) of object `obj` after step 1: the nearest of the three keeper corners."""
+    d = [np.hypot(o[:, 0, obj, X] - cx, o[:, 0, obj, Y] - cy) for cx, cy in KA_CORNERS]
+    return np.argmin(np.stack(d, axis=1), axis=1)
+
+
+def _corner_offset(obj: int, col: int, taker: bool = False) -> Callable[[np.ndarray], np.ndarray]:
+    """|x - corner x| (col X) or |y - corner y| after step 1, the corner being the object's slot corner."""
+    def f(o: np.ndarray) -> np.ndarray:
+        if taker:
+            c = np.full(len(o), KA_TAKER_CORNER[col])
+        else:
+            c = np.array([KA_CORNERS[s][col] for s in _slot(o, obj)])
+        return np.abs(o[:, 0, obj, col] - c)
+    return f
+
+
+KEEPERS_FAR = ((5.0, 5.0, 0.0, 0.0, 0.0), (-5.0, 5.0, 0.0, 0.0, 0.0), (5.0, -5.0, 0.0, 0.0, 0.0))
+TAKER2_FAR = (-5.0, -5.0, 0.0, 0.0, 0.0)
+NONE5 = (NONE,) * 5
+
+
+def _referee_scenarios() -> list[Scenario]:
+    src = "§6.1, §6.3; src/referee.cpp KeepawayRef::analyse, ballInKeepawayArea, resetField"
+    q_end = Quantity("cycles until the episode ends", "cycles", _end_cycle, "count")
+    out = [Scenario(
+        "referee", "reset_layout", "3 keepers (body 30) and 2 takers inside, ball placed at rest at (15, 0) outside "
+        "the 20 x 20 region: the episode ends ('o') and the field is reset; state after the step",
+        src, ((5.0, 5.0, 30.0, 0.0, 0.0), (-5.0, 5.0, 30.0, 0.0, 0.0), (5.0, -5.0, 30.0, 0.0, 0.0),
+              (0.0, -5.0, 30.0, 0.0, 0.0), (3.0, -5.0, 30.0, 0.0, 0.0)),
+        (15.0, 0.0, 0.0, 0.0), (NONE5,),
+        (Quantity("episode ended", "share", lambda o: _ended(o)[:, 0].astype(float), "count"),
+         Quantity("ball x after the reset", "m", _col(BALL, 1, X)), Quantity("ball y after the reset", "m", _col(BALL, 1, Y)),
+         Quantity("keeper 1 in slot 0 (corner -L/2, -W/2)", "share", lambda o: (_slot(o, 1) == 0).astype(float), "count"),
+         Quantity("keeper 1 in slot 1 (corner +L/2, -W/2)", "share", lambda o: (_slot(o, 1) == 1).astype(float), "count"),
+         Quantity("keepers 2, 3 in the next slots (rotation)", "share",
+                  lambda o: ((_slot(o, 2) == (_slot(o, 1) + 1) % 3) & (_slot(o, 3) == (_slot(o, 1) + 2) % 3)).astype(float),
+                  "count"),
+         Quantity("keeper 1 |x - corner x|", "m", _corner_offset(1, X)),
+         Quantity("keeper 1 |y - corner y|", "m", _corner_offset(1, Y)),
+         Quantity("keeper 3 |x - corner x|", "m", _corner_offset(3, X)),
+         Quantity("taker 1 |x - corner x| (corner -L/2, +W/2)", "m", _corner_offset(4, X, True)),
+         Quantity("taker 2 |y - corner y|", "m", _corner_offset(5, Y, True)),
+         Quantity("taker 1 - taker 2 distance", "m", _gap(4, 5, 1)),
+         Quantity("keeper 2 speed after the reset", "m/cycle", _speed(2, 1)),
+         Quantity("keeper 1 body after the reset (server keeps it; the simulator draws U(-180, 180), §6.3 / §17 Q14)",
+                  "deg", _col(1, 1, BODY), "deg")),
+        mode="keepaway")]
+    cleanup = ((0, 15.0, 0.0, 0.0, 0.0),)  # the last cycle ends any episode still going: every repetition ends reset
+    players = KEEPERS_FAR + ((0.0, -5.0, 0.0, 0.0, 0.0), (3.0, -5.0, 0.0, 0.0, 0.0))
+    for name, ball in (("out_ball_at_rest_x9.99", (9.99, 0.0, 0.0, 0.0)), ("out_ball_at_rest_x10.0", (10.0, 0.0, 0.0, 0.0)),
+                       ("out_ball_at_rest_y-9.99", (0.0, -9.99, 0.0, 0.0)), ("out_ball_at_rest_y-10.0", (0.0, -10.0, 0.0, 0.0)),
+                       ("out_ball_rolling_out", (9.0, 2.0, 1.2, 0.0))):
+        out.append(Scenario("referee", name, f"ball at ({ball[0]:g}, {ball[1]:g}) velocity ({ball[2]:g}, {ball[3]:g}), "
+                            "nobody within 1.085; in the region while |x| < L/2 and |y| < W/2 (strict)", src, players,
+                            ball, (NONE5, NONE5), (q_end,), mode="keepaway", moves=((), cleanup)))
+    K = 9
+    near = (0.0, 0.0, 0.0, 0.0, 0.0)
+    away = (-3.0, 0.0, 0.0, 0.0, 0.0)
+    base = {"taker_near_0.5": (KEEPERS_FAR + (near, TAKER2_FAR), (0.5, 0.0), (), "taker 1 at 0.5 m from the ball"),
+            "taker_and_keeper_near": (((1.0, 0.0, 0.0, 0.0, 0.0),) + KEEPERS_FAR[1:] + (near, TAKER2_FAR), (0.5, 0.0), (),
+                                      "taker 1 and keeper 1 both at 0.5 m (a taker counts even beside a keeper)"),
+            "taker_at_1.08": (KEEPERS_FAR + (near, TAKER2_FAR), (1.08, 0.0), (), "taker 1 at 1.08 m (< 1.085)"),
+            "taker_at_1.09": (KEEPERS_FAR + (near, TAKER2_FAR), (1.09, 0.0), (), "taker 1 at 1.09 m (not < 1.085)"),
+            "keeper_only_near": ((near,) + KEEPERS_FAR[1:] + ((-5.0, 5.0, 0.0, 0.0, 0.0), TAKER2_FAR), (0.5, 0.0), (),
+                                 "keeper 1 at 0.5 m, no taker near"),
+            "taker_gap_nobody": (KEEPERS_FAR + (near, TAKER2_FAR), (0.5, 0.0),
+                                 {2: ((4, *away[:2], 0.0, 0.0),), 3: ((4, *near[:2], 0.0, 0.0),)},
+                                 "taker 1 near, moved 3 m away before step 3 (nobody near), back before step 4"),
+            "taker_gap_keeper": (KEEPERS_FAR + (near, TAKER2_FAR), (0.5, 0.0),
+                                 {2: ((4, *away[:2], 0.0, 0.0), (1, 1.0, 0.0, 0.0, 0.0)),
+                                  3: ((1, *KEEPERS_FAR[0][:2], 0.0, 0.0), (4, *near[:2], 0.0, 0.0))},
+                                 "taker 1 near; before step 3 it leaves and keeper 1 comes to 0.5 m; before step 4 they swap back")}
+    for name, (pl, (bx, by), mv, what) in base.items():
+        moves = [()] * K
+        for k, m in (mv.items() if mv else ()):
+            moves[k] = m
+        moves[K - 1] = cleanup
+        out.append(Scenario("referee", name, f"ball at rest at ({bx:g}, {by:g}); {what}; the episode ends 't' on the "
+                            f"step after the 4th counted cycle; {K} cycles, the last one moves the ball out ({K} = no end "
+                            "before it)", src, pl, (bx, by, 0.0, 0.0), (NONE5,) * K, (q_end,), mode="keepaway",
+                            moves=tuple(moves)))
+    return out
+
+
 def scenarios(probes: tuple[str, ...] | list[str] | None = None) -> list[Scenario]:
     """The scenarios of the named probes (all of PROBES when None), in PROBES order."""
     chosen = _check_probes(probes)
     make = {"ball": _ball_scenarios, "kick": _kick_scenarios, "dash": _dash_scenarios, "turn": _turn_scenarios,
-            "collide": _collide_scenarios}
+            "collide": _collide_scenarios, "referee": _referee_scenarios}
     return [s for p in PROBES if p in chosen for s in make[p]()]
 
 
@@ -341,10 +458,6 @@ def _check_probes(probes: tuple[str, ...] | list[str] | None) -> tuple[str, ...]
     if bad or not probes:
         raise ValueError(f"probes={','.join(probes)!r}: expected a comma-separated subset of {','.join(PROBES)}")
     return probes
-
-
-def n_players(scs: list[Scenario]) -> int:
-    return max(len(s.players) for s in scs)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -415,7 +528,7 @@ def compare(real: np.ndarray, sim: np.ndarray, kind: str = "num") -> dict:
         sd_ok = abs(ss - rs) <= max(2.0 * math.hypot(se_of_sd(real), se_of_sd(sim)), q)
     ks_d, ks_p = ks_2samp(real, sim) if noisy else (math.nan, math.nan)
     return {"n_real": len(real), "n_sim": len(sim), "real_mean": rm, "real_sd": rs, "sim_mean": sm, "sim_sd": ss,
-            "diff": diff, "tol": tol, "z": diff / se if se > 0 else (0.0 if diff == 0 else math.inf),
+            "diff": diff, "tol": tol, "z": diff / se if noisy and se > 0 else math.nan,
             "sd_ok": sd_ok, "ks_d": ks_d, "ks_p": ks_p, "inside_noise": bool(mean_ok and (sd_ok is not False))}
 
 
@@ -444,47 +557,68 @@ def quantise(obs: np.ndarray) -> np.ndarray:
     return out
 
 
-def run_sim(scs: list[Scenario], reps: int, seed: int = 0, n: int | None = None) -> dict[str, np.ndarray]:
+def run_sim(scs: list[Scenario], reps: int, seed: int = 0) -> dict[str, np.ndarray]:
     """Each scenario `reps` times through sim/physics.step (profile modern), quantised like the see_global.
 
-    Every scenario has its own field stream (`field_seeds(seed, 1, first=i)`, i its index in
-    `scenarios()`) and simulates only its own players (the real side's other players stand parked and
-    at rest, so they change nothing but the order of random draws), so a scenario's numbers do not
-    depend on which other probes run. `n` pads the observations to the real side's player count.
+    `physics` scenarios: sim/physics.step alone (the real server runs no referee). `keepaway` scenarios: the
+    engine's cycle order (sim/engine.run_field, §5.2): step, cycle + 1, ball-stuck referee, keepaway referee
+    (sim/referee.judge), end_episode with the reset layout (sim/referee.reset_field), on a 3v2 20 x 20 task.
+    Every scenario has its own field stream (`field_seeds(seed, 1, first=i)`, i its index in `scenarios()`),
+    so its numbers do not depend on which other probes run. Objects of the roster that a scenario does not
+    place stand parked and at rest on both sides.
     """
-    from ..sim import params, physics
-    from ..sim.world import field_seeds, stream_states, PX, PY, PVX, PVY, PBODY, BX, BY, BVX, BVY
+    from ..sim import params, physics, referee
+    from ..sim.world import (BVX, BVY, BX, BY, CYCLE, EP_NUMBER, PBODY, PVX, PVY, PX, PY, STUCK_X, STUCK_Y, World,
+                             field_seeds)
     from ..task import TaskSpec
 
     if reps < 2:
         raise ValueError(f"reps={reps}: expected at least 2")
-    prm = params.build(TaskSpec(profile="modern"))
-    n_all = n_players(scs) if n is None else n
     names = {"": physics.CMD_NONE, "kick": physics.CMD_KICK, "dash": physics.CMD_DASH, "turn": physics.CMD_TURN}
+    task = TaskSpec(profile="modern", keepers=3, takers=2, length=2 * KA_HALF, width=2 * KA_HALF)
+    prm = params.build(task)
     out: dict[str, np.ndarray] = {}
     every = [s.name for s in scenarios(None)]
     for i, sc in enumerate(scs):
-        rng = stream_states(field_seeds(seed, 1, first=every.index(sc.name) if sc.name in every else 1000 + i))
-        n = len(sc.players)
-        players = np.zeros((n, 6))
-        ball = np.zeros(4)
+        n = len(ROSTERS[sc.mode])
+        w = World(task, field_seeds(seed, 1, first=every.index(sc.name) if sc.name in every else 1000 + i), prm)
+        players, ball = w.players[0, :n], w.ball[0]
         cmds = np.zeros((n, 3))
         scratch = np.zeros((n + 1, 5))
-        obs = np.zeros((reps, sc.cycles, 1 + n_all, 5))
-        for u in range(n + 1, n_all + 1):
-            obs[:, :, u, X], obs[:, :, u, Y] = _park(u)
+        obs = np.zeros((reps, sc.cycles, 1 + n, 5))
         for r in range(reps):
             players[:] = 0.0
+            for p in range(n):
+                players[p, PX], players[p, PY] = _park(p + 1)
             for p, (x, y, body, vx, vy) in enumerate(sc.players):
                 players[p, PX], players[p, PY], players[p, PBODY], players[p, PVX], players[p, PVY] = x, y, body, vx, vy
             ball[:] = (*BALL_PARK, 0.0, 0.0) if sc.ball is None else sc.ball
+            w.fi[0, :] = 0
+            w.fi[0, EP_NUMBER] = 1
+            w.ff[0, STUCK_X], w.ff[0, STUCK_Y] = ball[BX], ball[BY]
             for k, row in enumerate(sc.commands):
+                for obj, x, y, vx, vy in sc.moves_at(k) if k > 0 else ():
+                    if obj == 0:
+                        ball[:] = (x, y, vx, vy)
+                    else:  # a trainer move (move (player ...) x y) keeps body and velocity; with a velocity, body 0
+                        players[obj - 1, PX], players[obj - 1, PY] = x, y
+                        if vx != 0.0 or vy != 0.0:
+                            players[obj - 1, PVX], players[obj - 1, PVY], players[obj - 1, PBODY] = vx, vy, 0.0
+                    if obj > 0:
+                        physics.resolve_collisions(w.rng, 0, players, ball, scratch)  # Stadium::movePlayer
                 cmds[:] = 0.0
                 for p, (c, a, b) in enumerate(row):
                     cmds[p] = (names[c], a, b)
-                physics.step(rng, 0, prm, players, ball, cmds, scratch)
+                physics.step(w.rng, 0, prm, players, ball, cmds, scratch)
+                if sc.mode == "keepaway":
+                    w.fi[0, CYCLE] += 1
+                    if referee.ball_stuck_enabled(prm):
+                        referee.ball_stuck_referee(0, w.ball, w.fi, w.ff)
+                    reason = referee.judge(0, prm, w.players, w.ball, w.fi)
+                    if reason != 0:
+                        referee.end_episode(0, prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, reason)
                 obs[r, k, BALL, :4] = ball[[BX, BY, BVX, BVY]]
-                obs[r, k, 1:1 + n, :] = players[:, [PX, PY, PVX, PVY, PBODY]]
+                obs[r, k, 1:, :] = players[:, [PX, PY, PVX, PVY, PBODY]]
             obs[r, :, BALL, BODY] = np.nan
         out[sc.name] = quantise(obs)
     return out
@@ -499,20 +633,22 @@ _PLAYER_RE = re.compile(r"\(\(p \"([^\"]+)\" (\d+)(?: goalie)?\) " + " ".join([_
 _TIME_RE = re.compile(r"^\(see_global (\d+)")
 
 
-def parse_see_global(msg: str, n: int, team: str = TEAM) -> tuple[int, np.ndarray]:
-    """(time, state (1 + n, 5)) from a trainer's see_global (src/visualsendercoach.cpp, serializercoachstdv*.cpp):
-    row 0 the ball (x, y, vx, vy, nan), row u player u of `team` (x, y, vx, vy, body); missing players nan."""
+def parse_see_global(msg: str, roster: tuple[tuple[str, int], ...]) -> tuple[int, np.ndarray]:
+    """(time, state (1 + len(roster), 5)) from a trainer's see_global (src/visualsendercoach.cpp,
+    serializercoachstdv*.cpp): row 0 the ball (x, y, vx, vy, nan), row i the player roster[i - 1] = (team, unum)
+    (x, y, vx, vy, body); players not in the message nan."""
     m = _TIME_RE.match(msg)
     b = _BALL_RE.search(msg)
     if not m or not b:
         raise ProbeError(f"unreadable see_global: {msg[:120]!r}")
-    st = np.full((1 + n, 5), np.nan)
+    st = np.full((1 + len(roster), 5), np.nan)
     st[0, :4] = [float(v) for v in b.groups()]
+    row = {who: i + 1 for i, who in enumerate(roster)}
     for pm in _PLAYER_RE.finditer(msg):
-        u = int(pm.group(2))
-        if pm.group(1) == team and 1 <= u <= n:
+        i = row.get((pm.group(1), int(pm.group(2))))
+        if i is not None:
             x, y, vx, vy, body, _neck = (float(v) for v in pm.groups()[2:])
-            st[u] = (x, y, vx, vy, body)
+            st[i] = (x, y, vx, vy, body)
     return int(m.group(1)), st
 
 
@@ -559,10 +695,12 @@ def _params(msg: str) -> dict[str, str]:
 
 
 class RealSession:
-    """A trainer and `n` scripted players connected to a server in synch mode (inside its network namespace)."""
+    """A trainer and the scripted players of `roster` connected to a server in synch mode (inside its namespace)."""
 
-    def __init__(self, port: int, n: int, msg_timeout: float = 10.0) -> None:
-        self.n, self.timeout = n, msg_timeout
+    def __init__(self, port: int, roster: tuple[tuple[str, int], ...], msg_timeout: float = 10.0,
+                 server_err: Path | None = None) -> None:
+        self.roster, self.n, self.timeout = roster, len(roster), msg_timeout
+        self.server_err, self.err_seen, self.missed = server_err, 0, 0
         self.coach = _Client("trainer", port + 1)
         self.players: list[_Client] = []
         self.time = -1
@@ -584,11 +722,13 @@ class RealSession:
                     raise ProbeError(f"trainer: no (init ok) from rcssserver within {self.timeout:g} s")
         sp = self.coach.wait_for(lambda m: m.startswith("(server_param"), self.timeout, "server_param")
         self.info["server_param"] = _params(sp)
-        for u in range(1, self.n + 1):
-            c = _Client(f"player {u}", port)
+        for u, (team, unum) in enumerate(self.roster, start=1):
+            c = _Client(f"player {team} {unum}", port)
             self.players.append(c)
-            c.send(f"(init {TEAM} (version 15))")
-            c.wait_for(lambda m: m.startswith("(init "), self.timeout, "(init ...) reply")
+            c.send(f"(init {team} (version 15))")
+            reply = c.wait_for(lambda m: m.startswith("(init "), self.timeout, "(init ...) reply")
+            if not re.match(rf"\(init [lr] {unum} ", reply):
+                raise ProbeError(f"player {team} {unum}: unexpected init reply {reply[:60]!r}")
             if u == 1:
                 pt = c.wait_for(lambda m: m.startswith("(player_type (id 0)"), self.timeout, "player_type 0")
                 self.info["player_type_0"] = _params(pt)
@@ -611,7 +751,7 @@ class RealSession:
             c.inbox.clear()
         if see is None:
             raise ProbeError("trainer: (think) without a see_global before it")
-        t, st = parse_see_global(see, self.n)
+        t, st = parse_see_global(see, self.roster)
         self.time = t
         return st
 
@@ -635,33 +775,80 @@ class RealSession:
         stamina capacity back to their start values, src/stadium.cpp `Stadium::recoveryPlayers`, as at every
         keepaway reset), park the ball and every player, then place."""
         mv = ["(recover)", f"(move (ball) {BALL_PARK[0]:g} {BALL_PARK[1]:g} 0 0 0)"]
-        mv += [f"(move (player {TEAM} {u}) {_park(u)[0]:g} {_park(u)[1]:g} 0 0 0)" for u in range(1, self.n + 1)]
-        for u, (x, y, body, vx, vy) in enumerate(sc.players, start=1):
-            mv.append(f"(move (player {TEAM} {u}) {_num(x)} {_num(y)} {_num(body)} {_num(vx)} {_num(vy)})")
+        mv += [f"(move (player {t} {u}) {_park(i)[0]:g} {_park(i)[1]:g} 0 0 0)" for i, (t, u) in enumerate(self.roster, 1)]
+        for (t, u), (x, y, body, vx, vy) in zip(self.roster, sc.players):
+            mv.append(f"(move (player {t} {u}) {_num(x)} {_num(y)} {_num(body)} {_num(vx)} {_num(vy)})")
         if sc.ball is not None:
-            x, y, vx, vy = sc.ball
-            mv.append(f"(move (ball) {_num(x)} {_num(y)} 0 {_num(vx)} {_num(vy)})")
+            mv.append(self._move(0, *sc.ball))
         return mv
 
+    def _move(self, obj: int, x: float, y: float, vx: float, vy: float) -> str:
+        """A trainer move of the ball (obj 0) or of player roster[obj - 1], keeping a player's body angle."""
+        if obj == 0:
+            return f"(move (ball) {_num(x)} {_num(y)} 0 {_num(vx)} {_num(vy)})"
+        t, u = self.roster[obj - 1]
+        return f"(move (player {t} {u}) {_num(x)} {_num(y)})" if vx == vy == 0.0 else \
+            f"(move (player {t} {u}) {_num(x)} {_num(y)} 0 {_num(vx)} {_num(vy)})"
+
+    def _new_misses(self) -> int:
+        """'Someone missed a cycle' lines the server wrote since the last call (src/stadium.cpp doSendThink: it
+        stepped without some client's (done) after 1.25 s, so that cycle's commands landed one step late)."""
+        if self.server_err is None:
+            return 0
+        try:
+            size = self.server_err.stat().st_size
+        except FileNotFoundError:
+            return 0
+        if size <= self.err_seen:
+            return 0
+        with open(self.server_err, "rb") as f:
+            f.seek(self.err_seen)
+            text = f.read(size - self.err_seen).decode(errors="replace")
+        self.err_seen = size
+        n = text.count("Someone missed a cycle")
+        self.missed += n
+        return n
+
+    def _resync(self) -> None:
+        """After a missed cycle every client has one (think) more queued than it answered: read everything
+        queued, so that the next cycle answers the server's latest (think)."""
+        time.sleep(0.3)
+        see = None
+        for c in [self.coach] + self.players:
+            while (m := c.recv(0.0)) is not None:
+                if c is self.coach and m.startswith("(see_global"):
+                    see = m
+        if see is not None:
+            self.time = parse_see_global(see, self.roster)[0]
+
     def run(self, sc: Scenario, reps: int, max_redo: int = 20) -> tuple[np.ndarray, int]:
-        """`reps` repetitions of one scenario; (observations (reps, K, 1 + n, 5), repetitions redone)."""
+        """`reps` repetitions of one scenario; (observations (reps, K, 1 + n, 5), repetitions redone).
+
+        A repetition is repeated when its see_global times are not consecutive or the server logged a missed
+        cycle during it (a client's (done) came after 1.25 s: the commands of that cycle were applied a step late).
+        """
         obs = np.full((reps, sc.cycles, 1 + self.n, 5), np.nan)
         redo = 0
         r = 0
+        self._new_misses()
         while r < reps:
             t0 = self.time
             ok = True
             for k, row in enumerate(sc.commands):
                 cmds = [_command(*c) for c in row] + [""] * (self.n - len(row))
-                t, st = self.cycle(self.placement(sc) if k == 0 else [], cmds)
+                moves = self.placement(sc) if k == 0 else [self._move(*m) for m in sc.moves_at(k)]
+                t, st = self.cycle(moves, cmds)
                 ok = ok and t == t0 + k + 1
                 obs[r, k] = st
+            if self._new_misses():
+                ok = False
+                self._resync()
             if ok:
                 r += 1
             else:
                 redo += 1
                 if redo > max_redo:
-                    raise ProbeError(f"{sc.name}: more than {max_redo} repetitions with a skipped cycle (a late client)")
+                    raise ProbeError(f"{sc.name}: more than {max_redo} repetitions with a missed cycle (a late client)")
         return obs, redo
 
     def close(self) -> None:
@@ -681,59 +868,87 @@ def _command(name: str, a: float, b: float) -> str:
     return f"({name} {_num(a)})"
 
 
-def server_command(server: str | Path, port: int = 6000) -> list[str]:
-    """The probe server's command line: coach mode, synch mode, no keepaway, keepaway.sh's stamina_inc_max,
-    no logs; everything else rcssserver 19's defaults."""
-    opts = {"port": port, "coach_port": port + 1, "olcoach_port": port + 2, "coach": 1, "synch_mode": 1,
-            "keepaway": 0, "stamina_inc_max": 3500, "game_logging": 0, "text_logging": 0, "keepaway_logging": 0}
+def server_command(server: str | Path, port: int = 6000, mode: str = "physics") -> list[str]:
+    """The probe server's command line: synch mode, keepaway.sh's stamina_inc_max, no logs, everything else
+    rcssserver 19's defaults. `physics`: coach mode without referees, keepaway=0. `keepaway`: coach mode with the
+    referees (coach_w_referee=1) and keepaway=1 on a 20 x 20 region, started by the trainer (keepaway_start=-1),
+    with keepaway.sh's half_time=-1, use_offside=0 and forbid_kick_off_offside=0."""
+    opts: dict[str, object] = {"port": port, "coach_port": port + 1, "olcoach_port": port + 2, "coach": 1,
+                               "synch_mode": 1, "stamina_inc_max": 3500, "game_logging": 0, "text_logging": 0,
+                               "keepaway_logging": 0}
+    if mode == "physics":
+        opts["keepaway"] = 0
+    elif mode == "keepaway":
+        opts.update({"coach_w_referee": 1, "keepaway": 1, "keepaway_length": int(2 * KA_HALF),
+                     "keepaway_width": int(2 * KA_HALF), "keepaway_start": -1, "half_time": -1, "use_offside": 0,
+                     "forbid_kick_off_offside": 0})
+    else:
+        raise ValueError(f"mode={mode!r}: expected physics or keepaway")
     return [str(server)] + [f"server::{k}={v}" for k, v in opts.items()]
 
 
+def _start_server(job: dict, mode: str, work: Path) -> subprocess.Popen:
+    """Start rcssserver for `mode` (PID appended to work/pids) and wait for its ready line."""
+    out, err = work / f"server-{mode}.out", work / f"server-{mode}.err"
+    cmd = ["stdbuf", "-oL", "-eL"] + server_command(job["server"], job["port"], mode)
+    srv = subprocess.Popen(cmd, cwd=work, env={**os.environ, "HOME": str(work / "home")}, stdin=subprocess.DEVNULL,
+                           stdout=open(out, "w"), stderr=open(err, "w"))
+    with open(work / "pids", "a") as f:
+        f.write(f"server-{mode} {srv.pid}\n")
+    deadline = time.monotonic() + job["startup_s"]
+    while READY_LINE not in out.read_text(errors="replace"):
+        if srv.poll() is not None:
+            lines = err.read_text(errors="replace").strip().splitlines()
+            raise ProbeError(f"rcssserver exited at start-up ({srv.returncode})" + (f": {lines[-1][:200]}" if lines else ""))
+        if time.monotonic() > deadline:
+            raise ProbeError(f"rcssserver not up within {job['startup_s']:g} s")
+        time.sleep(0.05)
+    return srv
+
+
 def _worker_main(argv: list[str] | None = None) -> int:
-    """Inside the network namespace: start rcssserver, run the job, write the observations (job.json -> obs.npz)."""
+    """Inside the network namespace: one server per mode, run the job, write the observations (job.json -> obs.npz)."""
     job = json.loads(Path((sys.argv[1:] if argv is None else argv)[0]).read_text())
     work = Path(job["work"])
-    scs = [s for s in scenarios(job["probes"])]
-    n = n_players(scs)
-    srv: subprocess.Popen | None = None
-    sess: RealSession | None = None
+    scs = scenarios(job["probes"])
+    arrays: dict[str, np.ndarray] = {}
+    info: dict = {"redone": {}, "modes": {}}
     try:
-        cmd = ["stdbuf", "-oL", "-eL"] + server_command(job["server"], job["port"])
-        srv = subprocess.Popen(cmd, cwd=work, env={**os.environ, "HOME": str(work / "home")},
-                               stdin=subprocess.DEVNULL, stdout=open(work / "server.out", "w"),
-                               stderr=open(work / "server.err", "w"))
-        with open(work / "pids", "a") as f:
-            f.write(f"server {srv.pid}\n")
-        deadline = time.monotonic() + job["startup_s"]
-        while READY_LINE not in (work / "server.out").read_text(errors="replace"):
-            if srv.poll() is not None:
-                err = (work / "server.err").read_text(errors="replace").strip().splitlines()
-                raise ProbeError(f"rcssserver exited at start-up ({srv.returncode})" + (f": {err[-1][:200]}" if err else ""))
-            if time.monotonic() > deadline:
-                raise ProbeError(f"rcssserver not up within {job['startup_s']:g} s")
-            time.sleep(0.05)
-        sess = RealSession(job["port"], n, job["msg_timeout_s"])
-        sess.cycle(["(change_mode play_on)"], [""] * n)
-        arrays, redo, t0 = {}, {}, time.monotonic()
-        cycles0 = sess.time
-        for sc in scs:
-            arrays[sc.name], redo[sc.name] = sess.run(sc, job["reps"])
-        wall = time.monotonic() - t0
+        for mode in ("physics", "keepaway"):
+            todo = [s for s in scs if s.mode == mode]
+            if not todo:
+                continue
+            srv: subprocess.Popen | None = None
+            sess: RealSession | None = None
+            try:
+                srv = _start_server(job, mode, work)
+                sess = RealSession(job["port"], ROSTERS[mode], job["msg_timeout_s"], work / f"server-{mode}.err")
+                sess.cycle(["(change_mode play_on)"], [""] * sess.n)
+                t0, cycles0 = time.monotonic(), sess.time
+                for sc in todo:
+                    arrays[sc.name], info["redone"][sc.name] = sess.run(sc, job["reps"])
+                wall = time.monotonic() - t0
+                info.update({k: v for k, v in sess.info.items() if k not in info})
+                info["modes"][mode] = {"cycles": sess.time - cycles0, "wall_s": wall, "missed_cycles": sess.missed,
+                                       "cycles_per_s": (sess.time - cycles0) / wall if wall > 0 else math.nan,
+                                       "server_command": shlex.join(server_command(job["server"], job["port"], mode))}
+            finally:
+                if sess is not None:
+                    sess.close()
+                if srv is not None:
+                    _stop([srv.pid])
+                    srv.wait(timeout=10)
+        modes = info["modes"].values()
+        info["cycles"] = sum(m["cycles"] for m in modes)
+        info["real_wall_s"] = sum(m["wall_s"] for m in modes)
+        info["cycles_per_s"] = info["cycles"] / info["real_wall_s"] if info["real_wall_s"] > 0 else math.nan
+        info["server_command"] = "; ".join(m["server_command"] for m in modes)
         np.savez_compressed(work / "obs.npz", **arrays)
-        info = {**sess.info, "redone": redo, "cycles": sess.time - cycles0, "real_wall_s": wall,
-                "cycles_per_s": (sess.time - cycles0) / wall if wall > 0 else math.nan,
-                "server_command": shlex.join(server_command(job["server"], job["port"]))}
         (work / "real.json").write_text(json.dumps(info, indent=1))
         return 0
     except ProbeError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    finally:
-        if sess is not None:
-            sess.close()
-        if srv is not None:
-            _stop([srv.pid])
-            srv.wait(timeout=10)
 
 
 def run_real(prefix: str | Path, scs: list[Scenario], reps: int, work: Path, *, port: int = 6000,
@@ -850,6 +1065,9 @@ def run_probes(prefix: str | Path, out: str | Path, reps: int = 200, probes: lis
         real_dir.mkdir()
         real, info = run_real(prefix, scs, reps, real_dir, port=port, timeout_s=timeout_s, startup_s=startup_s,
                               msg_timeout_s=msg_timeout_s, netns=netns)
+        # real_probes.npz keeps float32, which holds the see_global's 6 significant digits exactly: quantise() of
+        # the stored values gives back the parsed numbers, and the table is made from exactly those
+        real = {k: quantise(v.astype(np.float32).astype(np.float64)) for k, v in real.items()}
         sim = run_sim(scs, reps, seed=seed)
         rows = table(scs, real, sim)
         control = control_table(scs, real)
@@ -874,8 +1092,9 @@ def run_probes(prefix: str | Path, out: str | Path, reps: int = 200, probes: lis
                 wr.writerow({c: ("" if r[c] is None else r[c]) for c in COLUMNS})
         (tmp / "physics.md").write_text(_markdown(rows, command, meta))
         (tmp / "physics.json").write_text(json.dumps({**meta, "table": rows}, indent=1, default=float) + "\n")
-        np.savez_compressed(tmp / "real_probes.npz", **real)
+        np.savez_compressed(tmp / "real_probes.npz", **{k: v.astype(np.float32) for k, v in real.items()})
         shutil.rmtree(real_dir)
+        os.chmod(tmp, 0o755)  # mkdtemp made it 0700
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
             os.replace(out, old / "x")
