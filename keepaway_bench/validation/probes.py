@@ -95,7 +95,6 @@ KA_TAKER_CORNER = (-KA_HALF, KA_HALF)
 X, Y, VX, VY, BODY = range(5)
 BALL = 0
 BALL_PARK = (45.0, -30.0)
-CMD_NAMES = ("", "kick", "dash", "turn")
 
 
 def _park(unum: int) -> tuple[float, float]:
