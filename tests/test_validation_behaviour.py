@@ -144,7 +144,8 @@ def test_validate_policies_from_a_game_folder(tmp_path):
     assert length["n_sim"] == 4  # as many simulated episodes as real ones, over 2 fields
     rec = json.loads((out / "validate.json").read_text())
     assert rec["policies"]["hold360"]["real_cycles_per_s"] == [300.0]
-    assert rec["policies"]["hold360"]["sim_recording_cycles_per_s"] > 0
+    assert rec["policies"]["hold360"]["sim_recording_cycles_per_s"] > 0 and rec["policies"]["hold360"]["sim_cycles_per_s"] > 0
+    assert "the simulator" in (out / "policies.md").read_text() and "300 cycles/s" in (out / "policies.md").read_text()
     assert (out / "histograms" / "hold360.png").stat().st_size > 1000
     assert sorted(p.name for p in (out / "sim" / "hold360").iterdir()) == ["field0-excerpt.rcg.gz", "field0.kwy",
                                                                            "field1.kwy"]

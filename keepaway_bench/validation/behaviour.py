@@ -61,7 +61,7 @@ class Trace:
     """The frames of one real game or one simulated field and its episodes (module docstring).
     ``ball`` (T, 4); ``keepers`` (T, n, 6) and ``takers`` (T, m, 6) in the columns of replay.Replay;
     ``cycles`` (T,); ``episodes``: the .kwy rows kept (episode, start, end, duration, reason); ``kicks``
-    (T, n + m) the logged kick counts where the log has them (the real server's), else None."""
+    (T, n + m) the logged kick counts (-1 where the log has none; the simulator's logs write 0)."""
 
     source: str
     cycles: np.ndarray
@@ -101,7 +101,7 @@ def read_trace(rcg: str | os.PathLike, kwy: str | os.PathLike, drop_first: bool 
     else:
         sel = slice(None)
     tr = Trace(str(rcg), cycles, log.ball[sel], log.players[sel][:, k], log.players[sel][:, t], eps,
-               kicks=None if (log.counts[..., 0] < 0).any() else log.counts[sel][:, np.r_[k, t], 0])
+               kicks=log.counts[sel][:, np.r_[k, t], 0])
     for row in range(len(eps)):
         lo, hi = tr.frames(row)
         e = eps.iloc[row]
@@ -206,11 +206,11 @@ def kick_detection(traces: list[Trace]) -> dict[str, float]:
     f acts in the step to f + 1)."""
     tp = fp = fn = 0
     for tr in traces:
-        if tr.kicks is None:
-            raise TraceError(f"{tr.source}: the log has no kick counts")
         players = np.concatenate([tr.keepers, tr.takers], axis=1)
         for row in range(len(tr.episodes)):
             lo, hi = tr.frames(row)
+            if tr.kicks is None or (tr.kicks[lo:hi] < 0).any():
+                raise TraceError(f"{tr.source}: episode {int(tr.episodes.iloc[row]['episode'])} has no kick counts")
             holder, _ = _holders(tr.ball[lo:hi], players[lo:hi])
             det = kicked(tr.ball[lo:hi], holder)[:-1]
             logged = (np.diff(tr.kicks[lo:hi], axis=0) > 0).any(axis=1)

@@ -21,7 +21,8 @@ What ``out`` holds (written into a temporary folder beside it and renamed when c
 and ``policies.csv`` (the behaviour table), ``histograms/<cell>.png``, ``real/<cell>-g<k>/`` (each game's
 .kwy, game.json and its rcg log cut to the first ``excerpt`` kept episodes, gzipped: the full logs are
 10^5-10^6 shows a game), ``sim/<cell>/`` (each field's .kwy and field 0's rcg excerpt), ``validate.json``
-(the command, the server build, real cycles/s per game beside the simulator's in the same run), and
+(the command, the server build, real cycles/s per game beside the simulator's: the same episodes
+played again at full speed, all fields in one call, after the recording), and
 with the physics suite ``physics/``.
 """
 
@@ -43,8 +44,10 @@ import numpy as np
 import pandas as pd
 
 from ..analysis.curves import mean_ci
+from ..experiment.evaluate import play_fields
 from ..task import ConfigError, TaskSpec, parse_options
 from ..render.rcg import open_log
+from ..sim import params as prm_mod
 from . import behaviour as bh
 
 SUITES = ("physics", "policies", "all")
@@ -307,8 +310,6 @@ def run_policies(cells: list[str], games: int, episodes: int, fields: int, seed:
         del traces
         policy, prm_kw = native_policy(POLICIES[cell_parts(cell)[0]])
         task = cell_task(cell)
-        from ..sim import params as prm_mod
-
         n_sim = int(real_st.episodes.shape[0])
         with tempfile.TemporaryDirectory(prefix="kab-validate-", dir=out / ".work") as tmp:
             run = bh.simulate(task, policy, n_sim, fields, seed, tmp, prm_mod.build(task, **prm_kw))
@@ -321,6 +322,9 @@ def run_policies(cells: list[str], games: int, episodes: int, fields: int, seed:
             e = sim_traces[0].episodes.iloc[:excerpt]
             excerpt_rcg(run.paths[0], dst / "field0-excerpt.rcg.gz", int(e["start"].min()), int(e["end"].max()))
         del sim_traces
+        t_sim = time.perf_counter()  # the same episodes at full speed: all fields in one batched call
+        played_sim = play_fields(task, seed, n_sim, fields, policy=policy, prm=prm_mod.build(task, **prm_kw))
+        sim_cps = sum(e.duration for f in played_sim for e in f) / (time.perf_counter() - t_sim)
         rows += compare(cell, real_st, sim_st)
         histograms(out / "histograms" / f"{cell}.png", cell, real_st, sim_st)
         real_json = [json.loads((d / "game.json").read_text()) if (d / "game.json").is_file() else {} for d in dirs]
@@ -329,7 +333,8 @@ def run_policies(cells: list[str], games: int, episodes: int, fields: int, seed:
             "real_episodes": n_sim, "sim_episodes": int(sim_st.episodes.shape[0]), "fields": fields, "seed": seed,
             "real_length": length_summary(real_st), "sim_length": length_summary(sim_st), "kick_detection": kicks,
             "real_cycles_per_s": [g.get("cycles_per_s") for g in real_json],
-            "sim_recording_cycles_per_s": run.cycles_per_s, "seconds": time.perf_counter() - t0,
+            "sim_cycles_per_s": sim_cps, "sim_recording_cycles_per_s": run.cycles_per_s,
+            "seconds": time.perf_counter() - t0,
         }
         print(f"validate: {cell}: real {n_sim} episodes in {len(dirs)} games, simulator {fields} fields "
               f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
@@ -363,7 +368,9 @@ def policies_markdown(rows: list[dict], summary: dict, command: str = "") -> str
                   f"of seed {s['seed']}, {s['sim_episodes']} episodes. Episode length p10 / p50 / p90: real "
                   f"{rl['p10']:.1f} / {rl['p50']:.1f} / {rl['p90']:.1f} s, simulator {sl['p10']:.1f} / {sl['p50']:.1f} / "
                   f"{sl['p90']:.1f} s. Kick rule against the real logs' kick counts: precision {k['precision']:.3f}, "
-                  f"recall {k['recall']:.3f} ({k['logged']} logged kicks).", "",
+                  f"recall {k['recall']:.3f} ({k['logged']} logged kicks). Speed in this run: the real server "
+                  f"{', '.join(f'{c:.0f}' for c in s['real_cycles_per_s'] if c)} cycles/s (its games), the simulator "
+                  f"{s['sim_cycles_per_s']:.0f} cycles/s ({s['fields']} fields in one call, the same episodes).", "",
                   f"![{cell}](histograms/{cell}.png)", "",
                   "| quantity | unit | real (n) | simulator (n) | difference | differs | KS D (p) |",
                   "|---|---|---|---|---|---|---|"]
@@ -437,7 +444,9 @@ def validate(args: list[str]) -> Path:
 
 
 def main(args: list[str]) -> int:
-    """The command: 0 on success, 2 (one line on stderr) for bad options, 1 for a game that failed."""
+    """The command: 0 on success, 2 (one line on stderr) for bad options, 1 (one line) for a game, a probe
+    or a log that failed."""
+    from .probes import ProbeError
     from .server import GameError
 
     try:
@@ -445,7 +454,7 @@ def main(args: list[str]) -> int:
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    except (GameError, bh.TraceError) as e:
+    except (GameError, ProbeError, bh.TraceError) as e:
         print(f"error: validate: {e}", file=sys.stderr)
         return 1
     print(out)
