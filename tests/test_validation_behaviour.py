@@ -68,6 +68,7 @@ def test_a_constructed_pass_and_a_taker_possession():
     assert list(holder[:2]) == [0, 0] and holder[5] == -1 and list(holder[10:]) == [1, 1, 3, 3]
     assert np.allclose(st.hold_distance["g"], [0.5, 0.5])  # frames 0 -> 1 (K0) and 10 -> 11 (K1)
     assert len(st.taker_speed["g"]) == 2 * (T - 1) and st.taker_speed["g"].max() == 0
+    assert not st.taker_turned["g"].any()
 
 
 
@@ -90,6 +91,7 @@ def test_the_real_excerpt_reads_and_its_statistics_are_fixed():
     assert st.passes.iloc[0]["travel"] == 11 and st.passes.iloc[0]["receiver_rank"] == 1
     assert len(st.kick_speed["g1"]) == 65 and st.kick_speed["g1"].sum() == pytest.approx(34.18376, abs=1e-4)
     assert len(st.taker_speed["g1"]) == 2 * (25 + 30 + 21 + 61 - 4)  # every frame but the reset layouts
+    assert len(st.taker_turned["g1"]) == len(st.taker_speed["g1"]) and st.taker_turned["g1"].sum() == 55
 
 
 def test_a_log_without_an_episode_s_frames_is_refused(tmp_path):
@@ -138,7 +140,7 @@ def test_validate_policies_from_a_game_folder(tmp_path):
     out = validate(["suite=policies", f"real={real}", "cells=hold360", "games=1", "fields=2", "excerpt=2",
                     f"out={tmp_path / 'v'}"])
     rows = pd.read_csv(out / "policies.csv")
-    assert len(rows) == 10 and set(rows["cell"]) == {"hold360"}
+    assert len(rows) == 11 and set(rows["cell"]) == {"hold360"}
     length = rows[rows["quantity"] == "episode length"].iloc[0]
     assert length["real"] == pytest.approx(np.mean([2.5, 3.0, 2.1, 6.1])) and length["n_real"] == 4
     assert length["n_sim"] == 4  # as many simulated episodes as real ones, over 2 fields

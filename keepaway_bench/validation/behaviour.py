@@ -28,7 +28,9 @@ mean the same on both sides (the simulator logs no command counts):
   ``pass_speed``: |v| of the ball the frame after A's last.
 - ``hold_distance``: keeper-ball distance on frames where a keeper is the holder and still the holder on
   the next frame (holding, not passing).
-- ``taker_speed``: |v| of each taker on every frame but the reset layout.
+- ``taker_speed``: |v| of each taker on every frame but the reset layout; ``taker_turned``: whether its
+  body angle changed by more than ``TURN_MIN_DEG`` from the frame before (a turn: a dashing or standing
+  player's body does not change otherwise, spec §5.6), on the same frames.
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ from ..task import TaskSpec
 
 KICK_RESIDUAL = 0.03  # m/cycle: the least velocity change taken for a kick (module docstring)
 CYCLE_S = 0.1  # seconds a cycle (simulator_step 100 ms)
+TURN_MIN_DEG = 0.5  # a body change larger than this between frames is a turn (rcg angles print 0.001 deg)
 
 
 @dataclass
@@ -121,6 +124,7 @@ class Stats:
     kick_speed: dict[str, np.ndarray]
     hold_distance: dict[str, np.ndarray]
     taker_speed: dict[str, np.ndarray]
+    taker_turned: dict[str, np.ndarray]
     groups: list[str] = field(default_factory=list)
 
 
@@ -170,7 +174,8 @@ def _episode(ball: np.ndarray, keepers: np.ndarray, takers: np.ndarray):
     same = (holder[:-1] >= 0) & (holder[:-1] < n) & (holder[:-1] == holder[1:])
     hold_d = d[:-1][same, holder[:-1][same]]
     taker_speed = np.hypot(takers[1:, :, 2], takers[1:, :, 3]).ravel()
-    return first_taker, int(kick.sum()), kick_speed, passes, hold_d, taker_speed
+    turned = np.abs((np.diff(takers[:, :, 4], axis=0) + 180.0) % 360.0 - 180.0).ravel() > TURN_MIN_DEG
+    return first_taker, int(kick.sum()), kick_speed, passes, hold_d, taker_speed, turned
 
 
 def episode_stats(traces: list[Trace], groups: list[str] | None = None) -> Stats:
@@ -179,24 +184,26 @@ def episode_stats(traces: list[Trace], groups: list[str] | None = None) -> Stats
     if len(set(groups)) != len(groups) or len(groups) != len(traces):
         raise ValueError(f"groups: expected {len(traces)} distinct names, got {groups}")
     ep_rows, pass_rows = [], []
-    ks, hd, ts = {}, {}, {}
+    ks, hd, ts, tu = {}, {}, {}, {}
     cat = lambda parts: np.concatenate(parts) if parts else np.zeros(0)  # noqa: E731
     for g, tr in zip(groups, traces):
-        k_g, h_g, t_g = [], [], []
+        k_g, h_g, t_g, u_g = [], [], [], []
         for row in range(len(tr.episodes)):
             e = tr.episodes.iloc[row]
             lo, hi = tr.frames(row)
-            first, kicks, kspeed, passes, hold_d, tspeed = _episode(tr.ball[lo:hi], tr.keepers[lo:hi], tr.takers[lo:hi])
+            first, kicks, kspeed, passes, hold_d, tspeed, turned = _episode(tr.ball[lo:hi], tr.keepers[lo:hi],
+                                                                            tr.takers[lo:hi])
             ep_rows.append((g, int(e["episode"]), int(e["duration"]), e["reason"], first, len(passes), kicks))
             pass_rows += [(g, int(e["episode"]), *p) for p in passes]
             k_g.append(kspeed)
             h_g.append(hold_d)
             t_g.append(tspeed)
-        ks[g], hd[g], ts[g] = cat(k_g), cat(h_g), cat(t_g)
+            u_g.append(turned)
+        ks[g], hd[g], ts[g], tu[g] = cat(k_g), cat(h_g), cat(t_g), cat(u_g)
     return Stats(
         pd.DataFrame(ep_rows, columns=["group", "episode", "duration", "reason", "first_taker", "passes", "kicks"]),
         pd.DataFrame(pass_rows, columns=["group", "episode", "travel", "receiver_rank", "pass_speed"]),
-        ks, hd, ts, list(groups))
+        ks, hd, ts, tu, list(groups))
 
 
 def kick_detection(traces: list[Trace]) -> dict[str, float]:

@@ -126,7 +126,9 @@ def quantities(st: bh.Stats, keepers: int = 3) -> list[Quantity]:
     ]
     rows += [Quantity("ball speed after a kick", "m/cycle", dict(st.kick_speed)),
              Quantity("keeper-ball distance while holding", "m", dict(st.hold_distance)),
-             Quantity("taker speed", "m/cycle", dict(st.taker_speed))]
+             Quantity("taker speed", "m/cycle", dict(st.taker_speed)),
+             Quantity("taker cycles turning", "% of taker cycles",
+                      {g: 100.0 * v.astype(float) for g, v in st.taker_turned.items()})]
     return rows
 
 
