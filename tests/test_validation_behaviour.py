@@ -83,6 +83,8 @@ def test_the_real_excerpt_reads_and_its_statistics_are_fixed():
     # tests/data/real_hold360: episodes 1-5 of a real game (always_hold, 360 degrees), cut by validate.excerpt_rcg
     tr = bh.read_trace(DATA / "real_hold360.rcg.gz", DATA / "real_hold360.kwy")
     assert list(tr.episodes["episode"]) == [2, 3, 4, 5] and tr.keepers.shape == (159, 3, 6)
+    # a game logs an episode or so past the ones it was asked for before it is stopped: game.json's count
+    assert list(bh.read_trace(DATA / "real_hold360.rcg.gz", DATA / "real_hold360.kwy", episodes=2).episodes["episode"]) == [2, 3]
     assert bh.kick_detection([tr]) == {"precision": 1.0, "recall": 65 / 77, "detected": 65, "logged": 77}
     st = bh.episode_stats([tr], ["g1"])
     assert list(st.episodes["duration"]) == [25, 30, 21, 61]

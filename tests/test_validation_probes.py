@@ -218,7 +218,7 @@ def test_main_bad_arguments(capsys, tmp_path):
         err = capsys.readouterr().err.strip()
         assert err.startswith("error: ") and msg in err and "\n" not in err
     out = tmp_path / "o"
-    assert P.main([f"prefix={tmp_path / 'none'}", f"out={out}", "reps=2"]) == 1
+    assert P.main([f"prefix={tmp_path / 'none'}", f"out={out}", "reps=4"]) == 1
     assert "missing binary" in capsys.readouterr().err
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
@@ -242,7 +242,7 @@ def test_fake_servers_fail_in_bounded_time(tmp_path, body, msg):
     out = tmp_path / "out"
     t0 = time.monotonic()
     with pytest.raises(P.ProbeError) as e:
-        P.run_probes(prefix, out, reps=2, probes=["turn"], startup_s=1, msg_timeout_s=2, netns=False, port=47310)
+        P.run_probes(prefix, out, reps=4, probes=["turn"], startup_s=1, msg_timeout_s=2, netns=False, port=47310)
     assert msg in str(e.value) and "\n" not in str(e.value)
     assert time.monotonic() - t0 < 30
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["fake.pid", "prefix"]
@@ -257,7 +257,7 @@ def test_run_probes_timeout_stops_everything(tmp_path):
     prefix, pidfile = _fake_prefix(tmp_path, "sleep 60")
     t0 = time.monotonic()
     with pytest.raises(P.ProbeError, match="exceeded timeout_s=8"):
-        P.run_probes(prefix, tmp_path / "out", reps=2, probes=["turn"], startup_s=60, timeout_s=8, netns=False,
+        P.run_probes(prefix, tmp_path / "out", reps=4, probes=["turn"], startup_s=60, timeout_s=8, netns=False,
                      port=47320)
     assert time.monotonic() - t0 < 30
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fake.pid", "prefix"]  # the server had started

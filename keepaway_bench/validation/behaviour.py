@@ -85,13 +85,17 @@ class TraceError(ValueError):
     """A game log and an episode log that do not fit together; one line naming the files."""
 
 
-def read_trace(rcg: str | os.PathLike, kwy: str | os.PathLike, drop_first: bool = True) -> Trace:
+def read_trace(rcg: str | os.PathLike, kwy: str | os.PathLike, drop_first: bool = True,
+               episodes: int | None = None) -> Trace:
     """The trace of a game: its rcg game log and .kwy episode log (episode 1 dropped with ``drop_first``:
-    the real clients are still settling, server.py). Every kept episode must have all its frames."""
+    the real clients are still settling, server.py), at most ``episodes`` of them (a game may log one
+    more before it is stopped). Every kept episode must have all its frames."""
     log = read_rcg(rcg)
     eps = read_kwy(kwy).episodes
     if drop_first:
         eps = eps[eps["episode"] > 1]
+    if episodes is not None:
+        eps = eps.iloc[:episodes]
     eps = eps.reset_index(drop=True)
     k, t = log.team("l"), log.team("r")
     if not len(k) or not len(t):

@@ -1051,8 +1051,8 @@ def run_probes(prefix: str | Path, out: str | Path, reps: int = 200, probes: lis
     Everything is written into a temporary folder beside `out` and renamed to `out` at the end (an existing
     `out` is replaced only then); on any error the temporary folder is removed and `out` is untouched.
     """
-    if isinstance(reps, bool) or not isinstance(reps, int) or reps < 2:
-        raise ValueError(f"reps={reps!r}: expected an integer >= 2")
+    if isinstance(reps, bool) or not isinstance(reps, int) or reps < 4:  # the control halves need 2 each
+        raise ValueError(f"reps={reps!r}: expected an integer >= 4")
     scs = scenarios(probes)
     out = Path(out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -297,7 +297,9 @@ def run_policies(cells: list[str], games: int, episodes: int, fields: int, seed:
     for cell in cells:
         t0 = time.perf_counter()
         dirs = played[cell]
-        traces = [bh.read_trace(_log_of(d), d / "keepaway.kwy") for d in dirs]
+        real_json = [json.loads((d / "game.json").read_text()) if (d / "game.json").is_file() else {} for d in dirs]
+        traces = [bh.read_trace(_log_of(d), d / "keepaway.kwy", episodes=g.get("episodes"))
+                  for d, g in zip(dirs, real_json)]
         names = [d.name for d in dirs]
         real_st = bh.episode_stats(traces, names)
         kicks = bh.kick_detection(traces)
@@ -329,7 +331,6 @@ def run_policies(cells: list[str], games: int, episodes: int, fields: int, seed:
         sim_cps = sum(e.duration for f in played_sim for e in f) / (time.perf_counter() - t_sim)
         rows += compare(cell, real_st, sim_st)
         histograms(out / "histograms" / f"{cell}.png", cell, real_st, sim_st)
-        real_json = [json.loads((d / "game.json").read_text()) if (d / "game.json").is_file() else {} for d in dirs]
         summary[cell] = {
             "task": task.name, "policy": POLICIES[cell_parts(cell)[0]], "games": names,
             "real_episodes": n_sim, "sim_episodes": int(sim_st.episodes.shape[0]), "fields": fields, "seed": seed,
@@ -410,7 +411,7 @@ def validate(args: list[str]) -> Path:
         cell_parts(c)
     games, episodes = _int_opt(opts, "games", 1), _int_opt(opts, "episodes", 1)
     fields, seed = _int_opt(opts, "fields", 1), _int_opt(opts, "seed", 0)
-    parallel, reps, excerpt = _int_opt(opts, "parallel", 1), _int_opt(opts, "reps", 2), _int_opt(opts, "excerpt", 1)
+    parallel, reps, excerpt = _int_opt(opts, "parallel", 1), _int_opt(opts, "reps", 4), _int_opt(opts, "excerpt", 1)
     timeout_s = float(_int_opt(opts, "timeout_s", 1))
     rcss = opts["rcss"]
     if rcss and not (Path(rcss) / "bin" / "rcssserver").is_file():
