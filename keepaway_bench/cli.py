@@ -96,6 +96,7 @@ TOOLS: dict[str, tuple[str, str | None, dict[str, str]]] = {  # name -> (argumen
         "episodes": "kept episodes per real game (episode 1 is dropped); the simulator plays as many in all",
         "fields": "the simulator's fields per cell",
         "seed": "the simulator's seed (the real server takes none)",
+        "version": "the simulator's dynamics (task.version): 1 the real server's where measured, 0 the spec's",
         "real": "a folder of games already played (<cell>-g<k>, as out/real holds them): used instead of playing",
         "parallel": "real games played at a time (each in its own network namespace)",
         "reps": "repetitions of each physics probe",

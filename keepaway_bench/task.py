@@ -14,6 +14,7 @@ from typing import Any
 PROFILES = ("classic", "modern")
 PERCEPTIONS = ("full", "unrestricted", "narrow")
 SEE_PHASES = ("random", "aligned")
+VERSIONS = (0, 1)  # the dynamics (TaskSpec.version)
 # the pitch (spec §2.1: |x| <= 52.5, |y| <= 34): a larger region has play the skills cannot follow off the
 # pitch, and takers that need a run across the whole region for each episode (1e9 m: ~28 000 simulated hours)
 PITCH_LENGTH, PITCH_WIDTH = 105.0, 68.0
@@ -46,6 +47,11 @@ class TaskSpec:
         the ball acts on a ball that an opponent has within kickable distance as stopped. The noisy
         modes have the same rule in their world model (§7.5), so the switch only acts in `full`; false
         with another mode is refused, as are communication=false and see_phase=aligned with `full`.
+    version: the dynamics. 0: as the spec gives them, before the comparison with the real server (every
+        result committed before issue 16, the `-v0` env ids). 1: the mechanisms measured on rcssserver 19
+        with the keepaway-0.6 players replace the spec's, one by one (issue 16, in progress: version 1
+        changes until that issue is closed; docs/fidelity.md lists each change and its evidence). The
+        configuration name ends in `/v1` for version 1.
     """
 
     keepers: int = 3
@@ -61,6 +67,7 @@ class TaskSpec:
     controlled_ball_stops: bool = True
     communication: bool = True
     see_phase: str = "random"
+    version: int = 0
 
     def __post_init__(self) -> None:
         _check_int("task.keepers", self.keepers, 3, 11)
@@ -78,6 +85,8 @@ class TaskSpec:
             raise ConfigError(f"task.perception: {self.perception!r} is unknown; allowed: {', '.join(PERCEPTIONS)}")
         if self.see_phase not in SEE_PHASES:
             raise ConfigError(f"task.see_phase: {self.see_phase!r} is unknown; allowed: {', '.join(SEE_PHASES)}")
+        if isinstance(self.version, bool) or self.version not in VERSIONS:
+            raise ConfigError(f"task.version: {self.version!r} is unknown; allowed: {', '.join(map(str, VERSIONS))}")
         _check_int("task.turnover_cycles", self.turnover_cycles, 1, 1000)
         r = self.possession_radius
         if isinstance(r, bool) or not isinstance(r, (int, float)) or not (0 < r <= 10):
@@ -113,8 +122,9 @@ class TaskSpec:
 
     @property
     def name(self) -> str:
-        """Full configuration name of §3.1, e.g. `3v2-20x20/classic/unrestricted`."""
-        return f"{self.task_id}/{self.profile}/{self.perception}"
+        """Full configuration name of §3.1, e.g. `3v2-20x20/classic/unrestricted`; `/v1` appended for
+        version 1 of the dynamics."""
+        return f"{self.task_id}/{self.profile}/{self.perception}" + (f"/v{self.version}" if self.version else "")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -71,6 +71,16 @@ def test_options_a_perception_mode_cannot_honour_are_refused(kwargs: dict, messa
     assert TaskSpec(perception="unrestricted", communication=False, see_phase="aligned").see_phase == "aligned"
 
 
+@pytest.mark.parametrize("version", [2, -1, True, "1", 1.5])
+def test_an_unknown_dynamics_version_is_refused(version) -> None:
+    from keepaway_bench.task import TaskSpec
+
+    with pytest.raises(ConfigError, match=r"^task.version: .* is unknown; allowed: 0, 1$"):
+        TaskSpec(version=version)
+    assert TaskSpec(version=1).name == "3v2-20x20/classic/unrestricted/v1"
+    assert TaskSpec(version=0).name == "3v2-20x20/classic/unrestricted"  # the names of every run before it
+
+
 @pytest.mark.parametrize("args, message", [
     (["eval", "task=null"], "error: task: 'null' is not allowed; allowed: a name from configs/task/"),
     (["train", "algorithm=null"], "error: algorithm: 'null' is not allowed; allowed: a name from configs/algorithm/"),

@@ -144,6 +144,21 @@ def test_reset_layout(keepers, takers, L, W):
     np.testing.assert_array_equal(take, 0)
 
 
+def test_version_1_reset_keeps_body_and_neck():
+    """Version 1 (TaskSpec.version): rcssserver's KeepawayRef::resetField places the players and keeps their
+    angles (the physics probe measured it, docs/fidelity.md 1); version 0 draws the bodies, zeroes the necks."""
+    for version in (0, 1):
+        w = World(TaskSpec(profile="modern", version=version), field_seeds(3, 1))
+        engine.reset(w)
+        w.players[0, :, PBODY] = np.arange(5) * 30.0 - 60.0
+        w.players[0, :, PNECK] = [45.0, -20.0, 0.0, 90.0, -90.0]
+        referee.reset_field(0, w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng)
+        kept = np.array_equal(w.players[0, :, PBODY], np.arange(5) * 30.0 - 60.0)
+        assert kept == (version == 1)
+        assert np.array_equal(w.players[0, :, PNECK], [45.0, -20.0, 0.0, 90.0, -90.0] if version else [0.0] * 5)
+        np.testing.assert_array_equal(w.players[0, :, 2:4], 0.0)
+
+
 def test_reset_ball_position_20x20():
     pos, vel, body, neck, ball, take = run_resets(TaskSpec(), 3)
     np.testing.assert_array_equal(ball[:, :2], [[-6.0, -6.0]] * 3)

@@ -1,7 +1,7 @@
 """The pre-validation dynamics stay reproducible (issue 16): the episodes recorded in tests/data/v0_episodes.json
-before any change made to match the real server must come out of the simulator unchanged, for both profiles,
-every perception mode and the three benchmark policies. When the validated dynamics arrive (env ids -v1),
-this test must build the -v0 dynamics explicitly, and the log must never be re-recorded.
+before any change made to match the real server must come out of the simulator unchanged under version 0 of
+the dynamics (TaskSpec.version), for both profiles, every perception mode and the three benchmark policies.
+The log must never be re-recorded.
 
 Recorded at commit deb1c7d (2026-12-18, before any change of the dynamics) with ``python -c "import tests.test_v0_dynamics as t; t.record()"``.
 """
@@ -25,7 +25,7 @@ SEED, EPISODES, FIELDS = 7, 24, 4
 
 
 def _episodes(profile: str, perception: str, policy: str) -> list[list[list]]:
-    task = TaskSpec(profile=profile, perception=perception)
+    task = TaskSpec(profile=profile, perception=perception, version=0)
     kw = HandCodedAgent(task.keepers, task.takers).native_params() if policy == "handcoded" else {}
     fields = play_fields(task, SEED, EPISODES, FIELDS, policy=POLICIES[policy], prm=prm_mod.build(task, **kw))
     return [[[e.start, e.end, e.reason] for e in f] for f in fields]

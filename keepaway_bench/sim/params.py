@@ -33,7 +33,8 @@ CONTROLLED_BALL_STOPS = 18
 PERCEPTION = 19  # PERCEPTION_FULL, PERCEPTION_UNRESTRICTED or PERCEPTION_NARROW (§7.1)
 COMMUNICATION = 20  # 1.0: players say and hear messages (§7.6)
 SEE_ALIGNED = 21  # 1.0: every see phase is 0 (§7.2 option see_phase = "aligned")
-N_PARAMS = 22
+VERSION = 22  # the dynamics: 0 the spec's, 1 the real server's where measured (TaskSpec.version)
+N_PARAMS = 23
 
 PERCEPTION_FULL, PERCEPTION_UNRESTRICTED, PERCEPTION_NARROW = 0, 1, 2
 PERCEPTION_CODES = {"full": PERCEPTION_FULL, "unrestricted": PERCEPTION_UNRESTRICTED, "narrow": PERCEPTION_NARROW}
@@ -116,4 +117,5 @@ def build(
     prm[PERCEPTION] = PERCEPTION_CODES[task.perception]
     prm[COMMUNICATION] = 1.0 if task.communication else 0.0
     prm[SEE_ALIGNED] = 1.0 if task.see_phase == "aligned" else 0.0
+    prm[VERSION] = task.version
     return prm

@@ -13,6 +13,7 @@ from .params import (
     N_TAKERS,
     POSSESSION_RADIUS,
     TURNOVER_CYCLES,
+    VERSION,
     WIDTH,
 )
 from .world import (
@@ -85,8 +86,11 @@ def reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng):
     for p in range(n + m):
         players[b, p, PVX] = 0.0
         players[b, p, PVY] = 0.0
-        players[b, p, PBODY] = uniform(rng, b, RNG_REFEREE, -180.0, 180.0)  # project choice (§17, Q14)
-        players[b, p, PNECK] = 0.0
+        if prm[VERSION] < 1.0:  # version 0: drawn (§17, Q14)
+            players[b, p, PBODY] = uniform(rng, b, RNG_REFEREE, -180.0, 180.0)
+            players[b, p, PNECK] = 0.0
+        # version 1: body and neck carry over, as rcssserver's KeepawayRef::resetField -> Player::place
+        # (docs/fidelity.md 1; the physics probe measures it); the first layout's angles are 0 (World)
         mem[b, p, M_SEARCH_CALL] = NEVER
         mem[b, p, M_POLD_VALID] = 0.0
         mem[b, p, M_SEARCH_CYCLE] = NEVER

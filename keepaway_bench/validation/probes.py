@@ -401,7 +401,7 @@ def _referee_scenarios() -> list[Scenario]:
          Quantity("taker 2 |y - corner y|", "m", _corner_offset(5, Y, True)),
          Quantity("taker 1 - taker 2 distance", "m", _gap(4, 5, 1)),
          Quantity("keeper 2 speed after the reset", "m/cycle", _speed(2, 1)),
-         Quantity("keeper 1 body after the reset (server keeps it; the simulator draws U(-180, 180), §6.3 / §17 Q14)",
+         Quantity("keeper 1 body after the reset (the server keeps it; version 0 draws U(-180, 180), §6.3 / §17 Q14)",
                   "deg", _col(1, 1, BODY), "deg")),
         mode="keepaway")]
     cleanup = ((0, 15.0, 0.0, 0.0, 0.0),)  # the last cycle ends any episode still going: every repetition ends reset
@@ -556,8 +556,9 @@ def quantise(obs: np.ndarray) -> np.ndarray:
     return out
 
 
-def run_sim(scs: list[Scenario], reps: int, seed: int = 0) -> dict[str, np.ndarray]:
-    """Each scenario `reps` times through sim/physics.step (profile modern), quantised like the see_global.
+def run_sim(scs: list[Scenario], reps: int, seed: int = 0, version: int = 1) -> dict[str, np.ndarray]:
+    """Each scenario `reps` times through sim/physics.step (profile modern, dynamics `version`: TaskSpec.version),
+    quantised like the see_global.
 
     `physics` scenarios: sim/physics.step alone (the real server runs no referee). `keepaway` scenarios: the
     engine's cycle order (sim/engine.run_field, §5.2): step, cycle + 1, ball-stuck referee, keepaway referee
@@ -574,7 +575,7 @@ def run_sim(scs: list[Scenario], reps: int, seed: int = 0) -> dict[str, np.ndarr
     if reps < 2:
         raise ValueError(f"reps={reps}: expected at least 2")
     names = {"": physics.CMD_NONE, "kick": physics.CMD_KICK, "dash": physics.CMD_DASH, "turn": physics.CMD_TURN}
-    task = TaskSpec(profile="modern", keepers=3, takers=2, length=2 * KA_HALF, width=2 * KA_HALF)
+    task = TaskSpec(profile="modern", keepers=3, takers=2, length=2 * KA_HALF, width=2 * KA_HALF, version=version)
     prm = params.build(task)
     out: dict[str, np.ndarray] = {}
     every = [s.name for s in scenarios(None)]
@@ -1045,8 +1046,10 @@ def _markdown(rows: list[dict], command: str, meta: dict) -> str:
 
 def run_probes(prefix: str | Path, out: str | Path, reps: int = 200, probes: list[str] | tuple[str, ...] | None = None,
                *, seed: int = 0, port: int = 6000, timeout_s: float = 1800.0, startup_s: float = 20.0,
-               msg_timeout_s: float = 10.0, netns: bool = True, command: str | None = None) -> list[dict]:
+               msg_timeout_s: float = 10.0, netns: bool = True, command: str | None = None,
+               version: int = 1) -> list[dict]:
     """Run the probes on both sides and write out/physics.{csv,md,json} and out/real_probes.npz; returns the rows.
+    The simulator runs the dynamics `version` (TaskSpec.version; 1, the real server's where measured, by default).
 
     Everything is written into a temporary folder beside `out` and renamed to `out` at the end (an existing
     `out` is replaced only then); on any error the temporary folder is removed and `out` is untouched.
@@ -1067,18 +1070,18 @@ def run_probes(prefix: str | Path, out: str | Path, reps: int = 200, probes: lis
         # real_probes.npz keeps float32, which holds the see_global's 6 significant digits exactly: quantise() of
         # the stored values gives back the parsed numbers, and the table is made from exactly those
         real = {k: quantise(v.astype(np.float32).astype(np.float64)) for k, v in real.items()}
-        sim = run_sim(scs, reps, seed=seed)
+        sim = run_sim(scs, reps, seed=seed, version=version)
         rows = table(scs, real, sim)
         control = control_table(scs, real)
         build_json = Path(prefix).resolve() / "build.json"
         build = json.loads(build_json.read_text()) if build_json.is_file() else None
         command = command or ("python -m keepaway_bench.validation.probes " + " ".join(
             [f"prefix={prefix}", f"out={out}", f"reps={reps}"] + ([f"probes={','.join(probes)}"] if probes else [])
-            + ([f"seed={seed}"] if seed else [])))
+            + ([f"seed={seed}"] if seed else []) + [f"version={version}"]))
         meta = {"command": command, "reps": reps, "seed": seed, "probes": sorted({s.probe for s in scs}, key=PROBES.index),
                 "wall_s": time.monotonic() - t0, "server_version": (build or {}).get("server_version"),
                 "server_flags": (build or {}).get("server_flags"), "build": build, "real": info,
-                "sim": {"profile": "modern", "seed": seed, "quantised_like_see_global": True},
+                "sim": {"profile": "modern", "version": version, "seed": seed, "quantised_like_see_global": True},
                 "outside_noise": sum(not r["inside_noise"] for r in rows), "rows": len(rows),
                 "control_outside_noise": sum(not r["inside_noise"] for r in control),
                 "scenarios": [{"probe": s.probe, "name": s.name, "what": s.what, "source": s.source,
@@ -1109,10 +1112,11 @@ def run_probes(prefix: str | Path, out: str | Path, reps: int = 200, probes: lis
 
 
 def main(argv: list[str] | None = None) -> int:
-    """`python -m keepaway_bench.validation.probes prefix=DIR out=DIR [reps=200] [probes=ball,kick,...] [seed=0]`"""
+    """`python -m keepaway_bench.validation.probes prefix=DIR out=DIR [reps=200] [probes=ball,kick,...] [seed=0]
+    [version=1]`"""
     kinds: dict[str, Callable[[str], object]] = {
         "prefix": str, "out": str, "reps": int, "probes": lambda v: [p for p in v.split(",") if p],
-        "seed": int, "port": int, "timeout_s": float}
+        "seed": int, "port": int, "timeout_s": float, "version": int}
     kw: dict = {}
     args = sys.argv[1:] if argv is None else argv
     try:

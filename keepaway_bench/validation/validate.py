@@ -8,7 +8,7 @@ under three perceptions (cells, :data:`CELLS`): the server's 360-degree view (``
 the simulator's ``unrestricted``), its default 90-degree view (``narrow``) and full state
 (``fullstate_l/r=1``; ``full``). Each cell is ``games`` real games of ``episodes`` kept episodes
 (server.py: episode 1 dropped) and as many simulated episodes split over ``fields`` fields of ``seed``
-(task.profile=modern: rcssserver 19's parameters). Both sides go through the same logs, parser and
+(task.profile=modern: rcssserver 19's parameters; ``version`` the dynamics, TaskSpec.version, 1 by default). Both sides go through the same logs, parser and
 statistics (behaviour.py). Games already played can be taken from ``real=<folder>`` (folders
 ``<cell>-g<k>`` as this command writes them under ``out/real``); missing ones are played with ``rcss``.
 
@@ -55,7 +55,7 @@ POLICIES = {"rand": "random", "hold": "always_hold", "hand": "handcoded"}  # the
 VISIONS = {"360": "unrestricted", "90": "narrow", "full": "full"}  # the cell's view -> task.perception
 CELLS = tuple(f"{p}{v}" for v in VISIONS for p in POLICIES)
 DEFAULTS = {"rcss": "", "suite": "all", "out": "", "cells": ",".join(CELLS), "games": "3", "episodes": "340",
-            "fields": "20", "seed": "0", "real": "", "parallel": "2", "reps": "200", "excerpt": "10",
+            "fields": "20", "seed": "0", "version": "1", "real": "", "parallel": "2", "reps": "200", "excerpt": "10",
             "timeout_s": "7200"}
 
 
@@ -67,10 +67,10 @@ def cell_parts(cell: str) -> tuple[str, str]:
     raise ConfigError(f"validate: cells: {cell!r} is unknown; allowed: {', '.join(CELLS)}")
 
 
-def cell_task(cell: str) -> TaskSpec:
-    """The simulator's task of a cell: 3v2 20x20, task.profile=modern, its perception."""
+def cell_task(cell: str, version: int = 1) -> TaskSpec:
+    """The simulator's task of a cell: 3v2 20x20, task.profile=modern, its perception, dynamics ``version``."""
     return TaskSpec.from_mapping({"keepers": 3, "takers": 2, "length": 20, "width": 20, "profile": "modern",
-                                  "perception": VISIONS[cell_parts(cell)[1]]})
+                                  "perception": VISIONS[cell_parts(cell)[1]], "version": version})
 
 
 def native_policy(name: str) -> tuple[int, np.ndarray | None]:
@@ -289,7 +289,7 @@ def real_games(cells: list[str], games: int, episodes: int, rcss: str, real: str
 
 
 def run_policies(cells: list[str], games: int, episodes: int, fields: int, seed: int, rcss: str, real: str,
-                 out: Path, parallel: int, excerpt: int, timeout_s: float, command: str = "") -> dict:
+                 out: Path, parallel: int, excerpt: int, timeout_s: float, command: str = "", version: int = 1) -> dict:
     """The policies suite into ``out`` (module docstring); returns what validate.json records of it."""
     played = real_games(cells, games, episodes, rcss, real, out / ".work", parallel, timeout_s)
     rows, summary = [], {}
@@ -313,7 +313,7 @@ def run_policies(cells: list[str], games: int, episodes: int, fields: int, seed:
             excerpt_rcg(_log_of(d), dst / "keepaway-excerpt.rcg.gz", int(e["start"].min()), int(e["end"].max()))
         del traces
         policy, prm_kw = native_policy(POLICIES[cell_parts(cell)[0]])
-        task = cell_task(cell)
+        task = cell_task(cell, version)
         n_sim = int(real_st.episodes.shape[0])
         with tempfile.TemporaryDirectory(prefix="kab-validate-", dir=out / ".work") as tmp:
             run = bh.simulate(task, policy, n_sim, fields, seed, tmp, prm_mod.build(task, **prm_kw))
@@ -411,6 +411,11 @@ def validate(args: list[str]) -> Path:
         cell_parts(c)
     games, episodes = _int_opt(opts, "games", 1), _int_opt(opts, "episodes", 1)
     fields, seed = _int_opt(opts, "fields", 1), _int_opt(opts, "seed", 0)
+    version = _int_opt(opts, "version", 0)
+    try:
+        TaskSpec(version=version)
+    except ConfigError as e:
+        raise ConfigError(f"validate: version: {e}") from None
     parallel, reps, excerpt = _int_opt(opts, "parallel", 1), _int_opt(opts, "reps", 4), _int_opt(opts, "excerpt", 1)
     timeout_s = float(_int_opt(opts, "timeout_s", 1))
     rcss = opts["rcss"]
@@ -432,10 +437,10 @@ def validate(args: list[str]) -> Path:
         if opts["suite"] in ("physics", "all"):
             from .probes import run_probes
 
-            run_probes(rcss, tmp / "physics", reps=reps, seed=seed, command=command)
+            run_probes(rcss, tmp / "physics", reps=reps, seed=seed, command=command, version=version)
         if opts["suite"] in ("policies", "all"):
             record["policies"] = run_policies(cells, games, episodes, fields, seed, rcss, opts["real"], tmp,
-                                              parallel, excerpt, timeout_s, command)
+                                              parallel, excerpt, timeout_s, command, version)
         record["wall_s"] = time.perf_counter() - t0
         shutil.rmtree(tmp / ".work", ignore_errors=True)
         (tmp / "validate.json").write_text(json.dumps(record, indent=2, default=str) + "\n")
