@@ -170,6 +170,7 @@ def test_validate_policies_from_a_game_folder(tmp_path):
     (["suite=physics"], "rcss: required for suite=physics"),
     (["suite=policies", "rcss=/nonexistent"], "rcss: /nonexistent/bin/rcssserver is missing"),
     (["suite=policies", "colour=red"], "'colour=red' is not allowed"),
+    (["suite=policies", "version=2"], r"version: 2 is unknown; allowed: 0, 1"),
 ])
 def test_validate_bad_options_are_one_line_errors(tmp_path, args, match):
     if not any(a.startswith("out=") for a in args) and args != ["suite=policies"]:

@@ -55,7 +55,6 @@ from ..sim.world import CYCLE, EV_END, EVENT, World, field_seeds
 from ..task import TaskSpec
 
 KICK_RESIDUAL = 0.03  # m/cycle: the least velocity change taken for a kick (module docstring)
-CYCLE_S = 0.1  # seconds a cycle (simulator_step 100 ms)
 TURN_MIN_DEG = 0.5  # a body change larger than this between frames is a turn (rcg angles print 0.001 deg)
 
 
@@ -100,14 +99,8 @@ def read_trace(rcg: str | os.PathLike, kwy: str | os.PathLike, drop_first: bool 
     k, t = log.team("l"), log.team("r")
     if not len(k) or not len(t):
         raise TraceError(f"{rcg}: expected keepers (left team) and takers (right team), got {len(k)} and {len(t)}")
-    cycles = log.cycles
-    if len(cycles) and np.any(np.diff(cycles) <= 0):
-        keep = np.r_[np.diff(cycles) > 0, True]  # a stopped play mode repeats the time: its last show counts
-        cycles = cycles[keep]
-        sel = np.flatnonzero(keep)
-    else:
-        sel = slice(None)
-    tr = Trace(str(rcg), cycles, log.ball[sel], log.players[sel][:, k], log.players[sel][:, t], eps,
+    sel = np.r_[np.diff(log.cycles) > 0, True]  # a stopped play mode repeats the time: its last show counts
+    tr = Trace(str(rcg), log.cycles[sel], log.ball[sel], log.players[sel][:, k], log.players[sel][:, t], eps,
                kicks=log.counts[sel][:, np.r_[k, t], 0])
     for row in range(len(eps)):
         lo, hi = tr.frames(row)

@@ -915,8 +915,8 @@ def _worker_main(argv: list[str] | None = None) -> int:
     info: dict = {"redone": {}, "modes": {}}
     try:
         for mode in ("physics", "keepaway"):
-            todo = [s for s in scs if s.mode == mode]
-            if not todo:
+            of_mode = [s for s in scs if s.mode == mode]
+            if not of_mode:
                 continue
             srv: subprocess.Popen | None = None
             sess: RealSession | None = None
@@ -925,7 +925,7 @@ def _worker_main(argv: list[str] | None = None) -> int:
                 sess = RealSession(job["port"], ROSTERS[mode], job["msg_timeout_s"], work / f"server-{mode}.err")
                 sess.cycle(["(change_mode play_on)"], [""] * sess.n)
                 t0, cycles0 = time.monotonic(), sess.time
-                for sc in todo:
+                for sc in of_mode:
                     arrays[sc.name], info["redone"][sc.name] = sess.run(sc, job["reps"])
                 wall = time.monotonic() - t0
                 info.update({k: v for k, v in sess.info.items() if k not in info})

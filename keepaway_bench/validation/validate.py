@@ -45,7 +45,7 @@ import pandas as pd
 
 from ..analysis.curves import mean_ci
 from ..experiment.evaluate import play_fields
-from ..task import ConfigError, TaskSpec, parse_options
+from ..task import VERSIONS, ConfigError, TaskSpec, parse_options
 from ..render.rcg import open_log
 from ..sim import params as prm_mod
 from . import behaviour as bh
@@ -256,7 +256,7 @@ def real_games(cells: list[str], games: int, episodes: int, rcss: str, real: str
     from .server import play_real
 
     found: dict[str, list[Path | None]] = {}
-    todo = []
+    to_play = []
     for cell in cells:
         found[cell] = []
         for i, name in enumerate(_game_dirs(cell, games)):
@@ -267,9 +267,9 @@ def real_games(cells: list[str], games: int, episodes: int, rcss: str, real: str
                 found[cell].append(src)
             else:
                 found[cell].append(None)
-                todo.append((cell, i, name))
-    if todo and not rcss:
-        names = ", ".join(n for _, _, n in todo[:4]) + (" ..." if len(todo) > 4 else "")
+                to_play.append((cell, i, name))
+    if to_play and not rcss:
+        names = ", ".join(n for _, _, n in to_play[:4]) + (" ..." if len(to_play) > 4 else "")
         raise ConfigError(f"validate: rcss: required to play the games that real={real or '(none)'} lacks: {names}")
     (work / "played").mkdir(parents=True, exist_ok=True)
 
@@ -283,7 +283,7 @@ def real_games(cells: list[str], games: int, episodes: int, rcss: str, real: str
         return cell, i, g.out
 
     with ThreadPoolExecutor(max_workers=max(1, parallel)) as pool:
-        for cell, i, path in pool.map(play, todo):
+        for cell, i, path in pool.map(play, to_play):
             found[cell][i] = path
     return {c: [p for p in v if p is not None] for c, v in found.items()}
 
@@ -412,10 +412,8 @@ def validate(args: list[str]) -> Path:
     games, episodes = _int_opt(opts, "games", 1), _int_opt(opts, "episodes", 1)
     fields, seed = _int_opt(opts, "fields", 1), _int_opt(opts, "seed", 0)
     version = _int_opt(opts, "version", 0)
-    try:
-        TaskSpec(version=version)
-    except ConfigError as e:
-        raise ConfigError(f"validate: version: {e}") from None
+    if version not in VERSIONS:
+        raise ConfigError(f"validate: version: {version} is unknown; allowed: {', '.join(map(str, VERSIONS))}")
     parallel, reps, excerpt = _int_opt(opts, "parallel", 1), _int_opt(opts, "reps", 4), _int_opt(opts, "excerpt", 1)
     timeout_s = float(_int_opt(opts, "timeout_s", 1))
     rcss = opts["rcss"]
