@@ -143,6 +143,14 @@ class TaskSpec:
         return cls(**data)
 
 
+def env_version(task: TaskSpec | int) -> str:
+    """The gymnasium-style id suffix of a task's dynamics (a TaskSpec, or its ``version``): ``"v0"`` for
+    version 0, ``"v1"`` for version 1: the ``keepaway_bench/Keepaway-<n>v<m>-v<k>`` ids, run.json's
+    ``env_version`` and the leaderboard's ``env`` column."""
+    version = task if isinstance(task, int) else task.version
+    return f"v{version}"
+
+
 def parse_options(args: list[str], defaults: dict[str, str], tool: str) -> dict[str, str]:
     """``key=value`` arguments of the small tools (bench, fidelity, reproduce, benchmarks/): the defaults
     updated; an unknown key is a ConfigError naming the allowed ones."""
