@@ -1,11 +1,15 @@
 """keepaway-bench: the RoboCup keepaway task of Stone, Sutton & Kuhlmann (2005) as a fast benchmark.
 
 Importing the package registers the gymnasium ids of the standard tasks (spec §3.1), as gymnasium's
-third-party environments do on import of their package:
+third-party environments do on import of their package, one per task and version of the dynamics
+(``ENV_IDS``; the version history is in the docstring of keepaway_bench.envs.gym_env.KeepawayEnv):
 
-    keepaway_bench/Keepaway-3v2-v0   3v2 on 20x20
-    keepaway_bench/Keepaway-4v3-v0   4v3 on 30x30
-    keepaway_bench/Keepaway-5v4-v0   5v4 on 35x35
+    keepaway_bench/Keepaway-3v2-v0   3v2 on 20x20, v0: the pre-validation dynamics (profile classic, version 0)
+    keepaway_bench/Keepaway-4v3-v0   4v3 on 30x30, v0
+    keepaway_bench/Keepaway-5v4-v0   5v4 on 35x35, v0
+    keepaway_bench/Keepaway-3v2-v1   3v2 on 20x20, v1: the real server's mechanisms (profile modern, version 1)
+    keepaway_bench/Keepaway-4v3-v1   4v3 on 30x30, v1
+    keepaway_bench/Keepaway-5v4-v1   5v4 on 35x35, v1
 
 The entry points are strings, so the env modules (and PettingZoo) load only when ``gymnasium.make`` or
 ``gymnasium.make_vec`` builds an env.
@@ -18,10 +22,21 @@ _configure_numba_cache()
 from .task import ConfigError, TaskSpec  # noqa: E402
 
 __version__ = "0.1.0"
-__all__ = ["ConfigError", "STANDARD_TASKS", "TaskSpec", "__version__"]
+__all__ = ["ConfigError", "ENV_IDS", "ENV_VERSIONS", "STANDARD_TASKS", "TaskSpec", "__version__"]
 
 STANDARD_TASKS = {"3v2": (3, 2, 20.0), "4v3": (4, 3, 30.0), "5v4": (5, 4, 35.0)}
 """The standard tasks of spec §3.1: name -> (keepers, takers, side of the square region in m)."""
+
+ENV_VERSIONS = {"v0": {"profile": "classic", "version": 0}, "v1": {"profile": "modern", "version": 1}}
+"""The dynamics of each env-id suffix, as TaskSpec fields (keepaway_bench.task.env_version(task) gives a
+task's suffix): v0, the pre-validation dynamics with the classic profile; v1, the real server's mechanisms
+(task.version=1) with the modern profile (rcssserver 19's parameters). Both fields are explicit, so that a
+change of TaskSpec's defaults cannot move an id."""
+
+ENV_IDS = {f"keepaway_bench/Keepaway-{name}-{suffix}": {"keepers": n, "takers": m, "length": size, "width": size,
+                                                        **dynamics}
+           for suffix, dynamics in ENV_VERSIONS.items() for name, (n, m, size) in STANDARD_TASKS.items()}
+"""The registered gymnasium ids -> the KeepawayEnv keywords (TaskSpec fields) they stand for."""
 
 
 def _register_envs() -> None:
@@ -29,11 +44,9 @@ def _register_envs() -> None:
     the vector entry point makes ``make_vec`` build the batched env (keepaway_bench.envs.vector_env)."""
     import gymnasium
 
-    for name, (n, m, size) in STANDARD_TASKS.items():
-        env_id = f"keepaway_bench/Keepaway-{name}-v0"
+    for env_id, kwargs in ENV_IDS.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(env_id, entry_point="keepaway_bench.envs.gym_env:KeepawayEnv",
-                               kwargs={"keepers": n, "takers": m, "length": size, "width": size},
+            gymnasium.register(env_id, entry_point="keepaway_bench.envs.gym_env:KeepawayEnv", kwargs=dict(kwargs),
                                vector_entry_point="keepaway_bench.envs.vector_env:make_vector_env")
 
 

@@ -28,6 +28,7 @@ from keepaway_bench.task import ConfigError
 from test_envs import env_entry  # pytest puts tests/ (no __init__.py) on sys.path
 
 IDS = ["keepaway_bench/Keepaway-3v2-v0", "keepaway_bench/Keepaway-4v3-v0", "keepaway_bench/Keepaway-5v4-v0"]
+IDS_V1 = ["keepaway_bench/Keepaway-3v2-v1", "keepaway_bench/Keepaway-4v3-v1", "keepaway_bench/Keepaway-5v4-v1"]
 ID = IDS[0]
 ENV_CLASSES = [KeepawayEnv, KeepawayVectorEnv, KeepawayAECEnv, KeepawayParallelEnv]
 
@@ -109,8 +110,10 @@ def test_import_keepaway_bench_registers_the_ids_and_loads_no_env_module():
         "print(any(m.startswith(('keepaway_bench.envs', 'pettingzoo')) for m in sys.modules))\n"
         "env = gym.make('keepaway_bench/Keepaway-3v2-v0')\n"
         "print(env.reset(seed=0)[0].shape, type(env.unwrapped).__module__)\n"
-        "print(type(gym.make_vec('keepaway_bench/Keepaway-4v3-v0', num_envs=2)).__name__)")
-    assert out.splitlines() == [str(sorted(IDS)), "False", "(13,) keepaway_bench.envs.gym_env", "KeepawayVectorEnv"]
+        "print(type(gym.make_vec('keepaway_bench/Keepaway-4v3-v0', num_envs=2)).__name__)\n"
+        "print(sorted(keepaway_bench.ENV_IDS))")
+    assert out.splitlines() == [str(sorted(IDS + IDS_V1)), "False", "(13,) keepaway_bench.envs.gym_env",
+                                "KeepawayVectorEnv", str(sorted(IDS + IDS_V1))]
 
 
 # -- 3. PettingZoo's aec_to_parallel ------------------------------------------------------------------

@@ -8,6 +8,7 @@ records compared decision by decision (EnvPool-style alignment).
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -24,7 +25,10 @@ from keepaway_bench.task import ConfigError, TaskSpec
 
 N_KEEPERS = 3
 REGISTERED_IDS = {"keepaway_bench/Keepaway-3v2-v0": (3, 2), "keepaway_bench/Keepaway-4v3-v0": (4, 3),
-                  "keepaway_bench/Keepaway-5v4-v0": (5, 4)}
+                  "keepaway_bench/Keepaway-5v4-v0": (5, 4), "keepaway_bench/Keepaway-3v2-v1": (3, 2),
+                  "keepaway_bench/Keepaway-4v3-v1": (4, 3), "keepaway_bench/Keepaway-5v4-v1": (5, 4)}
+REGION = {3: 20.0, 4: 30.0, 5: 35.0}  # the standard tasks' square regions (spec §3.1)
+DYNAMICS = {"v0": ("classic", 0), "v1": ("modern", 1)}  # id suffix -> (profile, version): KeepawayEnv's version history
 PZ_REASONS = {1: "o", 2: "t", 3: "x"}  # info["reason"] codes of the PettingZoo envs
 # Seeds (env seed = action-rng seed) whose first episode has two keepers deciding in one cycle (§13),
 # found by searching the shared env with uniform random actions; the alignment test asserts it.
@@ -394,6 +398,36 @@ def test_gymnasium_check_env_on_registered_ids(env_id):
     assert env.action_space == gymnasium.spaces.Discrete(n)
     assert env.observation_space.shape == (4 * n + 2 * m - 3,)
     check_env(env.unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("env_id", sorted(REGISTERED_IDS))
+def test_each_registered_id_builds_the_task_of_its_dynamics(env_id):
+    """Version history (KeepawayEnv docstring): -v0 is profile classic with version 0 (the pre-validation
+    dynamics), -v1 profile modern with version 1; the id sets both itself (not through TaskSpec's defaults),
+    and gymnasium.make and make_vec (vector entry point and sync) build the same task; keywords go on top."""
+    import keepaway_bench
+    from keepaway_bench.task import env_version
+
+    n, m = REGISTERED_IDS[env_id]
+    suffix = env_id.rsplit("-", 1)[1]
+    profile, version = DYNAMICS[suffix]
+    expected = TaskSpec(keepers=n, takers=m, length=REGION[n], width=REGION[n], profile=profile, version=version)
+    assert expected.name == f"{n}v{m}-{REGION[n]:g}x{REGION[n]:g}/{profile}/unrestricted" + ("/v1" if version else "")
+    kwargs = gymnasium.spec(env_id).kwargs
+    assert (kwargs["profile"], kwargs["version"]) == (profile, version) and keepaway_bench.ENV_IDS[env_id] == kwargs
+    env = gymnasium.make(env_id)
+    assert env.unwrapped.task == expected and env_version(env.unwrapped.task) == suffix
+    venv = gymnasium.make_vec(env_id, num_envs=2, parallel=False)
+    assert isinstance(venv, KeepawayVectorEnv) and venv.task == expected
+    sync = gymnasium.make_vec(env_id, num_envs=2, vectorization_mode="sync")
+    assert [e.unwrapped.task for e in sync.envs] == [expected, expected]
+    full = dataclasses.replace(expected, perception="full")
+    assert gymnasium.make(env_id, perception="full").unwrapped.task == full
+    assert gymnasium.make_vec(env_id, num_envs=2, perception="full", parallel=False).task == full
+    obs, _ = venv.reset(seed=0)
+    assert obs.shape == (2, 4 * n + 2 * m - 3) and np.isfinite(obs).all()
+    for e in (env, venv, sync):
+        e.close()
 
 
 def test_gymnasium_check_env_learner_mode():

@@ -79,6 +79,24 @@ class KeepawayEnv(gym.Env):
     None only, the env draws nothing (``metadata["render_modes"]`` is empty; ``keepaway-bench render``
     replays a run's episodes). Any other keyword raises a TypeError, as for any Python callable (gymnasium
     tools such as SB3's ``make_vec_env`` and TorchRL's ``GymEnv`` retry without theirs on a TypeError).
+
+    ## Version History
+
+    The suffix of the registered ids (``keepaway_bench/Keepaway-{3v2,4v3,5v4}-v<k>``, ``keepaway_bench.ENV_IDS``)
+    names the dynamics. The ids give ``profile`` and ``version`` explicitly, so a change of TaskSpec's
+    defaults moves none of them. ``keepaway_bench.task.env_version(task)`` gives the suffix of any task;
+    run.json records it as ``env_version`` and the leaderboard as its ``env`` column.
+
+    * v1 (package 0.2.0): ``profile="modern"`` (rcssserver 19's parameters) with ``version=1``: the real
+      server's mechanisms, as measured by the validation harness against rcssserver 19.0.0 with the
+      keepaway-0.6 players, replace the spec's one at a time. docs/fidelity.md section 5 lists each
+      change and its evidence, and the rest of that page the differences still open. Version 1 changes
+      until issue 16 is closed, so cite the package version and commit with a v1 number.
+    * v0: the pre-validation dynamics: the spec's rules (``version=0``) with ``profile="classic"``
+      (rcssserver 9.4.5-era parameters). Every result made before version 0.2.0 of the package has version
+      0's dynamics (most with the classic profile; the comparisons of docs/fidelity.md use
+      ``profile="modern"``), and ``tests/test_v0_dynamics.py`` keeps version 0 playing the episodes
+      recorded then.
     """
 
     metadata = {"render_modes": []}
