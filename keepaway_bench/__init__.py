@@ -21,7 +21,7 @@ _configure_numba_cache()
 
 from .task import ConfigError, TaskSpec  # noqa: E402
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 __all__ = ["ConfigError", "ENV_IDS", "ENV_VERSIONS", "STANDARD_TASKS", "TaskSpec", "__version__"]
 
 STANDARD_TASKS = {"3v2": (3, 2, 20.0), "4v3": (4, 3, 30.0), "5v4": (5, 4, 35.0)}
