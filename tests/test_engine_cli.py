@@ -178,10 +178,25 @@ def test_cli_eval_writes_run_folder_and_is_deterministic(tmp_path, capsys):
     assert df["duration"].tolist() == log.episodes["duration"].tolist()
     run = json.loads((out1 / "run.json").read_text())
     assert run["status"] == "complete" and run["task"] == "3v2-20x20/classic/unrestricted"
+    assert run["env_version"] == "v0"  # the dynamics' gymnasium id suffix (task.version 0)
     assert run["summary"]["episodes"] == 40
     mean = df["duration"].mean() / 10
     assert abs(run["summary"]["mean_s"] - mean) < 1e-9
     assert f"mean {mean:.2f} s" in capsys.readouterr().out
+
+
+def test_cli_eval_records_the_env_version_of_its_dynamics(tmp_path):
+    """run.json's env_version is the gymnasium id suffix of the task's dynamics: v1 for task.version=1, with
+    the task name's /v1; the package version beside it."""
+    import keepaway_bench
+
+    out = tmp_path / "v1"
+    assert main(["eval", "task.profile=modern", "task.version=1", "algorithm=always_hold", "episodes=6", "fields=2",
+                 f"out={out}", "progress=false"]) == 0
+    run = json.loads((out / "run.json").read_text())
+    assert run["status"] == "complete" and run["env_version"] == "v1"
+    assert run["task"] == "3v2-20x20/modern/unrestricted/v1" and run["config"]["task"]["version"] == 1
+    assert run["versions"]["keepaway_bench"] == keepaway_bench.__version__ == "0.2.0"
 
 
 @pytest.mark.parametrize(

@@ -20,7 +20,7 @@ def test_train_writes_a_complete_run_folder(tmp_path, capsys):
     assert "sarsa on 3v2-20x20/classic/full" in capsys.readouterr().out
     meta = json.loads((out / "run.json").read_text())
     assert meta["status"] == "complete" and meta["command"] == "train" and meta["episodes"] == 120
-    assert meta["task"] == "3v2-20x20/classic/full" and meta["algorithm"] == "sarsa"
+    assert meta["task"] == "3v2-20x20/classic/full" and meta["algorithm"] == "sarsa" and meta["env_version"] == "v0"
     df = pd.read_parquet(out / "episodes.parquet")
     assert len(df) == 120 and df["duration"].sum() == meta["cycles"]
     assert np.allclose(df["sim_hours"].to_numpy(), df["duration"].cumsum().to_numpy() / 36000)
@@ -73,7 +73,11 @@ def test_a_run_killed_at_a_checkpoint_and_resumed_equals_the_uninterrupted_run(t
     monkeypatch.setattr(train_mod.Trainer, "checkpoint", checkpoint_then_die)
     assert main(["train", *TINY, f"out={killed}"]) == 130
     monkeypatch.setattr(train_mod.Trainer, "checkpoint", original)
-    assert json.loads((killed / "run.json").read_text())["status"] == "interrupted"
+    started = json.loads((killed / "run.json").read_text())
+    assert started["status"] == "interrupted" and started["env_version"] == "v0"
+    # as a run folder started before run.json had env_version (package 0.1.0): the resume adds it
+    del started["env_version"]
+    (killed / "run.json").write_text(json.dumps(started))
     state = json.loads((killed / "checkpoint" / "state.json").read_text())
     assert 0 < state["episodes"] < 120
 
@@ -86,7 +90,7 @@ def test_a_run_killed_at_a_checkpoint_and_resumed_equals_the_uninterrupted_run(t
         with np.load(killed / "checkpoint" / f"keeper_{k}.npz") as a, np.load(whole / "checkpoint" / f"keeper_{k}.npz") as b:
             assert np.array_equal(a["theta"], b["theta"])
     meta = json.loads((killed / "run.json").read_text())
-    assert meta["status"] == "complete" and len(meta["resumed_at"]) == 1
+    assert meta["status"] == "complete" and len(meta["resumed_at"]) == 1 and meta["env_version"] == "v0"
 
 
 @pytest.mark.parametrize("args,message", [

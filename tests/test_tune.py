@@ -20,6 +20,7 @@ def test_tune_screens_selects_and_evaluates(tmp_path, capsys):
     printed = capsys.readouterr().out
     meta = json.loads((out / "run.json").read_text())
     assert meta["status"] == "complete" and meta["command"] == "tune" and meta["label"] == tune.LABEL
+    assert meta["env_version"] == "v0"
     screen, select = pd.read_csv(out / "screen.csv"), pd.read_csv(out / "select.csv")
     assert len(screen) == 4 and (screen["episodes"] == 20).all() and screen["mean_s"].is_monotonic_decreasing
     top = screen.head(2)[list(tune.PARAMETERS)].to_numpy().tolist()

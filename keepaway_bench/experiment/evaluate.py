@@ -20,7 +20,7 @@ from ..sim.world import field_seeds
 from ..sim import params as prm_mod
 from ..task import ConfigError, TaskSpec
 from .records import episodes_frame, write_kwy_atomic, write_parquet_atomic
-from .run_folder import RunFolder, sigterm_interrupts
+from .run_folder import RunFolder, sigterm_interrupts, task_fields
 
 
 
@@ -322,7 +322,7 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         prm = prm_mod.build(task, **native_params)
         source = {}
     out = Path(cfg["out"]) if cfg.get("out") else default_out(task, entry.name)
-    run = RunFolder(out, {"command": "eval", "config": cfg, "task": task.name, "task_id": task.task_id,
+    run = RunFolder(out, {"command": "eval", "config": cfg, **task_fields(task),
                           "algorithm": entry.name, "seed": seed, "first_field": first_field, **source,
                           "path": "python" if policy == POLICY_EXTERNAL else "native"})
     with run.guard(), base.torch_threads(entry):

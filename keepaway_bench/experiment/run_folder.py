@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from .. import __version__
-from ..task import ConfigError
+from ..task import ConfigError, TaskSpec, env_version
 
 LOCK = ".lock"  # in a run folder while a process writes it (FolderLock); gone when it is done
 
@@ -39,6 +39,12 @@ def _git_commit() -> str | None:
         return commit if out.returncode == 0 and commit else None
     except (OSError, subprocess.SubprocessError):
         return None
+
+
+def task_fields(task: TaskSpec) -> dict[str, str]:
+    """run.json's description of the run's task: its configuration name (§3.1), its task id, and the
+    env version of its dynamics (``env_version``: "v0", "v1", the suffix of the gymnasium ids)."""
+    return {"task": task.name, "task_id": task.task_id, "env_version": env_version(task)}
 
 
 def versions() -> dict[str, str]:

@@ -33,10 +33,10 @@ from ..algorithms import base
 from ..analysis.curves import CYCLES_PER_HOUR, WINDOW, learning_curve
 from ..algorithms.baselines import POLICY_EXTERNAL
 from ..game import Episode, Game
-from ..task import ConfigError, TaskSpec
+from ..task import ConfigError, TaskSpec, env_version
 from .evaluate import Summary, check_fields, compile_notice, play_fields, resolve_algorithm, restart_clock
 from .records import KwyWriter, episodes_frame, write_parquet_atomic
-from .run_folder import RunFolder, remove_run_folder, sigterm_interrupts, write_json_atomic
+from .run_folder import RunFolder, remove_run_folder, sigterm_interrupts, task_fields, write_json_atomic
 
 EVAL_FIELD = 2**30  # field index of the evaluation episodes (seeded apart from the training field, §2.3)
 EVAL_COLUMNS = ["sim_hours", "evaluation", "field", "episode", "duration", "reason"]
@@ -764,6 +764,8 @@ def resume_run(out: Path) -> tuple[RunFolder, Trainer, KwyWriter]:
     except BaseException:
         run.release()
         raise
+    # a run started before run.json had env_version (package 0.1.0) ran version 0, as its task says
+    run.meta.setdefault("env_version", env_version(trainer.task))
     run.resumed()
     return run, trainer, kwy
 
@@ -782,7 +784,7 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         task, entry, _ = validate(cfg)
         out = Path(cfg["out"]) if cfg.get("out") else default_out(task, entry.name)
         cfg = {**cfg, "out": str(out)}
-        run = RunFolder(out, {"command": "train", "config": cfg, "task": task.name, "task_id": task.task_id,
+        run = RunFolder(out, {"command": "train", "config": cfg, **task_fields(task),
                               "algorithm": entry.name, "seed": cfg["seed"]})
         fused = getattr(entry.agent_cls, "fused", False) and cfg.get("fused", True) and cfg.get("teammates") is None
         compile_notice(progress, ["engine._reset_all"] + (["fused._run"] if fused else []))

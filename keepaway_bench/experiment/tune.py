@@ -35,7 +35,7 @@ from ..algorithms.baselines import POLICY_HANDCODED
 from ..sim import params as prm_mod
 from ..task import ConfigError, TaskSpec
 from .evaluate import Summary, check_fields, compile_notice, evaluate_into, play_fields
-from .run_folder import RunFolder, sigterm_interrupts
+from .run_folder import RunFolder, sigterm_interrupts, task_fields
 
 LABEL = "hand-coded, tuned by keepaway-bench sweep"  # spec §11, step 4
 PARAMETERS = ("hold_distance", "dist_weight", "hold_score")
@@ -105,7 +105,7 @@ def run_tuning(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     task, settings = validate(cfg)
     seed = int(cfg["seed"])
     out = Path(cfg["out"]) if cfg.get("out") else default_out(task)
-    run = RunFolder(out, {"command": "tune", "config": cfg, "task": task.name, "task_id": task.task_id,
+    run = RunFolder(out, {"command": "tune", "config": cfg, **task_fields(task),
                           "algorithm": "handcoded_tuned", "seed": seed, "first_field": FINAL_FIELD,
                           "label": LABEL, "path": "native"})
     progress = bool(cfg.get("progress", True))
