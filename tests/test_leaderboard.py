@@ -7,18 +7,21 @@ import pandas as pd
 import pytest
 
 from keepaway_bench import cli
-from keepaway_bench.analysis.leaderboard import bootstrap_ci, collect, leaderboard, main, trim_mean
+from keepaway_bench.analysis.leaderboard import COLUMNS, bootstrap_ci, collect, leaderboard, main, trim_mean
+from keepaway_bench.experiment.run_folder import task_fields
+from keepaway_bench.task import TaskSpec
 
 TASK = "3v2-20x20/classic/full"
 
 
 def make_run(folder, durations, command="train", status="complete", task=TASK, algorithm="sarsa", seed=0,
-             version="0.1.0", commit="c0ffee0000", trained=None, wall_s=10.0, cycles_per_s=1000.0):
-    """A run folder as RunFolder / train / eval write it: run.json and episodes.parquet (durations in cycles)."""
+             version="0.1.0", commit="c0ffee0000", trained=None, wall_s=10.0, cycles_per_s=1000.0, **extra):
+    """A run folder as RunFolder / train / eval write it: run.json and episodes.parquet (durations in cycles).
+    Without ``extra`` run.json is that of package 0.1.0 (no env_version); ``extra``: more run.json keys."""
     folder.mkdir(parents=True, exist_ok=True)
     meta = {"command": command, "status": status, "task": task, "task_id": task.split("/")[0],
             "algorithm": algorithm, "seed": seed, "versions": {"keepaway_bench": version}, "git_commit": commit,
-            "wall_s": wall_s, "cycles_per_s": cycles_per_s}
+            "wall_s": wall_s, "cycles_per_s": cycles_per_s, **extra}
     if trained is not None:
         meta.update(trained=trained, first_field=1000000)
     (folder / "run.json").write_text(json.dumps(meta))
@@ -247,3 +250,64 @@ def test_nested_false_skips_the_runs_inside_a_run(tmp_path, capsys):
     assert len(collect([tmp_path])[0]) == 2 and len(collect([tmp_path], nested=False)[0]) == 1
     assert main([str(tmp_path), "nested=maybe"]) == 2
     assert capsys.readouterr().err == "error: leaderboard: nested='maybe' is not allowed; allowed: true, false\n"
+
+
+def make_task_run(folder, durations, task: TaskSpec, **kw):
+    """A run folder of ``task`` as package 0.2.0 writes it: run.json's task fields (task_fields: name, task
+    id, env_version) and the task in its config."""
+    fields = task_fields(task)
+    return make_run(folder, durations, task=fields.pop("task"), version="0.2.0", config={"task": task.to_dict()},
+                    **{k: v for k, v in fields.items() if k != "task_id"}, **kw)
+
+
+def test_a_row_carries_the_env_version_of_its_runs(tmp_path, capsys):
+    """env: run.json's env_version; a folder written before it (package 0.1.0) takes its task's version
+    field, and without one it is v0."""
+    v1 = TaskSpec(profile="modern", perception="full", version=1)
+    make_task_run(tmp_path / "new_v1", [100] * 10, v1, command="eval", algorithm="random")
+    make_task_run(tmp_path / "new_v0", [100] * 10, TaskSpec(perception="full"), command="eval", algorithm="random")
+    make_run(tmp_path / "old", [120] * 10, command="eval", algorithm="handcoded")  # no env_version, no config
+    make_run(tmp_path / "old_v1", [130] * 10, command="eval", algorithm="handcoded", task=v1.name,
+             config={"task": {"profile": "modern", "perception": "full", "version": 1}})
+    assert json.loads((tmp_path / "new_v1" / "run.json").read_text())["env_version"] == "v1"
+    df, _, _ = board(tmp_path)
+    assert COLUMNS[-2:] == ["version", "env"] and list(df.columns) == COLUMNS
+    got = sorted(zip(df["task"], df["algorithm"], df["env"]))
+    assert got == [(TASK, "handcoded", "v0"), (TASK, "random", "v0"),
+                   ("3v2-20x20/modern/full/v1", "handcoded", "v1"), ("3v2-20x20/modern/full/v1", "random", "v1")]
+    assert main([str(tmp_path)]) == 0
+    table = [line for line in capsys.readouterr().out.splitlines() if line.startswith("|")]
+    header = [c.strip() for c in table[0].strip("|").split("|")]
+    assert header[-1] == "env" and len(header) == len(COLUMNS)
+    cells = {tuple(c.strip() for c in line.strip("|").split("|"))[:2]: line.strip("|").split("|")[-1].strip()
+             for line in table[2:]}
+    assert cells == {(TASK, "handcoded"): "v0", (TASK, "random"): "v0",
+                     ("3v2-20x20/modern/full/v1", "handcoded"): "v1", ("3v2-20x20/modern/full/v1", "random"): "v1"}
+
+
+def test_runs_differing_only_in_task_version_are_two_rows_with_their_own_thresholds(tmp_path):
+    """Two env versions are never merged: runs whose tasks differ only in version give a row each, and a
+    train row's threshold is the handcoded row of its own dynamics."""
+    for version in (0, 1):
+        task = TaskSpec(profile="modern", perception="full", version=version)
+        for k in range(2):  # 10 s episodes, then 30 s (v0) or 50 s (v1) ones
+            make_task_run(tmp_path / f"v{version}" / f"seed{k}", [100] * 1000 + [300 + 200 * version] * 1000, task,
+                          seed=k)
+        make_task_run(tmp_path / f"v{version}" / "hc", [200 + 200 * version] * 50, task, command="eval",
+                      algorithm="handcoded")  # 20 s (v0), 40 s (v1)
+    df, _, _ = board(tmp_path, last_hours=1.0)
+    train = df[df["kind"] == "train"].set_index("env")
+    assert sorted(train.index) == ["v0", "v1"] and train["seeds"].tolist() == [2, 2]
+    assert train.loc["v0", "task"] == "3v2-20x20/modern/full" and train.loc["v1", "task"] == "3v2-20x20/modern/full/v1"
+    assert train.loc["v0", "final"] == pytest.approx(30.0) and train.loc["v1", "final"] == pytest.approx(50.0)
+    # the window mean reaches 20 s after 500 long episodes of 30 s, 40 s after 750 of 50 s
+    assert train.loc["v0", "hours_to_threshold"] == pytest.approx((1000 * 100 + 500 * 300) / 36000)
+    assert train.loc["v1", "hours_to_threshold"] == pytest.approx((1000 * 100 + 750 * 500) / 36000)
+    assert df.attrs["thresholds"] == {"3v2-20x20/modern/full": 20.0, "3v2-20x20/modern/full/v1": 40.0}
+    # run.json files that disagree with their task name (one name, two env versions): still two rows
+    for version in (0, 1):
+        make_run(tmp_path / "same_name" / f"v{version}", [600 + 100 * version] * 20, command="eval",
+                 algorithm="always_hold", task="4v3-30x30/classic/full", env_version=f"v{version}")
+    df, _, _ = board(tmp_path / "same_name")
+    assert sorted(zip(df["env"], df["final"])) == [("v0", 60.0), ("v1", 70.0)]
+    assert df.attrs["thresholds"] == {"4v3-30x30/classic/full (v0)": None, "4v3-30x30/classic/full (v1)": None}

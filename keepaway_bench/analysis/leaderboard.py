@@ -24,7 +24,9 @@ of a transferred learner, §15.2 S7), ``final`` (mean score over runs), ``ci_low
 over runs; for an eval row of one run, the t interval over its fields' means that ``eval`` prints),
 ``iqm`` (interquartile mean of the scores), ``hours_to_threshold`` (train rows: median over the runs that
 reach it of the first simulated hour at which the 1000-episode window mean reaches the threshold) with
-``reached`` ("k/n" runs), ``wall_s`` and ``cycles_per_s`` (means), ``version`` (keepaway_bench version).
+``reached`` ("k/n" runs), ``wall_s`` and ``cycles_per_s`` (means), ``version`` (keepaway_bench version),
+``env`` (the env version of the row's dynamics, "v0" or "v1" as in the gymnasium ids: run.json's
+``env_version``; rows of different env versions are never merged).
 ``threshold=handcoded`` takes, per task, the ``final`` of the task's ``handcoded`` eval row.
 
 The table goes to stdout; with ``out=<prefix>`` also to ``<prefix>.md`` and ``<prefix>.csv``.
@@ -44,13 +46,13 @@ from typing import Any, Sequence
 import numpy as np
 import pandas as pd
 
-from ..task import ConfigError, parse_options
+from ..task import ConfigError, env_version, parse_options
 from .curves import WINDOW, learning_curve, mean_ci
 
 DEFAULTS = {"threshold": "handcoded", "last_hours": "5", "bootstrap": "10000", "seed": "0", "out": "", "nested": "true"}
 REQUIRED_KEYS = ("command", "status", "task", "algorithm", "seed")
 COLUMNS = ["task", "algorithm", "kind", "budget", "seeds", "fields", "start", "final", "ci_low", "ci_high", "iqm", "hours_to_threshold",
-           "reached", "wall_s", "cycles_per_s", "version"]
+           "reached", "wall_s", "cycles_per_s", "version", "env"]
 FROZEN = " (frozen eval)"
 
 
@@ -93,6 +95,18 @@ class Run:
         versions = self.meta.get("versions")
         v = versions.get("keepaway_bench") if isinstance(versions, dict) else None
         return (str(v) if v is not None else "?", self.meta.get("git_commit"))
+
+    @property
+    def env_version(self) -> str:
+        """The env version of the run's dynamics ("v0", "v1"): run.json's ``env_version``. A run folder
+        written before run.json had it (package 0.1.0) takes it from its task's ``version`` field, and
+        one whose task has no such field is "v0": every run folder made before that field existed ran
+        version 0 of the dynamics."""
+        if "env_version" in self.meta:
+            return str(self.meta["env_version"])
+        task = (self.meta.get("config") or {}).get("task")
+        version = task.get("version", 0) if isinstance(task, dict) else 0
+        return env_version(version) if isinstance(version, int) and not isinstance(version, bool) else "?"
 
 
 def trim_mean(x: Sequence[float], proportion: float = 0.25) -> float:
@@ -286,18 +300,20 @@ def _version_label(keys: list[tuple[str, str | None]]) -> str:
 
 def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float | None = None,
                 bootstrap: int = 10000, seed: int = 0) -> pd.DataFrame:
-    """The table, one row per (task, algorithm, kind, budget), sorted by task, kind, then final descending.
+    """The table, one row per (task, env, algorithm, kind, budget), sorted by task, env, kind, then final
+    descending.
 
     ``threshold``: seconds, or None for each task's ``handcoded`` eval row's final (empty columns for a
     task without one). Warnings (mixed versions, no handcoded row, a seed twice in a row, a train run
     shorter than ``last_hours``) are in ``df.attrs["warnings"]``; ``df.attrs["thresholds"]`` maps each
-    task to the threshold used (seconds or None)."""
+    task to the threshold used (seconds or None; a task name with rows of two env versions appears once per
+    env, as ``<task> (<env>)``)."""
     warnings: list[str] = []
-    groups: dict[tuple[str, str, str, str], list[Run]] = {}
-    for r in runs:
-        groups.setdefault((str(r.meta["task"]), r.algorithm, r.kind, r.budget), []).append(r)
+    groups: dict[tuple[str, str, str, str, str], list[Run]] = {}
+    for r in runs:  # runs of different dynamics (env) are different rows even under one task name
+        groups.setdefault((str(r.meta["task"]), r.env_version, r.algorithm, r.kind, r.budget), []).append(r)
     rows = []
-    for (task, alg, kind, budget), rs in groups.items():
+    for (task, env, alg, kind, budget), rs in groups.items():
         scores = [run_score(r, last_hours) for r in rs]
         # runs are the clusters; an eval row of one run: its fields are (DESIGN.md §5, spec §7.2)
         lo, hi = field_t_interval(rs[0]) if kind == "eval" and len(rs) == 1 else bootstrap_ci(scores, bootstrap, seed)
@@ -323,29 +339,36 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
                      "ci_low": lo, "ci_high": hi, "iqm": trim_mean(scores, 0.25),
                      "wall_s": _mean(r.meta.get("wall_s") for r in rs),
                      "cycles_per_s": _mean(r.meta.get("cycles_per_s") for r in rs), "version": version,
-                     "_runs": rs})
+                     "env": env, "_runs": rs})
+    # a task's threshold is its handcoded row of the same dynamics; a task is named with its env only where
+    # one task name has rows of two env versions (the names of version 1 end in /v1, so only for run.json
+    # files that disagree with their task name)
+    tasks = sorted({(row["task"], row["env"]) for row in rows})
+    label = {(t, e): t if sum(t == u for u, _ in tasks) == 1 else f"{t} ({e})" for t, e in tasks}
     thresholds: dict[str, float | None] = {}
     threshold_ci: dict[str, tuple[float, float]] = {}
-    for task in sorted({row["task"] for row in rows}):
+    for key in tasks:
+        name = label[key]
         if threshold is not None:
-            thresholds[task] = float(threshold)
+            thresholds[name] = float(threshold)
             continue
-        hc = [row for row in rows if row["task"] == task and row["kind"] == "eval" and row["algorithm"] == "handcoded"]
-        thresholds[task] = hc[0]["final"] if hc else None
+        same = [row for row in rows if (row["task"], row["env"]) == key]
+        hc = [row for row in same if row["kind"] == "eval" and row["algorithm"] == "handcoded"]
+        thresholds[name] = hc[0]["final"] if hc else None
         if hc:
-            threshold_ci[task] = (hc[0]["ci_low"], hc[0]["ci_high"])
-        if not hc and any(row["task"] == task and row["kind"] == "train" for row in rows):
-            warnings.append(f"task {task}: no handcoded eval run among the folders; hours_to_threshold is empty "
+            threshold_ci[name] = (hc[0]["ci_low"], hc[0]["ci_high"])
+        if not hc and any(row["kind"] == "train" for row in same):
+            warnings.append(f"task {name}: no handcoded eval run among the folders; hours_to_threshold is empty "
                             "(add one, or give threshold=<seconds>)")
     for row in rows:
-        rs, thr = row.pop("_runs"), thresholds[row["task"]]
+        rs, thr = row.pop("_runs"), thresholds[label[row["task"], row["env"]]]
         row["hours_to_threshold"], row["reached"] = float("nan"), ""
         if row["kind"] == "train" and thr is not None:
             hit = [h for h in (hours_to(r, thr) for r in rs) if h is not None]
             row["hours_to_threshold"] = float(np.median(hit)) if hit else float("nan")
             row["reached"] = f"{len(hit)}/{len(rs)}"
     df = pd.DataFrame(rows, columns=COLUMNS)
-    df = df.sort_values(["task", "kind", "final"], ascending=[True, True, False], kind="mergesort")
+    df = df.sort_values(["task", "env", "kind", "final"], ascending=[True, True, True, False], kind="mergesort")
     df = df.reset_index(drop=True)
     df.attrs["warnings"] = warnings
     df.attrs["thresholds"] = thresholds
@@ -436,7 +459,8 @@ def _notes(df: pd.DataFrame, last_hours: float, bootstrap: int, seed: int, thres
             f"over its fields' means (each field its own see-phase draw); iqm: interquartile mean of the run "
             f"scores; hours_to_threshold: median over the runs that reach it (reached: k/n) of the first "
             f"simulated hour at which the {WINDOW}-episode window mean reaches the threshold ({where}; "
-            f"{per_task or 'no tasks'})."
+            f"{per_task or 'no tasks'}). env: the env version of the row's dynamics (v0, v1: the suffix of the "
+            f"gymnasium ids, run.json's env_version)."
             + (" handcoded_tuned: hand-coded, tuned by keepaway-bench sweep (spec §11), with the selected "
                "parameters." if df["algorithm"].str.startswith("handcoded_tuned").any() else "") + "\n")
 
