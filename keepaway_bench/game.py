@@ -30,6 +30,7 @@ from .algorithms.baselines import POLICY_EXTERNAL
 from .sim import engine
 from .sim.world import (
     CYCLE,
+    DECIDE_POLICY,
     EP_NUMBER,
     EP_START,
     EV_DECISION,
@@ -241,7 +242,7 @@ def _book_advance(mask, fi, decide, pending, ended, t_dec, t_team, final_keeper,
             continue
         if fi[b, EVENT] == EV_DECISION:
             for k in range(pending.shape[1]):
-                pending[b, k] = decide[b, k] == 1
+                pending[b, k] = decide[b, k] == DECIDE_POLICY
         elif fi[b, EVENT] == EV_END:
             ended[b] = True
             any_end = True

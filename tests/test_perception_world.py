@@ -15,10 +15,14 @@ from keepaway_bench.sim.behaviours import keeper_command, neck_to_point, taker_c
 from keepaway_bench.sim.world import (
     AGE_UNKNOWN,
     CYCLE,
+    DECIDE_CLUELESS,
+    DECIDE_NONE,
     EV_DECISION,
     EV_END,
     EVENT,
     KP_VALID,
+    LAST_EXEC_ACTION,
+    LAST_EXEC_CYCLE,
     M_SEARCH_CYCLE,
     MSG_BALL,
     MSG_BVX,
@@ -29,6 +33,7 @@ from keepaway_bench.sim.world import (
     MSG_OX,
     MSG_OY,
     MSG_SAID,
+    MSG_SELF,
     MSG_SX,
     MSG_SY,
     N_KB,
@@ -36,6 +41,7 @@ from keepaway_bench.sim.world import (
     N_MEM,
     N_MSG,
     N_SEEN,
+    PASS_TARGET,
     PNECK,
     SEEN_BALL_VEL_DQ,
     World,
@@ -364,7 +370,7 @@ def run_behaviour(me, prm, pl, bl, age, mem, t):
     memo = np.full((P, MEMO_W), skills.MEMO_EMPTY, dtype=np.int64)
     if me < N:
         kb = np.zeros((N, N_KB), dtype=np.int64)
-        return keeper_command(prm, pl, bl, age, mem, kb, me, t, False, 0, memo, np.zeros(P, dtype=np.int64))
+        return keeper_command(prm, pl, bl, age, mem, kb, me, t, DECIDE_NONE, 0, memo, np.zeros(P, dtype=np.int64))
     return taker_command(prm, pl, bl, age, mem, me, t, memo)
 
 
@@ -891,3 +897,121 @@ def test_same_seed_same_beliefs(mode):
         np.testing.assert_array_equal(a, b)
     assert not np.array_equal(runs[0][0], runs[2][0])
     assert not np.array_equal(runs[0][2], runs[2][2])
+
+
+# ------------------------------------------------------------------------------------------------
+# version 1: keepaway-0.6's world model where it differs from the spec (docs/fidelity.md 5)
+# ------------------------------------------------------------------------------------------------
+V1 = dict(profile="modern", version=1)
+
+
+@pytest.mark.parametrize("version,keeper_age,stopped", [(1, 1, True), (1, 13, False), (0, 1, False)])
+def test_v1_seen_ball_at_an_opponents_feet_is_stopped(version, keeper_age, stopped):
+    """Version 1 (WorldModel::calculateStateBall): a taker that sees the ball within 1.085 of a keeper it
+    believes in (its belief before this see) takes it for stopped; the keeper itself, for which the ball
+    is kickable, keeps the seen velocity. Version 0 keeps the seen velocity for everyone (§7.5 (c))."""
+    f = HandField(TaskSpec(perception="unrestricted", profile="modern", version=version))
+    f.ball[0] = f.players[0, 0, 0] + 0.5, f.players[0, 0, 1], 0.3, 0.1
+    f.believe(3, 0, *f.players[0, 0, :2], age=keeper_age)
+    f.update(t=3, see=True)
+    assert f.age(3, BALL) == 0
+    taker_v = f.bball[0, 3, 2:]
+    keeper_v = f.bball[0, 0, 2:]
+    assert (np.all(taker_v == 0.0)) == stopped
+    assert np.hypot(*keeper_v) > 0.25
+
+
+def test_v1_seen_ball_velocity_is_averaged_with_the_prediction():
+    """Version 1 (calculateStateBall, WorldModelUpdate.cc:2121-2136): the mean of the seen and the predicted
+    velocity when neither component differs by more than 2 ball_rand |predicted velocity|."""
+    bl = np.array([0.0, 0.0, 1.0, 0.5])
+    pc._average_seen_ball_velocity(bl, 1.05, 0.52)  # tolerance 0.1 * 1.172
+    np.testing.assert_allclose(bl[2:], [1.025, 0.51], atol=1e-15)
+    bl = np.array([0.0, 0.0, 1.0, 0.5])
+    pc._average_seen_ball_velocity(bl, 1.2, 0.5)  # 0.2 > 0.13: a kick in between, the seen velocity
+    np.testing.assert_array_equal(bl[2:], [1.0, 0.5])
+
+
+def test_v1_said_coordinates_lie_on_keepaway06s_grid():
+    """Version 1 (SayMsgDataTypes.h): 73 characters over [-53, 53) in x, rounded down in the speaker's
+    frame (turned by 180 degrees for the takers) and clipped to the range."""
+    step = 106.0 / 73.0
+    assert pc._said(0.0, -53.0, 106.0, 1.0) == pytest.approx(36 * step - 53.0)  # 36.5 rounds down
+    assert pc._said(0.0, -53.0, 106.0, -1.0) == pytest.approx(53.0 - 36 * step)
+    assert pc._said(60.0, -53.0, 106.0, 1.0) == pytest.approx(72 * step - 53.0)
+    assert pc._said(-60.0, -53.0, 106.0, 1.0) == -53.0
+    assert pc._said(0.0, -2.7, 5.4, 1.0) == pytest.approx(36 * 5.4 / 73 - 2.7)  # a stopped ball: -0.037
+
+
+@pytest.mark.parametrize("with_opponent", [False, True])
+def test_v1_message_quantised_and_without_own_position_when_full(with_opponent):
+    """Version 1 (KeepawayPlayer::makeSayMessage): every coordinate on the 73-character grid; the ball (6
+    characters) and an opponent (4) leave no room in the 10 for the speaker's position (3), and a listener
+    then keeps its belief of the speaker."""
+    f = HandField(TaskSpec(perception="unrestricted", communication=True, **V1))
+    x, y = f.players[0, 1, :2]
+    f.believe_ball(1, 3.0, 3.0, 0.1, 0.0, age=0)
+    f.seen[0, 1, SEEN_BALL_VEL_DQ] = 4.2
+    if with_opponent:
+        f.believe(1, 3, x + 2.0, y, age=0)
+    f.say(1, (physics.CMD_NONE, 0.0, 0.0))
+    mg = f.msg[0, 1]
+    grid = [pc._said(v, -53.0, 106.0, 1.0) for v in (3.0, x)] + [pc._said(v, -34.0, 68.0, 1.0) for v in (3.0, y)]
+    np.testing.assert_allclose(mg[[MSG_BX, MSG_SX, MSG_BY, MSG_SY]], grid, atol=1e-12)
+    assert mg[MSG_BX] < 3.0 and 3.0 - mg[MSG_BX] < 106.0 / 73.0
+    assert mg[MSG_SELF] == (0.0 if with_opponent else 1.0)
+    f.msg[0, 2] = mg  # keeper 0 hears keeper 1's message from either speaker slot
+    f.believe(0, 1, -1.0, -1.0, age=5)
+    f.update(t=4, see=False)
+    assert (f.age(0, 1) == 1) == (not with_opponent)
+
+
+@pytest.mark.parametrize("old_age,hears", [(2, False), (3, True)])
+def test_v1_heard_opponent_replaces_a_belief_older_than_two_with_velocity_zero(old_age, hears):
+    """Version 1 (WMOppPos::process, processPerfectHearInfo): a heard opponent carries confidence 0.98 (age
+    2) and replaces a belief of lower confidence, at rest."""
+    f = talking_field()
+    f.prm[params.VERSION] = 1.0
+    f.believe(0, 3, 0.0, 0.0, 0.1, 0.0, age=old_age - 1)  # the update ages it by one
+    for s in (1, 2):
+        f.msg[0, s] = message(opp=(3, 2.0, 2.0), speaker_at=SPEAKER_AT[s])
+    f.update(t=4, see=False)
+    if hears:
+        np.testing.assert_array_equal(f.bpl[0, 0, 3, :4], [2.0, 2.0, 0.0, 0.0])
+        assert f.age(0, 3) == 2
+    else:
+        assert f.age(0, 3) == old_age and f.bpl[0, 0, 3, 0] != 2.0
+
+
+def test_v1_pass_is_followed_through_only_with_a_state_vector():
+    """Version 1 (KeepawayPlayer::keeperWithBall): a keeper in the middle of a pass whose beliefs give no
+    state vector (DECIDE_CLUELESS, set by the engine) holds; otherwise it kicks on toward the receiver."""
+    prm = params.build(TaskSpec(**V1), noise=False)
+    pl = np.zeros((P, 6))
+    pl[:, :2] = [(0.0, 0.0), (8.0, 0.0), (0.0, 8.0), (-5.0, -5.0), (-6.0, 5.0)]
+    bl = np.array([0.6, 0.0, 0.0, 0.0])
+    age = np.zeros((P + 1, 2), dtype=np.int64)
+    mem = np.zeros((P, N_MEM))
+    commands = {}
+    for decision in (DECIDE_NONE, DECIDE_CLUELESS):
+        kb = np.zeros((N, N_KB), dtype=np.int64)
+        kb[0, LAST_EXEC_ACTION], kb[0, LAST_EXEC_CYCLE], kb[0, PASS_TARGET] = 1, 9, 1
+        memo = np.full((P, MEMO_W), skills.MEMO_EMPTY, dtype=np.int64)
+        cmd, _ = keeper_command(prm, pl, bl, age, mem, kb, 0, 10, decision, 0, memo, np.zeros(P, dtype=np.int64))
+        commands[decision] = (tuple(cmd), int(kb[0, LAST_EXEC_ACTION]))
+    hold = skills.hold_ball(prm, pl, bl, age, 0, params.HOLD_RATIO_KEEPER)
+    assert commands[DECIDE_CLUELESS] == (tuple(hold), 0)
+    assert commands[DECIDE_NONE][1] == 1 and commands[DECIDE_NONE][0] != tuple(hold)
+    assert commands[DECIDE_NONE][0][0] == physics.CMD_KICK
+
+
+def test_v1_changes_the_narrow_episodes_and_keeps_them_deterministic():
+    """The version-1 world model plays other episodes than version 0 under narrow vision, and the same
+    ones for the same seed."""
+    def durations(version):
+        from keepaway_bench.experiment.evaluate import play_fields
+        task = TaskSpec(perception="narrow", profile="modern", version=version)
+        return [e.duration for f in play_fields(task, 3, 20, 2, policy=POLICY_ALWAYS_HOLD) for e in f]
+    v1 = durations(1)
+    assert v1 == durations(1)
+    assert v1 != durations(0)

@@ -25,7 +25,7 @@ from .skills import (
     turn_body_to_point,
     usable,
 )
-from .world import LAST_EXEC_ACTION, LAST_EXEC_CYCLE, PASS_TARGET
+from .world import DECIDE_CLUELESS, DECIDE_POLICY, LAST_EXEC_ACTION, LAST_EXEC_CYCLE, PASS_TARGET
 
 
 @njit(cache=True, error_model="numpy")
@@ -55,16 +55,16 @@ def neck_to_ball(prm, st, neck, cmd, bl):
 
 
 @njit(cache=True, error_model="numpy")
-def keeper_command(prm, pl, bl, age, mem, kb, k, t, decided, action, memo, order):
+def keeper_command(prm, pl, bl, age, mem, kb, k, t, decision, action, memo, order):
     """keeper_cycle of §9.1 with keeper_with_ball of §9.2: (command, neck moment). kb: (n, 3) bookkeeping
-    of this field."""
+    of this field; decision: world.DECIDE_* of keeper k this cycle, with ``action`` the policy's."""
     P = pl.shape[0]
     st = state_of(pl, k)
     neck = pl[k, 5]
     if age[P, 0] > BALL_USABLE_AGE:
         return search_ball(st, bl, mem, k, t), -neck  # neck aligned with the body
     if ball_kickable(pl, bl, k):
-        if decided:
+        if decision == DECIDE_POLICY:
             a = action
             if a > 0:  # the receiver is fixed at the decision (§17, Q9)
                 n = int(prm[N_KEEPERS])
@@ -72,7 +72,7 @@ def keeper_command(prm, pl, bl, age, mem, kb, k, t, decided, action, memo, order
                 kb[k, PASS_TARGET] = order[a - 1]
             else:
                 kb[k, PASS_TARGET] = -1
-        elif follows_through(kb, k, t):
+        elif follows_through(kb, k, t) and decision != DECIDE_CLUELESS:
             a = kb[k, LAST_EXEC_ACTION]
         else:  # no state vector: hold without consulting the policy
             a = 0

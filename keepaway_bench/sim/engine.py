@@ -38,11 +38,15 @@ from .params import (
     N_TAKERS,
     PERCEPTION,
     PERCEPTION_FULL,
+    VERSION,
 )
 from .perception import N_REP, after_command, clear_beliefs, draw_phases, update_world_models
 from .skills import BALL_USABLE_AGE, MEMO_EMPTY
 from .world import (
     CYCLE,
+    DECIDE_CLUELESS,
+    DECIDE_NONE,
+    DECIDE_POLICY,
     ELAPSED,
     EP_NUMBER,
     EP_START,
@@ -121,11 +125,18 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
                                     rep, matched, memo[0])
             waiting = False
             for k in range(n):
-                decide[b, k] = 0
+                decide[b, k] = DECIDE_NONE
                 plk, blk, agek = (bpl[b, k], bball[b, k], bage[b, k]) if noisy else (pl, bl, age)
-                if (agek[P, 0] <= BALL_USABLE_AGE and ball_kickable(plk, blk, k) and not follows_through(kb, k, t)
-                        and state_vector(plk, agek, k, n, m, obs[b, k], order)):  # §9.1: a lost ball is searched
-                    decide[b, k] = 1
+                if agek[P, 0] > BALL_USABLE_AGE or not ball_kickable(plk, blk, k):  # §9.1: a lost ball is searched
+                    continue
+                if follows_through(kb, k, t):
+                    # version 1: keepaway-0.6 follows a pass through only with a state vector, else it
+                    # holds (KeepawayPlayer::keeperWithBall, KeepawayPlayer.cc:354-374; docs/fidelity.md 5)
+                    if prm[VERSION] >= 1.0 and not state_vector(plk, agek, k, n, m, obs[b, k], order):
+                        decide[b, k] = DECIDE_CLUELESS
+                    continue
+                if state_vector(plk, agek, k, n, m, obs[b, k], order):
+                    decide[b, k] = DECIDE_POLICY
                     waiting = True
                     # float32 precision, the observation dtype of every interface: native and Python
                     # policies then decide on the same numbers, also where quantised beliefs put a
@@ -138,7 +149,7 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
                     fi[b, EVENT] = EV_DECISION
                     return
                 for k in range(n):
-                    if decide[b, k] == 1:
+                    if decide[b, k] == DECIDE_POLICY:
                         actions[b, k] = _native_action(prm, policy, rng, b, obs[b, k], n, m)
         fi[b, PENDING] = 0
         # ball views (`full`, project rule, see ball_view): 0 the true ball, 1 the ball stopped
@@ -165,9 +176,8 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
                 v = ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl)
                 plq, blq, ageq, mq = pl, views[v], age, memo[v]
             if q < n:
-                c, neck = keeper_command(prm, plq, blq, ageq, mb, kb, q, t, decide[b, q] == 1, actions[b, q], mq,
-                                         order)
-                decide[b, q] = 0
+                c, neck = keeper_command(prm, plq, blq, ageq, mb, kb, q, t, decide[b, q], actions[b, q], mq, order)
+                decide[b, q] = DECIDE_NONE
             else:
                 c, neck = taker_command(prm, plq, blq, ageq, mb, q, t, mq)
             if noisy:

@@ -18,6 +18,7 @@ from .behaviours import ball_kickable
 from .geom import DEG, clip, direction, norm, normalize
 from .params import (
     BALL_DECAY,
+    BALL_RAND,
     COMMUNICATION,
     KICKABLE_R,
     N_KEEPERS,
@@ -26,6 +27,7 @@ from .params import (
     PLAYER_DECAY,
     SEE_ALIGNED,
     SOCCER_ARTIFACTS,
+    VERSION,
     VISIBLE_ANGLE_NARROW,
     VISIBLE_DISTANCE,
 )
@@ -34,7 +36,12 @@ from .skills import MEMO_EMPTY, ball_after_kick, fastest, predict, rint, state_o
 from .world import (
     AGE_UNKNOWN,
     KP_VALID,
+    KP_VX,
+    KP_VY,
+    KP_X,
+    KP_Y,
     MSG_BALL,
+    MSG_BCYCLES,
     MSG_BVX,
     MSG_BVY,
     MSG_BX,
@@ -43,6 +50,7 @@ from .world import (
     MSG_OX,
     MSG_OY,
     MSG_SAID,
+    MSG_SELF,
     MSG_SX,
     MSG_SY,
     RNG_PERCEPTION,
@@ -59,6 +67,7 @@ UNUM_FAR, UNUM_TOO_FAR = 20.0, 40.0  # identity loss ramps (§7.3)
 TEAM_FAR, TEAM_TOO_FAR = 40.0, 60.0
 SAY_BALL_SEEN_DIST = 20.0  # §7.6: a ball seen with velocity nearer than this goes into the message
 PASS_MARGIN = 0.2  # §7.6: a kick sending the ball beyond kickable + this margin is announced as a pass
+SAY_CHARS = 73  # version 1: the characters of keepaway-0.6's message code (SayMsgDataTypes.h:42, NUMCHARS)
 OPP_SHIFT_LIMIT = 41.0  # §7.5: unseen opponents beyond |x_own| = 41 are not shifted (soccer artefact)
 
 # one see report of one object, rep[o, :] (§7.3); o = P is the ball
@@ -257,6 +266,33 @@ def _apply_see(p, n, rep, pl, bl, age, matched):
             age[best, 0] = 0
 
 
+@njit(cache=True, error_model="numpy")
+def _seen_ball_held_by_opponent(p, n, rep, pl, age):
+    """Version 1: keepaway-0.6 takes a seen ball for stopped when an opponent it believes in is within
+    kickable distance of it and the ball is not kickable for the player itself
+    (WorldModel::calculateStateBall, WorldModelUpdate.cc:2226-2229; docs/fidelity.md 5.2). The
+    opponents are the beliefs before this see, as upstream updates the ball before the players."""
+    P = pl.shape[0]
+    if rep[P, REP_KIND] == KIND_NONE or rep[P, REP_DQ] <= KICKABLE_R:
+        return False
+    o_lo, o_hi = (n, P) if p < n else (0, n)
+    for j in range(o_lo, o_hi):
+        if usable(age, j) and norm(pl[j, 0] - rep[P, REP_X], pl[j, 1] - rep[P, REP_Y]) < KICKABLE_R:
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy")
+def _average_seen_ball_velocity(bl, pvx, pvy):
+    """Version 1: keepaway-0.6 averages a seen ball velocity with the predicted one when neither
+    component differs by more than 2 ball_rand |predicted velocity| (no kick, dash or turn in between;
+    WorldModel::calculateStateBall, WorldModelUpdate.cc:2121-2136; docs/fidelity.md 5)."""
+    tol = 2.0 * BALL_RAND * norm(pvx, pvy)
+    if abs(bl[2] - pvx) <= tol and abs(bl[3] - pvy) <= tol:
+        bl[2] = 0.5 * (bl[2] + pvx)
+        bl[3] = 0.5 * (bl[3] + pvy)
+
+
 # ----------------------------------------------------------------------------------------------
 # the world-model update of one player (§7.5)
 # ----------------------------------------------------------------------------------------------
@@ -335,6 +371,9 @@ def _hear(b, prm, p, n, rng, msg, pl, bl, age):
                 break
             r -= 1
     mg = msg[b, s]
+    if prm[VERSION] >= 1.0:
+        _hear_keepaway06(p, mg, s, pl, bl, age)
+        return
     if mg[MSG_BALL] > 0.5 and age[P, 0] > 1:  # projected one cycle forward
         bl[0] = mg[MSG_BX] + mg[MSG_BVX]
         bl[1] = mg[MSG_BY] + mg[MSG_BVY]
@@ -351,6 +390,49 @@ def _hear(b, prm, p, n, rng, msg, pl, bl, age):
         pl[s, 0] = mg[MSG_SX]
         pl[s, 1] = mg[MSG_SY]
         age[s, 0] = 1
+
+
+@njit(cache=True, error_model="numpy")
+def _hear_keepaway06(p, mg, s, pl, bl, age):
+    """Version 1: a heard message with keepaway-0.6's rules for the players in it
+    (WorldModelSayMsgTypes.cc:43-47, 137-146; WorldModel::processPerfectHearInfo, WorldModelUpdate.cc:442-474;
+    docs/fidelity.md 5.3): a belief of age a has confidence 1 - a/100 (Objects.cc:88-99), a heard position
+    carries the confidence of its age minus 0.01, replaces a belief of lower confidence and comes with
+    velocity 0. The ball is carried forward the cycles it was said for (a pass: 0) and taken as in
+    version 0."""
+    P = pl.shape[0]
+    if mg[MSG_BALL] > 0.5:
+        cycles = int(mg[MSG_BCYCLES])
+        x, y, vx, vy = mg[MSG_BX], mg[MSG_BY], mg[MSG_BVX], mg[MSG_BVY]
+        for _ in range(cycles):
+            x += vx
+            y += vy
+            vx *= 0.94  # upstream's literal, not the server's ball_decay (WorldModelSayMsgTypes.cc:61)
+            vy *= 0.94
+        # the heard ball replaces a belief older than 1 cycle, as in version 0: keepaway-0.6's own rule
+        # (only a ball without change information for 3 cycles and farther than 3 m, or one whose
+        # velocity differs by more than 0.3; WorldModelSayMsgTypes.cc:64-77) was tried and moves the
+        # 90-degree cell away from the real server (docs/fidelity.md 5.3)
+        if age[P, 0] > 1:
+            bl[0], bl[1], bl[2], bl[3] = x, y, vx, vy
+            age[P, 0] = 1
+            age[P, 1] = 1
+    j = int(mg[MSG_OPP])
+    if j >= 0 and age[j, 0] > 2:  # OppPos: 1 cycle old, confidence 0.98
+        pl[j, 0], pl[j, 1], pl[j, 2], pl[j, 3] = mg[MSG_OX], mg[MSG_OY], 0.0, 0.0
+        age[j, 0] = 2
+    if mg[MSG_SELF] > 0.5 and age[s, 0] > 1:  # OurPos: confidence 0.99
+        pl[s, 0], pl[s, 1], pl[s, 2], pl[s, 3] = mg[MSG_SX], mg[MSG_SY], 0.0, 0.0
+        age[s, 0] = 1
+
+
+@njit(cache=True, error_model="numpy")
+def _said(v, lo, span, sign):
+    """Version 1: a coordinate as keepaway-0.6 says it, on its 73-character code over [lo, lo + span),
+    rounded down in the speaker's own frame (sign -1 for the takers, whose frame is turned by 180 degrees;
+    SayMsgDataTypes.h:92-110, 130-200)."""
+    i = min(max(int((sign * v - lo) / span * SAY_CHARS), 0), SAY_CHARS - 1)
+    return sign * (i / SAY_CHARS * span + lo)
 
 
 @njit(cache=True, error_model="numpy")
@@ -390,7 +472,15 @@ def update_world_models(b, prm, players, ball, t, rng, bpl, bball, bage, kpred, 
         if comm:
             _hear(b, prm, p, n, rng, msg, pl, bl, age)
         if sees_now:
+            v1 = prm[VERSION] >= 1.0
+            held = v1 and _seen_ball_held_by_opponent(p, n, rep, pl, age)
+            pvx, pvy = bl[2], bl[3]
             _apply_see(p, n, rep, pl, bl, age, matched)
+            if v1 and rep[P, REP_KIND] != KIND_NONE and rep[P, REP_VEL] > 0.5:
+                _average_seen_ball_velocity(bl, pvx, pvy)
+            if held:
+                bl[2] = 0.0
+                bl[3] = 0.0
             if rep[P, REP_KIND] != KIND_NONE:
                 seen[b, p, SEEN_BALL_DQ] = rep[P, REP_DQ]
                 if rep[P, REP_VEL] > 0.5:
@@ -421,19 +511,25 @@ def after_command(b, prm, q, cmd, bpl, bball, bage, kpred, msg, seen):
         kp[1], kp[2], kp[3], kp[4] = nb[0], nb[1], nb[2], nb[3]
     if prm[COMMUNICATION] < 0.5:
         return
+    v1 = prm[VERSION] >= 1.0
     mg = msg[b, q]
     mg[MSG_SAID] = 1.0
     nx, ny, _, _, _ = predict(prm, st, cmd)
     mg[MSG_SX] = nx
     mg[MSG_SY] = ny
+    mg[MSG_SELF] = 1.0
     d_next = norm(nbx - nx, nby - ny) if kicking else 0.0
     mg[MSG_BALL] = 0.0
+    mg[MSG_BCYCLES] = 1.0
     if seen[b, q, SEEN_BALL_VEL_DQ] < SAY_BALL_SEEN_DIST or seen[b, q, SEEN_BALL_DQ] < VISIBLE_DISTANCE \
             or d_next > KICKABLE_R:
         mg[MSG_BALL] = 1.0
         mg[MSG_BX] = bl[0]
         mg[MSG_BY] = bl[1]
-        if kicking and d_next > KICKABLE_R + PASS_MARGIN:  # a pass: the velocity right after the kick
+        if kicking and d_next > KICKABLE_R + PASS_MARGIN and v1:  # a pass: the ball after the kick, heard as is
+            mg[MSG_BX], mg[MSG_BY], mg[MSG_BVX], mg[MSG_BVY] = kp[KP_X], kp[KP_Y], kp[KP_VX], kp[KP_VY]
+            mg[MSG_BCYCLES] = 0.0
+        elif kicking and d_next > KICKABLE_R + PASS_MARGIN:  # a pass: the velocity right after the kick
             mg[MSG_BVX] = nbx - bl[0]
             mg[MSG_BVY] = nby - bl[1]
         elif kickable:
@@ -455,3 +551,12 @@ def after_command(b, prm, q, cmd, bpl, bball, bage, kpred, msg, seen):
     if best >= 0:
         mg[MSG_OX] = pl[best, 0]
         mg[MSG_OY] = pl[best, 1]
+    if v1:
+        # keepaway-0.6's message holds 10 characters: the ball (6) and an opponent (4) leave no room for
+        # the speaker's own position (3; KeepawayPlayer::makeSayMessage, KeepawayPlayer.cc:267)
+        mg[MSG_SELF] = 0.0 if mg[MSG_BALL] > 0.5 and best >= 0 else 1.0
+        sign = 1.0 if q < n else -1.0
+        for i, lo, span in ((MSG_BX, -53.0, 106.0), (MSG_BY, -34.0, 68.0), (MSG_BVX, -2.7, 5.4),
+                            (MSG_BVY, -2.7, 5.4), (MSG_OX, -53.0, 106.0), (MSG_OY, -34.0, 68.0),
+                            (MSG_SX, -53.0, 106.0), (MSG_SY, -34.0, 68.0)):
+            mg[i] = _said(mg[i], lo, span, sign)
