@@ -1015,3 +1015,50 @@ def test_v1_changes_the_narrow_episodes_and_keeps_them_deterministic():
     v1 = durations(1)
     assert v1 == durations(1)
     assert v1 != durations(0)
+
+
+def test_v1_teammate_number_one_does_not_coast():
+    """Version 1 (§17 Q6 as keepaway-0.6 runs): updateDynamicObjectForNextCycle leaves teammate number 1
+    (the soccer goalie's slot) where it was; the other teammates coast as in version 0."""
+    f = HandField(TaskSpec(perception="unrestricted", communication=False, **V1))
+    f.place(1, 0.0, 0.0)
+    f.believe(1, 0, 1.0, 1.0, 0.2, 0.1, age=3)
+    f.believe(1, 2, -4.0, 2.0, -0.5, 0.0, age=3)
+    f.update(t=4, see=False)
+    np.testing.assert_array_equal(f.bpl[0, 1, 0, :4], [1.0, 1.0, 0.2, 0.1])
+    np.testing.assert_allclose(f.bpl[0, 1, 2, :4], [-4.5, 2.0, -0.2, 0.0], atol=1e-15)
+
+
+@pytest.mark.parametrize("version", [0, 1])
+def test_hold_skill_in_place_test(version):
+    """§8.4 hold_ball's "ball already in place" test. Version 0 fixes §17 Q1 (the intended hold point
+    me + polar(0.875, body + rel)); version 1 runs keepaway-0.6's test, me + polar(0.7, rel) with rel read
+    as a global angle. A ball resting at the intended point with the body at 90 degrees: version 0 turns,
+    version 1 kicks; a ball at polar(0.7, 0) from the keeper: version 1 turns, version 0 kicks."""
+    prm = params.build(TaskSpec(profile="modern", version=version), noise=False)
+    pl = np.zeros((P, 6))
+    pl[:, :2] = [(0.0, 0.0), (8.0, 0.0), (0.0, 8.0), (-9.0, -9.0), (9.0, -9.0)]  # takers beyond 5 m: rel 0
+    pl[0, 4] = 90.0
+    age = np.zeros((P + 1, 2), dtype=np.int64)
+    kinds = []
+    for ball in ((0.0, 0.875), (0.7, 0.0)):
+        bl = np.array([*ball, 0.0, 0.0])
+        kinds.append(int(skills.hold_ball(prm, pl, bl, age, 0, params.HOLD_RATIO_KEEPER)[0]))
+    want = [physics.CMD_TURN, physics.CMD_KICK] if version == 0 else [physics.CMD_KICK, physics.CMD_TURN]
+    assert kinds == want
+
+
+@pytest.mark.parametrize("version,receiver", [(0, 1), (1, 2)])
+def test_pass_receiver_during_a_follow_through(version, receiver):
+    """§9.2 / §17 Q9: version 0 keeps the receiver chosen at the decision; version 1, as keepaway-0.6's
+    interpretKeeperAction, sorts the teammates by distance again on each kick of the pass."""
+    prm = params.build(TaskSpec(profile="modern", version=version), noise=False)
+    pl = np.zeros((P, 6))
+    pl[:, :2] = [(0.0, 0.0), (9.0, 0.0), (0.0, 6.0), (-5.0, -5.0), (-6.0, 5.0)]  # keeper 2 is now nearest
+    bl = np.array([0.6, 0.0, 0.0, 0.0])
+    age = np.zeros((P + 1, 2), dtype=np.int64)
+    kb = np.zeros((N, N_KB), dtype=np.int64)
+    kb[0, LAST_EXEC_ACTION], kb[0, LAST_EXEC_CYCLE], kb[0, PASS_TARGET] = 1, 9, 1  # action 1 chose keeper 1
+    memo = np.full((P, MEMO_W), skills.MEMO_EMPTY, dtype=np.int64)
+    keeper_command(prm, pl, bl, age, np.zeros((P, N_MEM)), kb, 0, 10, DECIDE_NONE, 0, memo, np.zeros(P, dtype=np.int64))
+    assert kb[0, PASS_TARGET] == receiver

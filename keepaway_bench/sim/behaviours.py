@@ -8,7 +8,16 @@ from numba import njit
 
 from ..features import sort_by_distance
 from .geom import clip, direction, norm, normalize
-from .params import HOLD_RATIO_KEEPER, HOLD_RATIO_TAKER, KICKABLE_R, N_KEEPERS, N_TAKERS, NECK_MAX, PASS_END_SPEED
+from .params import (
+    HOLD_RATIO_KEEPER,
+    HOLD_RATIO_TAKER,
+    KICKABLE_R,
+    N_KEEPERS,
+    N_TAKERS,
+    NECK_MAX,
+    PASS_END_SPEED,
+    VERSION,
+)
 from .skills import (
     BALL_USABLE_AGE,
     ball_after,
@@ -74,6 +83,9 @@ def keeper_command(prm, pl, bl, age, mem, kb, k, t, decision, action, memo, orde
                 kb[k, PASS_TARGET] = -1
         elif follows_through(kb, k, t) and decision != DECIDE_CLUELESS:
             a = kb[k, LAST_EXEC_ACTION]
+            if prm[VERSION] >= 1.0:  # keepaway-0.6 sorts the teammates again on every kick (§17 Q9)
+                sort_by_distance(pl, k, 0, int(prm[N_KEEPERS]), k, order)
+                kb[k, PASS_TARGET] = order[a - 1]
         else:  # no state vector: hold without consulting the policy
             a = 0
         kb[k, LAST_EXEC_CYCLE] = t

@@ -328,7 +328,10 @@ def _predict(prm, p, n, pl, bl, age, kp, need_fastest, memo):
             bl[3] = 0.0
             break
     t_lo, t_hi = (0, n) if keeper else (n, P)
-    for j in range(t_lo, t_hi):  # every teammate coasts (§17, Q6)
+    # every teammate coasts (§17, Q6); version 1 as keepaway-0.6 runs: all but number 1, the soccer goalie's
+    # slot (WorldModel::updateDynamicObjectForNextCycle, WorldModelUpdate.cc:1463-1464)
+    first = t_lo + 1 if prm[VERSION] >= 1.0 else t_lo
+    for j in range(first, t_hi):
         if j != p:
             pl[j, 0] += pl[j, 2]
             pl[j, 1] += pl[j, 3]

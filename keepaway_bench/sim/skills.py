@@ -38,6 +38,7 @@ from .params import (
     POWER_MAX,
     REPOSITION_RATIO,
     SOCCER_ARTIFACTS,
+    VERSION,
     WHEN_TO_KICK,
     WHEN_TO_TURN_ANGLE,
     WIDTH,
@@ -322,9 +323,12 @@ def hold_ball(prm, pl, bl, age, me, ratio):
         a = direction(st[0] - pl[opp, 0], st[1] - pl[opp, 1])
         side = -1.0 if normalize(pl[opp, 4] - a) > 0.0 else 1.0
         rel = normalize(a + 45.0 * side - st[4])
-    r = 0.3 + 0.085 + 0.7 * ratio
-    ha = (st[4] + rel) * DEG
-    hx, hy = st[0] + r * math.cos(ha), st[1] + r * math.sin(ha)
+    if prm[VERSION] >= 1.0:  # keepaway-0.6 as it runs: the ratio as radius, rel as a global angle (§17 Q1)
+        hx, hy = st[0] + ratio * math.cos(rel * DEG), st[1] + ratio * math.sin(rel * DEG)
+    else:  # version 0: the intended hold point (Q1 fixed)
+        r = 0.3 + 0.085 + 0.7 * ratio
+        ha = (st[4] + rel) * DEG
+        hx, hy = st[0] + r * math.cos(ha), st[1] + r * math.sin(ha)
     if norm(bl[0] - hx, bl[1] - hy) < 0.3:
         if prm[SOCCER_ARTIFACTS] > 0.5:
             gx = PITCH_HALF_LENGTH if keeper else -PITCH_HALF_LENGTH
@@ -390,13 +394,16 @@ def turn_towards(prm, st, px, py, n, back, ux, uy):
     """predictCommandTurnTowards; (ux, uy) is the unit vector of st's body direction."""
     qx, qy = coast(st, min(n, 4))
     dp = norm(px - st[0], py - st[1])
-    ratio = 0.9 if dp <= 10.0 else (2.0 if dp <= 20.0 else (3.0 if dp <= 30.0 else 4.0))  # Q3 fixed
+    # version 1 runs keepaway-0.6 as it is (§17 Q2, Q3): no "> 30 m: 4" branch, and the 7-degree guard
+    # always true; version 0 has both fixed
+    upstream = prm[VERSION] >= 1.0
+    ratio = 0.9 if dp <= 10.0 else (2.0 if dp <= 20.0 else (3.0 if dp <= 30.0 or upstream else 4.0))
     rx, ry = px - qx, py - qy
     dqp = norm(rx, ry)
     # the loop's first test without trigonometry: perp distance, |a| > 90 <=> dot < 0, |a| > 7 <=> dot < |r| cos 7
     dot = rx * ux + ry * uy
     if not ((abs(rx * uy - ry * ux) > ratio * KICKABLE_R or (dqp > back and dot < 0.0))
-            and dot < dqp * COS_TURN_ANGLE):
+            and (upstream or dot < dqp * COS_TURN_ANGLE)):
         return NO_CMD
     a_to = direction(rx, ry)
     sim = st
@@ -404,7 +411,7 @@ def turn_towards(prm, st, px, py, n, back, ux, uy):
     k = 0
     a = normalize(a_to - sim[4])
     while ((_perp(px, py, qx, qy, sim[4]) > ratio * KICKABLE_R or (dqp > back and abs(a) > 90.0))
-           and k < 5 and abs(a) > WHEN_TO_TURN_ANGLE):  # Q2 fixed: the guard reads the real angle
+           and k < 5 and (upstream or abs(a) > WHEN_TO_TURN_ANGLE)):  # version 0: Q2 fixed, the real angle
         c = (CMD_TURN, moment_for(a, speed_of(sim)), 0.0)
         if first[0] == CMD_NONE:
             first = c
