@@ -779,7 +779,7 @@ def matching_beliefs():
 
 def apply_see(rep):
     pl, bl, age = matching_beliefs()
-    pc._apply_see(0, N, rep, pl, bl, age, np.zeros(P, dtype=np.bool_))
+    pc._apply_see(0, N, rep, pl, bl, age, np.zeros(P, dtype=np.bool_), 0.0)
     return pl, bl, age
 
 
@@ -829,7 +829,7 @@ def test_close_ball_updates_position_only():
     pl, bl, age = matching_beliefs()
     bl[:] = 1.0, 1.0, 0.3, 0.3
     rep = report({BALL: (pc.KIND_CLOSE, 0, 0.5, -0.5)})
-    pc._apply_see(0, N, rep, pl, bl, age, np.zeros(P, dtype=np.bool_))
+    pc._apply_see(0, N, rep, pl, bl, age, np.zeros(P, dtype=np.bool_), 0.0)
     np.testing.assert_array_equal(bl, [0.5, -0.5, 0.3, 0.3])
     assert tuple(age[BALL]) == (0, 4)
 
@@ -1062,3 +1062,24 @@ def test_pass_receiver_during_a_follow_through(version, receiver):
     memo = np.full((P, MEMO_W), skills.MEMO_EMPTY, dtype=np.int64)
     keeper_command(prm, pl, bl, age, np.zeros((P, N_MEM)), kb, 0, 10, DECIDE_NONE, 0, memo, np.zeros(P, dtype=np.int64))
     assert kb[0, PASS_TARGET] == receiver
+
+
+def test_v1_anonymous_report_mapping_is_gated_as_keepaway06():
+    """Version 1 (mapUnknownPlayers): a player seen without number or team maps to the nearest belief of
+    confidence > 0.88 (age <= 11) within 7.5 m and within speed_max x age + 2 m; otherwise, within 3 m, to
+    the observer's first opponent belief of age >= 12. Version 0 maps it to the nearest unmatched belief."""
+    rep = report({4: (pc.KIND_CLOSE, pc.ID_NONE, -1.0, 1.0)})  # close behind, 1.41 m away
+    rep[4, pc.REP_DQ] = 1.4
+    pl, bl, age = matching_beliefs()  # taker 4 believed at (-5, 0), age 4: 4.12 m off, within 1.05 * 4 + 2
+    pc._apply_see(0, N, rep, pl, bl, age, np.zeros(P, dtype=np.bool_), 1.05)
+    assert age[4, 0] == 0 and tuple(pl[4, :2]) == (-1.0, 1.0)
+    pl, bl, age = matching_beliefs()
+    age[4, 0] = 1  # too far for one cycle's travel: 4.12 > 1.05 + 2
+    age[3, 0] = 12  # taker 3 lost: the first free opponent slot
+    pc._apply_see(0, N, rep, pl, bl, age, np.zeros(P, dtype=np.bool_), 1.05)
+    assert tuple(pl[3, :2]) == (-1.0, 1.0) and age[3, 0] == 0 and age[4, 0] == 1
+    pl, bl, age = matching_beliefs()
+    age[4, 0] = 1
+    age[3, 0] = 12
+    pc._apply_see(0, N, rep, pl, bl, age, np.zeros(P, dtype=np.bool_), 0.0)  # version 0: the nearest belief
+    assert tuple(pl[4, :2]) == (-1.0, 1.0) and age[4, 0] == 0 and age[3, 0] == 12

@@ -25,6 +25,7 @@ from .params import (
     PERCEPTION,
     PERCEPTION_NARROW,
     PLAYER_DECAY,
+    PLAYER_SPEED_MAX,
     SEE_ALIGNED,
     SOCCER_ARTIFACTS,
     VERSION,
@@ -67,6 +68,8 @@ UNUM_FAR, UNUM_TOO_FAR = 20.0, 40.0  # identity loss ramps (§7.3)
 TEAM_FAR, TEAM_TOO_FAR = 40.0, 60.0
 SAY_BALL_SEEN_DIST = 20.0  # §7.6: a ball seen with velocity nearer than this goes into the message
 PASS_MARGIN = 0.2  # §7.6: a kick sending the ball beyond kickable + this margin is announced as a pass
+MAP_AGE_MAX = 11  # version 1: confidence > 0.88 (PlayerSettings.cc, player_conf_thr), for mapUnknownPlayers
+MAP_DIST_TOLERANCE = 7.5  # version 1: player_dist_tolerance (PlayerSettings.cc:63)
 SAY_CHARS = 73  # version 1: the characters of keepaway-0.6's message code (SayMsgDataTypes.h:42, NUMCHARS)
 OPP_SHIFT_LIMIT = 41.0  # §7.5: unseen opponents beyond |x_own| = 41 are not shifted (soccer artefact)
 
@@ -220,9 +223,15 @@ def see(b, prm, players, ball, p, rng, rep):
 
 
 @njit(cache=True, error_model="numpy")
-def _apply_see(p, n, rep, pl, bl, age, matched):
+def _apply_see(p, n, rep, pl, bl, age, matched, speed_max):
     """Write a see report into player p's beliefs (§7.5 (c)): numbered players and the ball first,
-    then each player without a number to the unmatched belief nearest to where it was seen."""
+    then each player without a number to the unmatched belief nearest to where it was seen.
+    speed_max > 0 (version 1): keepaway-0.6's gates for the players without a number
+    (WorldModel::mapUnknownPlayers, WorldModelUpdate.cc:2412-2591; docs/fidelity.md 5.7): a candidate
+    belief has confidence > 0.88 (age <= 11), the nearest must lie within 7.5 m
+    (player_dist_tolerance) and within speed_max x its age + 2 m; otherwise a player of known team
+    takes that team's first belief of age >= 12, and one of unknown team within 3 m the observer's
+    first such opponent, or nothing."""
     P = pl.shape[0]
     if rep[P, REP_KIND] != KIND_NONE:
         bl[0] = rep[P, REP_X]
@@ -254,16 +263,33 @@ def _apply_see(p, n, rep, pl, bl, age, matched):
         best = -1
         bd = math.inf
         for j in range(lo, hi):
-            if not matched[j]:
+            if not matched[j] and (speed_max <= 0.0 or age[j, 0] <= MAP_AGE_MAX):
                 d = norm(pl[j, 0] - rep[o, REP_X], pl[j, 1] - rep[o, REP_Y])
                 if d < bd:
                     best = j
                     bd = d
+        if speed_max > 0.0 and best >= 0 and not (bd < MAP_DIST_TOLERANCE and bd < speed_max * age[best, 0] + 2.0):
+            best = -1
+        if speed_max > 0.0 and best < 0:
+            if rep[o, REP_ID] == ID_TEAM:
+                best = _first_lost(p, lo, hi, age, matched)
+            elif rep[o, REP_DQ] < VISIBLE_DISTANCE:
+                best = _first_lost(p, n if p < n else 0, P if p < n else n, age, matched)
         if best >= 0:
             matched[best] = True
             pl[best, 0] = rep[o, REP_X]
             pl[best, 1] = rep[o, REP_Y]
             age[best, 0] = 0
+
+
+@njit(cache=True, error_model="numpy")
+def _first_lost(p, lo, hi, age, matched):
+    """keepaway-0.6's getFirstEmptySpotInSet: the first belief in lo..hi of confidence <= 0.88 (age >= 12),
+    not the observer's own; -1 if none."""
+    for j in range(lo, hi):
+        if j != p and not matched[j] and age[j, 0] > MAP_AGE_MAX:
+            return j
+    return -1
 
 
 @njit(cache=True, error_model="numpy")
@@ -478,7 +504,7 @@ def update_world_models(b, prm, players, ball, t, rng, bpl, bball, bage, kpred, 
             v1 = prm[VERSION] >= 1.0
             held = v1 and _seen_ball_held_by_opponent(p, n, rep, pl, age)
             pvx, pvy = bl[2], bl[3]
-            _apply_see(p, n, rep, pl, bl, age, matched)
+            _apply_see(p, n, rep, pl, bl, age, matched, prm[PLAYER_SPEED_MAX] if v1 else 0.0)
             if v1 and rep[P, REP_KIND] != KIND_NONE and rep[P, REP_VEL] > 0.5:
                 _average_seen_ball_velocity(bl, pvx, pvy)
             if held:
