@@ -75,7 +75,7 @@ def keeper_command(prm, pl, bl, age, mem, kb, k, t, decision, action, memo, orde
     if ball_kickable(pl, bl, k):
         if decision == DECIDE_POLICY:
             a = action
-            if a > 0:  # the receiver is fixed at the decision (§17, Q9)
+            if a > 0:  # the receiver chosen at the decision (§17 Q9; version 1 sorts again on each kick)
                 n = int(prm[N_KEEPERS])
                 sort_by_distance(pl, k, 0, n, k, order)
                 kb[k, PASS_TARGET] = order[a - 1]

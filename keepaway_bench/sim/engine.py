@@ -131,7 +131,7 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
                     continue
                 if follows_through(kb, k, t):
                     # version 1: keepaway-0.6 follows a pass through only with a state vector, else it
-                    # holds (KeepawayPlayer::keeperWithBall, KeepawayPlayer.cc:354-374; docs/fidelity.md 5)
+                    # holds (KeepawayPlayer::keeperWithBall, KeepawayPlayer.cc:354-374; docs/fidelity.md 5.5)
                     if prm[VERSION] >= 1.0 and not state_vector(plk, agek, k, n, m, obs[b, k], order):
                         decide[b, k] = DECIDE_CLUELESS
                     continue

@@ -312,7 +312,7 @@ def _seen_ball_held_by_opponent(p, n, rep, pl, age):
 def _average_seen_ball_velocity(bl, pvx, pvy):
     """Version 1: keepaway-0.6 averages a seen ball velocity with the predicted one when neither
     component differs by more than 2 ball_rand |predicted velocity| (no kick, dash or turn in between;
-    WorldModel::calculateStateBall, WorldModelUpdate.cc:2121-2136; docs/fidelity.md 5)."""
+    WorldModel::calculateStateBall, WorldModelUpdate.cc:2121-2136; docs/fidelity.md 5.3)."""
     tol = 2.0 * BALL_RAND * norm(pvx, pvy)
     if abs(bl[2] - pvx) <= tol and abs(bl[3] - pvy) <= tol:
         bl[2] = 0.5 * (bl[2] + pvx)
@@ -425,7 +425,7 @@ def _hear(b, prm, p, n, rng, msg, pl, bl, age):
 def _hear_keepaway06(p, mg, s, pl, bl, age):
     """Version 1: a heard message with keepaway-0.6's rules for the players in it
     (WorldModelSayMsgTypes.cc:43-47, 137-146; WorldModel::processPerfectHearInfo, WorldModelUpdate.cc:442-474;
-    docs/fidelity.md 5.3): a belief of age a has confidence 1 - a/100 (Objects.cc:88-99), a heard position
+    docs/fidelity.md 5.4): a belief of age a has confidence 1 - a/100 (Objects.cc:88-99), a heard position
     carries the confidence of its age minus 0.01, replaces a belief of lower confidence and comes with
     velocity 0. The ball is carried forward the cycles it was said for (a pass: 0) and taken as in
     version 0."""
@@ -441,7 +441,7 @@ def _hear_keepaway06(p, mg, s, pl, bl, age):
         # the heard ball replaces a belief older than 1 cycle, as in version 0: keepaway-0.6's own rule
         # (only a ball without change information for 3 cycles and farther than 3 m, or one whose
         # velocity differs by more than 0.3; WorldModelSayMsgTypes.cc:64-77) was tried and moves the
-        # 90-degree cell away from the real server (docs/fidelity.md 5.3)
+        # 90-degree cell away from the real server (docs/fidelity.md 5.8)
         if age[P, 0] > 1:
             bl[0], bl[1], bl[2], bl[3] = x, y, vx, vy
             age[P, 0] = 1

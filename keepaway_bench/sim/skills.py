@@ -313,7 +313,7 @@ def kick_ball_close_to_body(prm, st, bl, rel, ratio):
 
 @njit(cache=True, error_model="numpy")
 def hold_ball(prm, pl, bl, age, me, ratio):
-    """Keep the ball close, away from the nearest opponent (§8.4, with the Q1 fix)."""
+    """Keep the ball close, away from the nearest opponent (§8.4; version 0 with the §17 Q1 fix)."""
     st = state_of(pl, me)
     keeper = is_keeper(prm, me)
     of, oc = team_range(prm, not keeper)
