@@ -25,6 +25,7 @@ from keepaway_bench.sim.world import (
     LAST_EXEC_CYCLE,
     M_SEARCH_CYCLE,
     MSG_BALL,
+    MSG_BCYCLES,
     MSG_BVX,
     MSG_BVY,
     MSG_BX,
@@ -33,7 +34,6 @@ from keepaway_bench.sim.world import (
     MSG_OX,
     MSG_OY,
     MSG_SAID,
-    MSG_SELF,
     MSG_SX,
     MSG_SY,
     N_KB,
@@ -943,27 +943,61 @@ def test_v1_said_coordinates_lie_on_keepaway06s_grid():
     assert pc._said(0.0, -2.7, 5.4, 1.0) == pytest.approx(36 * 5.4 / 73 - 2.7)  # a stopped ball: -0.037
 
 
-@pytest.mark.parametrize("with_opponent", [False, True])
-def test_v1_message_quantised_and_without_own_position_when_full(with_opponent):
-    """Version 1 (KeepawayPlayer::makeSayMessage): every coordinate on the 73-character grid; the ball (6
-    characters) and an opponent (4) leave no room in the 10 for the speaker's position (3), and a listener
-    then keeps its belief of the speaker."""
-    f = HandField(TaskSpec(perception="unrestricted", communication=True, **V1))
-    x, y = f.players[0, 1, :2]
-    f.believe_ball(1, 3.0, 3.0, 0.1, 0.0, age=0)
-    f.seen[0, 1, SEEN_BALL_VEL_DQ] = 4.2
-    if with_opponent:
-        f.believe(1, 3, x + 2.0, y, age=0)
-    f.say(1, (physics.CMD_NONE, 0.0, 0.0))
-    mg = f.msg[0, 1]
-    grid = [pc._said(v, -53.0, 106.0, 1.0) for v in (3.0, x)] + [pc._said(v, -34.0, 68.0, 1.0) for v in (3.0, y)]
-    np.testing.assert_allclose(mg[[MSG_BX, MSG_SX, MSG_BY, MSG_SY]], grid, atol=1e-12)
-    assert mg[MSG_BX] < 3.0 and 3.0 - mg[MSG_BX] < 106.0 / 73.0
-    assert mg[MSG_SELF] == (0.0 if with_opponent else 1.0)
-    f.msg[0, 2] = mg  # keeper 0 hears keeper 1's message from either speaker slot
-    f.believe(0, 1, -1.0, -1.0, age=5)
+def test_v1_message_is_quantised_and_the_speakers_position_is_not_heard():
+    """Version 1 (KeepawayPlayer::makeSayMessage, SayMsgDataTypes.h): the ball and the opponent are said
+    on the 73-character grid. A listener never takes the speaker's own position (processPlayerMessage
+    decodes with the listener's number); version 0 does (§7.6)."""
+    for version in (0, 1):
+        f = HandField(TaskSpec(perception="unrestricted", communication=True, profile="modern", version=version))
+        x, y = f.players[0, 1, :2]
+        f.believe_ball(1, 3.0, 3.0, 0.1, 0.0, age=0)
+        f.seen[0, 1, SEEN_BALL_VEL_DQ] = 4.2
+        f.believe(1, 3, x + 2.0, y - 0.5, age=0)
+        f.say(1, (physics.CMD_NONE, 0.0, 0.0))
+        mg = f.msg[0, 1]
+        said = [mg[MSG_BX], mg[MSG_BY], mg[MSG_OX], mg[MSG_OY]]
+        exact = [3.0, 3.0, x + 2.0, y - 0.5]
+        if version:
+            grid = [pc._said(3.0, -53.0, 106.0, 1.0), pc._said(3.0, -34.0, 68.0, 1.0),
+                    pc._said(x + 2.0, -53.0, 106.0, 1.0), pc._said(y - 0.5, -34.0, 68.0, 1.0)]
+            np.testing.assert_allclose(said, grid, atol=1e-12)
+            assert all(0.0 < e - q < 106.0 / 73.0 for e, q in zip(exact, said))
+        else:
+            assert said == exact
+        f.msg[0, 2] = mg  # keeper 0 hears keeper 1's message from either speaker slot
+        f.believe(0, 1, -1.0, -1.0, age=5)
+        f.update(t=4, see=False)
+        assert (f.age(0, 1) == 1) == (version == 0)
+
+
+@pytest.mark.parametrize("ball_age,vel_age,far,heard_vel,hears", [
+    (AGE_UNKNOWN - 1, AGE_UNKNOWN - 1, True, 0.5, True),  # never seen
+    (3, 4, True, 0.5, True),  # no change information for 3 cycles, farther than 3 m, older than the item
+    (1, 4, True, 0.5, False),  # ... but fresher than the item (age 2) and the same velocity
+    (1, 4, True, 1.0, True),  # ... a velocity 0.5 off
+    (3, 4, False, 1.0, False),  # within 3 m: never
+    (1, 2, True, 1.0, True),  # change information 2 cycles old (older than the item's cycle), 0.5 off
+    (1, 1, True, 1.0, False),  # change information 1 cycle old
+    (1, 2, True, 0.5, False),
+])
+def test_v1_heard_ball_rule(ball_age, vel_age, far, heard_vel, hears):
+    """Version 1 (WMBallInfo::process, processPerfectHearInfoBall): which heard ball replaces the belief.
+    The listener's ball moves (0.5, 0) at (x, 0) with x = 6 or 2 m from it; the heard item (said one
+    cycle ago) gives the ball at the same place with velocity (heard_vel, 0) after its projection."""
+    f = talking_field()
+    f.prm[params.VERSION] = 1.0
+    f.place(0, 0.0, 0.0)
+    bx = 6.0 if far else 2.0
+    f.believe_ball(0, bx - 0.5 / 0.94, 0.0, 0.5 / 0.94, 0.0, age=0)
+    f.bage[0, 0, BALL] = ball_age - 1, vel_age - 1  # the update ages them by one
+    item = [bx - heard_vel / 0.94, 0.0, heard_vel / 0.94, 0.0]
+    for s in (1, 2):
+        f.msg[0, s] = message(ball=item, speaker_at=SPEAKER_AT[s])
+        f.msg[0, s, MSG_BCYCLES] = 1.0
     f.update(t=4, see=False)
-    assert (f.age(0, 1) == 1) == (not with_opponent)
+    assert f.age(0, BALL) == (2 if hears else ball_age)
+    assert f.bball[0, 0, 2] == pytest.approx(heard_vel if hears else 0.5)
+    assert f.bage[0, 0, BALL, 1] == vel_age
 
 
 @pytest.mark.parametrize("old_age,hears", [(2, False), (3, True)])

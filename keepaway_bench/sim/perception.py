@@ -51,7 +51,6 @@ from .world import (
     MSG_OX,
     MSG_OY,
     MSG_SAID,
-    MSG_SELF,
     MSG_SX,
     MSG_SY,
     RNG_PERCEPTION,
@@ -401,7 +400,7 @@ def _hear(b, prm, p, n, rng, msg, pl, bl, age):
             r -= 1
     mg = msg[b, s]
     if prm[VERSION] >= 1.0:
-        _hear_keepaway06(p, mg, s, pl, bl, age)
+        _hear_keepaway06(p, mg, pl, bl, age)
         return
     if mg[MSG_BALL] > 0.5 and age[P, 0] > 1:  # projected one cycle forward
         bl[0] = mg[MSG_BX] + mg[MSG_BVX]
@@ -422,13 +421,20 @@ def _hear(b, prm, p, n, rng, msg, pl, bl, age):
 
 
 @njit(cache=True, error_model="numpy")
-def _hear_keepaway06(p, mg, s, pl, bl, age):
-    """Version 1: a heard message with keepaway-0.6's rules for the players in it
-    (WorldModelSayMsgTypes.cc:43-47, 137-146; WorldModel::processPerfectHearInfo, WorldModelUpdate.cc:442-474;
-    docs/fidelity.md 5.4): a belief of age a has confidence 1 - a/100 (Objects.cc:88-99), a heard position
-    carries the confidence of its age minus 0.01, replaces a belief of lower confidence and comes with
-    velocity 0. The ball is carried forward the cycles it was said for (a pass: 0) and taken as in
-    version 0."""
+def _hear_keepaway06(p, mg, pl, bl, age):
+    """Version 1: a heard message as keepaway-0.6 takes it (docs/fidelity.md 5.4).
+
+    - The speaker's own position is never used: WorldModel::processPlayerMessage decodes every message
+      with the listener's own number (WorldModelUpdate.cc:330, SayMsgDecoder.h:142), so WMOurPos updates
+      the listener itself, which processPerfectHearInfo ignores (WorldModelUpdate.cc:445). Teammates are
+      known from sight only.
+    - The opponent (WMOppPos, WorldModelSayMsgTypes.cc:137-146): confidence 0.98 (a belief of age a has
+      1 - a/100, Objects.cc:88-99), so it replaces a belief older than 2 cycles, at rest.
+    - The ball (WMBallInfo::process, WorldModelSayMsgTypes.cc:52-77): carried forward the cycles it was
+      said for (a pass: 0), taken if never seen, or if farther than 3 m and either without change
+      information for 3 cycles (and then of lower confidence or another velocity) or with a velocity
+      that differs by more than 0.3 (processPerfectHearInfoBall, WorldModelUpdate.cc:410-420).
+    """
     P = pl.shape[0]
     if mg[MSG_BALL] > 0.5:
         cycles = int(mg[MSG_BCYCLES])
@@ -438,21 +444,16 @@ def _hear_keepaway06(p, mg, s, pl, bl, age):
             y += vy
             vx *= 0.94  # upstream's literal, not the server's ball_decay (WorldModelSayMsgTypes.cc:61)
             vy *= 0.94
-        # the heard ball replaces a belief older than 1 cycle, as in version 0: keepaway-0.6's own rule
-        # (only a ball without change information for 3 cycles and farther than 3 m, or one whose
-        # velocity differs by more than 0.3; WorldModelSayMsgTypes.cc:64-77) was tried and moves the
-        # 90-degree cell away from the real server (docs/fidelity.md 5.8)
-        if age[P, 0] > 1:
+        far = norm(bl[0] - pl[p, 0], bl[1] - pl[p, 1]) > 3.0
+        changed = norm(vx - bl[2], vy - bl[3]) > 0.3
+        if age[P, 0] >= AGE_UNKNOWN or (far and age[P, 1] > 3 and (age[P, 0] > cycles + 1 or changed)) \
+                or (far and age[P, 1] > cycles and changed):
             bl[0], bl[1], bl[2], bl[3] = x, y, vx, vy
-            age[P, 0] = 1
-            age[P, 1] = 1
+            age[P, 0] = cycles + 1  # the velocity's age stays: only a see gives change information
     j = int(mg[MSG_OPP])
-    if j >= 0 and age[j, 0] > 2:  # OppPos: 1 cycle old, confidence 0.98
+    if j >= 0 and age[j, 0] > 2:
         pl[j, 0], pl[j, 1], pl[j, 2], pl[j, 3] = mg[MSG_OX], mg[MSG_OY], 0.0, 0.0
         age[j, 0] = 2
-    if mg[MSG_SELF] > 0.5 and age[s, 0] > 1:  # OurPos: confidence 0.99
-        pl[s, 0], pl[s, 1], pl[s, 2], pl[s, 3] = mg[MSG_SX], mg[MSG_SY], 0.0, 0.0
-        age[s, 0] = 1
 
 
 @njit(cache=True, error_model="numpy")
@@ -546,7 +547,6 @@ def after_command(b, prm, q, cmd, bpl, bball, bage, kpred, msg, seen):
     nx, ny, _, _, _ = predict(prm, st, cmd)
     mg[MSG_SX] = nx
     mg[MSG_SY] = ny
-    mg[MSG_SELF] = 1.0
     d_next = norm(nbx - nx, nby - ny) if kicking else 0.0
     mg[MSG_BALL] = 0.0
     mg[MSG_BCYCLES] = 1.0
@@ -581,11 +581,8 @@ def after_command(b, prm, q, cmd, bpl, bball, bage, kpred, msg, seen):
         mg[MSG_OX] = pl[best, 0]
         mg[MSG_OY] = pl[best, 1]
     if v1:
-        # keepaway-0.6's message holds 10 characters: the ball (6) and an opponent (4) leave no room for
-        # the speaker's own position (3; KeepawayPlayer::makeSayMessage, KeepawayPlayer.cc:267)
-        mg[MSG_SELF] = 0.0 if mg[MSG_BALL] > 0.5 and best >= 0 else 1.0
+        # the items a listener uses, on keepaway-0.6's code (its own position no listener uses, 5.4)
         sign = 1.0 if q < n else -1.0
         for i, lo, span in ((MSG_BX, -53.0, 106.0), (MSG_BY, -34.0, 68.0), (MSG_BVX, -2.7, 5.4),
-                            (MSG_BVY, -2.7, 5.4), (MSG_OX, -53.0, 106.0), (MSG_OY, -34.0, 68.0),
-                            (MSG_SX, -53.0, 106.0), (MSG_SY, -34.0, 68.0)):
+                            (MSG_BVY, -2.7, 5.4), (MSG_OX, -53.0, 106.0), (MSG_OY, -34.0, 68.0)):
             mg[i] = _said(mg[i], lo, span, sign)

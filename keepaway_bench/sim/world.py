@@ -51,11 +51,10 @@ AGE_UNKNOWN = 10**6  # a cleared belief (§7.5: "all ages infinite")
 # §13), or (version 1) the ball kickable in the middle of a pass but no state vector: hold (engine.py)
 DECIDE_NONE, DECIDE_POLICY, DECIDE_CLUELESS = range(3)
 # the message each player said last cycle, heard next cycle (§7.6): msg[b, q, :]
-# (MSG_BCYCLES: cycles from the said ball to the cycle it is heard; MSG_SELF: 1.0 if the speaker's own
-# position is in the message)
-(MSG_SAID, MSG_BALL, MSG_BX, MSG_BY, MSG_BVX, MSG_BVY, MSG_OPP, MSG_OX, MSG_OY, MSG_SX, MSG_SY, MSG_BCYCLES,
- MSG_SELF) = range(13)
-N_MSG = 13
+# (MSG_BCYCLES: the cycles from the said ball to the cycle it is heard)
+(MSG_SAID, MSG_BALL, MSG_BX, MSG_BY, MSG_BVX, MSG_BVY, MSG_OPP, MSG_OX, MSG_OY, MSG_SX, MSG_SY,
+ MSG_BCYCLES) = range(12)
+N_MSG = 12
 # what a player's see of this cycle told it about the ball (for its message, §7.6): seen[b, q, :]
 SEEN_BALL_VEL_DQ, SEEN_BALL_DQ = range(2)  # reported distance with velocity / with any report; inf if none
 N_SEEN = 2
