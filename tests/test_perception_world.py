@@ -1117,3 +1117,14 @@ def test_v1_anonymous_report_mapping_is_gated_as_keepaway06():
     age[3, 0] = 12
     pc._apply_see(0, N, rep, pl, bl, age, np.zeros(P, dtype=np.bool_), 0.0)  # version 0: the nearest belief
     assert tuple(pl[4, :2]) == (-1.0, 1.0) and age[4, 0] == 0 and age[3, 0] == 12
+
+
+@pytest.mark.parametrize("version,turns", [(0, False), (1, True)])
+def test_turn_guard_of_move_command(version, turns):
+    """§8.6 / §17 Q2: a target 6.6 degrees off the body line, 9.6 m away and 1.1 m from the line (more
+    than 0.9 x 1.085). Version 0 applies the 7-degree guard to the real angle and dashes; version 1, as
+    keepaway-0.6's predictCommandTurnTowards (the guard always true), turns."""
+    prm = params.build(TaskSpec(profile="modern", version=version), noise=False)
+    cmd = skills.move_command(prm, (0.0, 0.0, 0.0, 0.0, 0.0), 9.5, 1.1, 10)
+    assert (int(cmd[0]) == physics.CMD_TURN) == turns
+    assert int(cmd[0]) in (physics.CMD_TURN, physics.CMD_DASH)
