@@ -905,14 +905,18 @@ def test_same_seed_same_beliefs(mode):
 V1 = dict(profile="modern", version=1)
 
 
-@pytest.mark.parametrize("version,keeper_age,stopped", [(1, 1, True), (1, 13, False), (0, 1, False)])
+@pytest.mark.parametrize("version,keeper_age,stopped", [(1, 1, True), (1, 13, True), (0, 1, False)])
 def test_v1_seen_ball_at_an_opponents_feet_is_stopped(version, keeper_age, stopped):
     """Version 1 (WorldModel::calculateStateBall): a taker that sees the ball within 1.085 of a keeper it
-    believes in (its belief before this see) takes it for stopped; the keeper itself, for which the ball
-    is kickable, keeps the seen velocity. Version 0 keeps the seen velocity for everyone (§7.5 (c))."""
+    believes in takes it for stopped. The belief is the one after this see (updateAfterSeeMessage updates
+    the players before the ball), so a keeper seen now counts even if its earlier belief was stale. The
+    keeper itself, for which the ball is kickable, keeps the seen velocity. Version 0 keeps the seen
+    velocity for everyone (§7.5 (c))."""
     f = HandField(TaskSpec(perception="unrestricted", profile="modern", version=version))
-    f.ball[0] = f.players[0, 0, 0] + 0.5, f.players[0, 0, 1], 0.3, 0.1
-    f.believe(3, 0, *f.players[0, 0, :2], age=keeper_age)
+    kx, ky = f.players[0, 0, :2]
+    f.place(3, kx - 4.0, ky)  # near enough for the seen keeper and ball to stay within 1.085 of each other
+    f.ball[0] = kx + 0.5, ky, 0.3, 0.1
+    f.believe(3, 0, kx, ky, age=keeper_age)
     f.update(t=3, see=True)
     assert f.age(3, BALL) == 0
     taker_v = f.bball[0, 3, 2:]

@@ -371,16 +371,57 @@ def test_ball_stuck_drop_after_100_cycles_within_3m():
     w.fi[0, TAKE_COUNT] = 2
     for k in range(1, 100):
         w.ball[0, BX] = -6.0 + 2.9 * (k % 2)  # wanders, but stays within 3 m of the reference point
-        referee.ball_stuck_referee(0, w.ball, w.fi, w.ff)
+        referee.ball_stuck_referee(0, w.prm, w.players, w.ball, w.fi, w.ff)
         assert w.fi[0, STUCK_COUNT] == k
         assert w.ball[0, BVX] == 0.01
     w.ball[0, BX] = -4.0
-    referee.ball_stuck_referee(0, w.ball, w.fi, w.ff)  # the 100th count: drop ball in place
+    referee.ball_stuck_referee(0, w.prm, w.players, w.ball, w.fi, w.ff)  # the 100th count: drop ball in place
     assert w.ball[0, BVX] == 0.0 and w.ball[0, BVY] == 0.0
     assert w.ball[0, BX] == -4.0 and w.ball[0, BY] == -6.0
     assert w.fi[0, STUCK_COUNT] == 0
     assert (w.ff[0, STUCK_X], w.ff[0, STUCK_Y]) == (-4.0, -6.0)
     assert w.fi[0, TAKE_COUNT] == 2  # the take count is not changed
+
+
+@pytest.mark.parametrize("version", [0, 1])
+def test_drop_ball_clears_the_players_in_version_1(version):
+    """Version 1: rcssserver's drop ball clears every player from the ball to 9.15 m + player_size, at
+    rest, on the nearest point of that circle (Referee::clearPlayersFromBall); version 0 only stops the
+    ball (§6.2)."""
+    w = World(TaskSpec(profile="modern", version=version), field_seeds(0, 1))
+    engine.reset(w)
+    w.ball[0] = (0.0, 0.0, 0.0, 0.0)
+    w.players[0, :, :4] = [(1.0, 0.0, 0.3, 0.0), (0.0, -2.0, 0.0, 0.1), (12.0, 0.0, 0.5, 0.0),
+                           (-3.0, 4.0, 0.2, 0.2), (0.0, 9.5, 0.0, 0.0)]
+    before = w.players[0].copy()
+    w.ff[0, STUCK_X], w.ff[0, STUCK_Y] = 0.0, 0.0
+    w.fi[0, STUCK_COUNT] = 99
+    referee.ball_stuck_referee(0, w.prm, w.players, w.ball, w.fi, w.ff)
+    assert w.fi[0, STUCK_COUNT] == 0
+    if version == 0:
+        np.testing.assert_array_equal(w.players[0], before)
+        return
+    r = 9.15 + 0.3 + 1e-5
+    np.testing.assert_allclose(w.players[0, [0, 1, 3], :4], [(r, 0.0, 0.0, 0.0), (0.0, -r, 0.0, 0.0),
+                                                             (-0.6 * r, 0.8 * r, 0.0, 0.0)], atol=1e-12)
+    np.testing.assert_array_equal(w.players[0, [2, 4]], before[[2, 4]])  # beyond the circle: untouched
+    np.testing.assert_array_equal(w.players[0, :, 4:], before[:, 4:])  # angles kept (Player::place)
+
+
+@pytest.mark.parametrize("version", [0, 1])
+def test_ball_stuck_count_carries_over_a_reset_in_version_1(version):
+    """Version 1: KeepawayRef::resetField places the ball without a change of play mode, so BallStuckRef's
+    counter and reference point carry over the reset; version 0 restarts them (§6.2). A field's first
+    reset starts them in both."""
+    w = World(TaskSpec(profile="modern", version=version), field_seeds(0, 1))
+    engine.reset(w)
+    assert w.fi[0, STUCK_COUNT] == 0 and (w.ff[0, STUCK_X], w.ff[0, STUCK_Y]) == (-6.0, -6.0)
+    w.fi[0, CYCLE] = 500
+    w.fi[0, STUCK_COUNT] = 40
+    w.ff[0, STUCK_X], w.ff[0, STUCK_Y] = -5.0, -6.5
+    referee.reset_field(0, w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng)
+    kept = (w.fi[0, STUCK_COUNT], w.ff[0, STUCK_X], w.ff[0, STUCK_Y])
+    assert kept == ((40, -5.0, -6.5) if version else (0, -6.0, -6.0))
 
 
 def test_ball_stuck_moving_more_than_3m_restarts():
@@ -390,13 +431,13 @@ def test_ball_stuck_moving_more_than_3m_restarts():
     w.ff[0, STUCK_X], w.ff[0, STUCK_Y] = 0.0, 0.0
     w.ball[0] = (0.0, 0.0, 0.5, 0.0)
     for _ in range(50):
-        referee.ball_stuck_referee(0, w.ball, w.fi, w.ff)
+        referee.ball_stuck_referee(0, w.prm, w.players, w.ball, w.fi, w.ff)
     assert w.fi[0, STUCK_COUNT] == 50
     w.ball[0, BX] = 3.0  # exactly 3 m: not more than the area, still counts
-    referee.ball_stuck_referee(0, w.ball, w.fi, w.ff)
+    referee.ball_stuck_referee(0, w.prm, w.players, w.ball, w.fi, w.ff)
     assert w.fi[0, STUCK_COUNT] == 51
     w.ball[0, BX] = 3.0001
-    referee.ball_stuck_referee(0, w.ball, w.fi, w.ff)
+    referee.ball_stuck_referee(0, w.prm, w.players, w.ball, w.fi, w.ff)
     assert w.fi[0, STUCK_COUNT] == 0
     assert w.ff[0, STUCK_X] == 3.0001
     assert w.ball[0, BVX] == 0.5

@@ -189,7 +189,7 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
         physics.step(rng, b, prm, pl, bl, cmds, scratch)
         fi[b, CYCLE] = t + 1
         if referee.ball_stuck_enabled(prm):
-            referee.ball_stuck_referee(b, ball, fi, ff)
+            referee.ball_stuck_referee(b, prm, players, ball, fi, ff)
         reason = referee.judge(b, prm, players, ball, fi)
         if reason != 0:
             referee.end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason)

@@ -296,7 +296,8 @@ def _seen_ball_held_by_opponent(p, n, rep, pl, age):
     """Version 1: keepaway-0.6 takes a seen ball for stopped when an opponent it believes in is within
     kickable distance of it and the ball is not kickable for the player itself
     (WorldModel::calculateStateBall, WorldModelUpdate.cc:2226-2229; docs/fidelity.md 5.2). The
-    opponents are the beliefs before this see, as upstream updates the ball before the players."""
+    opponents are the beliefs after this see: WorldModel::updateAfterSeeMessage updates the players
+    before the ball (WorldModelUpdate.cc:980-996)."""
     P = pl.shape[0]
     if rep[P, REP_KIND] == KIND_NONE or rep[P, REP_DQ] <= KICKABLE_R:
         return False
@@ -503,9 +504,9 @@ def update_world_models(b, prm, players, ball, t, rng, bpl, bball, bage, kpred, 
             _hear(b, prm, p, n, rng, msg, pl, bl, age)
         if sees_now:
             v1 = prm[VERSION] >= 1.0
-            held = v1 and _seen_ball_held_by_opponent(p, n, rep, pl, age)
             pvx, pvy = bl[2], bl[3]
             _apply_see(p, n, rep, pl, bl, age, matched, prm[PLAYER_SPEED_MAX] if v1 else 0.0)
+            held = v1 and _seen_ball_held_by_opponent(p, n, rep, pl, age)
             if v1 and rep[P, REP_KIND] != KIND_NONE and rep[P, REP_VEL] > 0.5:
                 _average_seen_ball_velocity(bl, pvx, pvy)
             if held:

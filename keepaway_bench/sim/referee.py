@@ -11,6 +11,7 @@ from .params import (
     MAX_EPISODE_CYCLES,
     N_KEEPERS,
     N_TAKERS,
+    PLAYER_SIZE,
     POSSESSION_RADIUS,
     TURNOVER_CYCLES,
     VERSION,
@@ -54,6 +55,7 @@ from .world import (
 )
 
 NEVER = -(10**9)
+DROP_BALL_CLEAR_DIST = 9.15  # rcssserver ServerParam::KICK_OFF_CLEAR_DISTANCE, the drop ball's clear distance
 
 
 @njit(cache=True, error_model="numpy")
@@ -99,10 +101,14 @@ def reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng):
     ball[b, BVX] = 0.0
     ball[b, BVY] = 0.0
     fi[b, TAKE_COUNT] = 0
-    fi[b, STUCK_COUNT] = 0
     fi[b, PENDING] = 0
-    ff[b, STUCK_X] = ball[b, BX]
-    ff[b, STUCK_Y] = ball[b, BY]
+    # version 1: KeepawayRef::resetField places the ball without a change of play mode (referee.cpp:
+    # 3081-3083), so BallStuckRef's counter and reference point carry over (referee.cpp:919-953); only a
+    # field's first reset starts them (docs/fidelity.md 5.9)
+    if prm[VERSION] < 1.0 or fi[b, CYCLE] == 0:
+        fi[b, STUCK_COUNT] = 0
+        ff[b, STUCK_X] = ball[b, BX]
+        ff[b, STUCK_Y] = ball[b, BY]
     for k in range(n):
         kbook[b, k, LAST_EXEC_CYCLE] = NEVER
         kbook[b, k, LAST_EXEC_ACTION] = 0
@@ -110,8 +116,12 @@ def reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng):
 
 
 @njit(cache=True, error_model="numpy")
-def ball_stuck_referee(b, ball, fi, ff):
-    """BALL_STUCK_REFEREE of §6.2 (`modern` only): stop a ball that stayed within 3 m for 100 cycles."""
+def ball_stuck_referee(b, prm, players, ball, fi, ff):
+    """BALL_STUCK_REFEREE of §6.2 (`modern` only): stop a ball that stayed within 3 m for 100 cycles.
+    Version 1: the drop ball also clears the players from the ball, as rcssserver's drop_ball play mode
+    does (Referee::awardDropBall -> FreeKickRef::playModeChange -> clearPlayersFromBall(NEUTRAL),
+    referee.cpp:245-259, 668-790, 1917-1920): each player within 9.15 m + player_size is placed at rest
+    on the nearest point of that circle (docs/fidelity.md 5.9)."""
     if norm(ball[b, BX] - ff[b, STUCK_X], ball[b, BY] - ff[b, STUCK_Y]) > BALL_STUCK_AREA:
         ff[b, STUCK_X] = ball[b, BX]
         ff[b, STUCK_Y] = ball[b, BY]
@@ -121,9 +131,28 @@ def ball_stuck_referee(b, ball, fi, ff):
     if fi[b, STUCK_COUNT] >= DROP_BALL_TIME:
         ball[b, BVX] = 0.0
         ball[b, BVY] = 0.0
+        if prm[VERSION] >= 1.0:
+            _clear_players_from_ball(b, players, ball)
         ff[b, STUCK_X] = ball[b, BX]
         ff[b, STUCK_Y] = ball[b, BY]
         fi[b, STUCK_COUNT] = 0
+
+
+@njit(cache=True, error_model="numpy")
+def _clear_players_from_ball(b, players, ball):
+    """Referee::clearPlayersFromBall of a drop ball in a keepaway region (far from the pitch edges)."""
+    r = DROP_BALL_CLEAR_DIST + PLAYER_SIZE
+    for p in range(players.shape[1]):
+        dx = players[b, p, PX] - ball[b, BX]
+        dy = players[b, p, PY] - ball[b, BY]
+        d = norm(dx, dy)
+        if d < r:
+            if d == 0.0:
+                dx, dy, d = 1.0, 0.0, 1.0
+            players[b, p, PX] = ball[b, BX] + dx / d * (r + 1e-5)
+            players[b, p, PY] = ball[b, BY] + dy / d * (r + 1e-5)
+            players[b, p, PVX] = 0.0
+            players[b, p, PVY] = 0.0
 
 
 @njit(cache=True, error_model="numpy")

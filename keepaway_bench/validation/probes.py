@@ -613,7 +613,7 @@ def run_sim(scs: list[Scenario], reps: int, seed: int = 0, version: int = 1) -> 
                 if sc.mode == "keepaway":
                     w.fi[0, CYCLE] += 1
                     if referee.ball_stuck_enabled(prm):
-                        referee.ball_stuck_referee(0, w.ball, w.fi, w.ff)
+                        referee.ball_stuck_referee(0, w.prm, w.players, w.ball, w.fi, w.ff)
                     reason = referee.judge(0, prm, w.players, w.ball, w.fi)
                     if reason != 0:
                         referee.end_episode(0, prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, reason)
