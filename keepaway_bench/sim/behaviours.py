@@ -64,6 +64,13 @@ def neck_to_ball(prm, st, neck, cmd, bl):
 
 
 @njit(cache=True, error_model="numpy")
+def _receiver(prm, pl, k, a, order):
+    """The teammate of pass action a > 0: the a-th nearest to keeper k (§9.2; order is work space)."""
+    sort_by_distance(pl, k, 0, int(prm[N_KEEPERS]), k, order)
+    return order[a - 1]
+
+
+@njit(cache=True, error_model="numpy")
 def keeper_command(prm, pl, bl, age, mem, kb, k, t, decision, action, memo, order):
     """keeper_cycle of §9.1 with keeper_with_ball of §9.2: (command, neck moment). kb: (n, 3) bookkeeping
     of this field; decision: world.DECIDE_* of keeper k this cycle, with ``action`` the policy's."""
@@ -75,17 +82,13 @@ def keeper_command(prm, pl, bl, age, mem, kb, k, t, decision, action, memo, orde
     if ball_kickable(pl, bl, k):
         if decision == DECIDE_POLICY:
             a = action
-            if a > 0:  # the receiver chosen at the decision (§17 Q9; version 1 sorts again on each kick)
-                n = int(prm[N_KEEPERS])
-                sort_by_distance(pl, k, 0, n, k, order)
-                kb[k, PASS_TARGET] = order[a - 1]
-            else:
-                kb[k, PASS_TARGET] = -1
+            kb[k, PASS_TARGET] = _receiver(prm, pl, k, a, order) if a > 0 else -1
         elif follows_through(kb, k, t) and decision != DECIDE_CLUELESS:
             a = kb[k, LAST_EXEC_ACTION]
-            if prm[VERSION] >= 1.0:  # keepaway-0.6 sorts the teammates again on every kick (§17 Q9)
-                sort_by_distance(pl, k, 0, int(prm[N_KEEPERS]), k, order)
-                kb[k, PASS_TARGET] = order[a - 1]
+            # version 0 keeps the receiver chosen at the decision (§17 Q9 fixed); keepaway-0.6 sorts the
+            # teammates again on every kick of the pass
+            if prm[VERSION] >= 1.0:
+                kb[k, PASS_TARGET] = _receiver(prm, pl, k, a, order)
         else:  # no state vector: hold without consulting the policy
             a = 0
         kb[k, LAST_EXEC_CYCLE] = t

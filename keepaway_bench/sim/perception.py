@@ -556,12 +556,13 @@ def after_command(b, prm, q, cmd, bpl, bball, bage, kpred, msg, seen):
         mg[MSG_BALL] = 1.0
         mg[MSG_BX] = bl[0]
         mg[MSG_BY] = bl[1]
-        if kicking and d_next > KICKABLE_R + PASS_MARGIN and v1:  # a pass: the ball after the kick, heard as is
-            mg[MSG_BX], mg[MSG_BY], mg[MSG_BVX], mg[MSG_BVY] = kp[KP_X], kp[KP_Y], kp[KP_VX], kp[KP_VY]
-            mg[MSG_BCYCLES] = 0.0
-        elif kicking and d_next > KICKABLE_R + PASS_MARGIN:  # a pass: the velocity right after the kick
-            mg[MSG_BVX] = nbx - bl[0]
-            mg[MSG_BVY] = nby - bl[1]
+        if kicking and d_next > KICKABLE_R + PASS_MARGIN:  # a pass
+            if v1:  # the ball after the kick, heard as is (keepaway-0.6's BallInfo, cycleno 0)
+                mg[MSG_BX], mg[MSG_BY], mg[MSG_BVX], mg[MSG_BVY] = kp[KP_X], kp[KP_Y], kp[KP_VX], kp[KP_VY]
+                mg[MSG_BCYCLES] = 0.0
+            else:  # the velocity right after the kick
+                mg[MSG_BVX] = nbx - bl[0]
+                mg[MSG_BVY] = nby - bl[1]
         elif kickable:
             mg[MSG_BVX] = 0.0
             mg[MSG_BVY] = 0.0

@@ -149,7 +149,7 @@ def _clear_players_from_ball(b, players, ball):
         if d < r:
             if d == 0.0:
                 dx, dy, d = 1.0, 0.0, 1.0
-            players[b, p, PX] = ball[b, BX] + dx / d * (r + 1e-5)
+            players[b, p, PX] = ball[b, BX] + dx / d * (r + 1e-5)  # just outside, as rcssserver's 1.0e-5
             players[b, p, PY] = ball[b, BY] + dy / d * (r + 1e-5)
             players[b, p, PVX] = 0.0
             players[b, p, PVY] = 0.0
