@@ -21,6 +21,7 @@ from .params import (
     BALL_ACCEL_MAX,
     BALL_DECAY,
     BALL_SPEED_MAX,
+    COLLISION_BALL,
     DASH_POWER_RATE,
     EFFORT,
     INERTIA_MOMENT,
@@ -106,9 +107,14 @@ def moment_for(angle, speed):
 
 @njit(cache=True, error_model="numpy")
 def after_dash(prm, st, power, ux, uy):
-    """Noise-free state one cycle after a dash along the unit body vector (ux, uy) (§8.1, Q17)."""
+    """Noise-free state one cycle after a dash along the unit body vector (ux, uy) (§8.1, Q17).
+
+    Version 1 predicts as keepaway-0.6 does: with its minpower -100 (ServerSettings.cc:181; rcssserver 19
+    sends `minpower -100` in server_param, serverparam.cpp:692), whatever the profile's dash clip, so a
+    backward dash is planned as moving backward although rcssserver 19 clips it to 0 (min_dash_power,
+    serverparam.cpp:358; docs/fidelity.md 5.12)."""
     x, y, vx, vy, body = st
-    p = clip_dash_power(prm, power)
+    p = clip(power, -POWER_MAX, POWER_MAX) if prm[VERSION] >= 1.0 else clip_dash_power(prm, power)
     vx += EFFORT * DASH_POWER_RATE * p * ux
     vy += EFFORT * DASH_POWER_RATE * p * uy
     v = norm(vx, vy)
@@ -580,6 +586,27 @@ def desired_heading(prm, st, keeper):
 
 
 @njit(cache=True, error_model="numpy")
+def collide_with_ball(prm, st, bl, h):
+    """Version 1: keepaway-0.6's collideWithBall (BasicPlayer.cc:625-653), which interceptClose takes when
+    no turn leaves the ball kickable and the body is more than 25 degrees off the heading H
+    (BasicPlayer.cc:894-898): a turn toward H, else a dash to the ball's next position, if after it the
+    player overlaps the ball (distance < player_size + ball_size), which stops both (§5.7); NO_CMD
+    otherwise, or when the ball is farther than its speed + player_speed_max."""
+    if norm(bl[0] - st[0], bl[1] - st[1]) > norm(bl[2], bl[3]) + prm[PLAYER_SPEED_MAX]:
+        return NO_CMD
+    b1x, b1y = ball_after(bl, 1)
+    c = turn_body_to_point(st, st[0] + math.cos(h * DEG), st[1] + math.sin(h * DEG), 1)
+    s = predict(prm, st, c)
+    if norm(s[0] - b1x, s[1] - b1y) < COLLISION_BALL:
+        return c
+    c = dash_to_point(prm, st, b1x, b1y, 1)
+    s = predict(prm, st, c)
+    if norm(s[0] - b1x, s[1] - b1y) < COLLISION_BALL:
+        return c
+    return NO_CMD
+
+
+@njit(cache=True, error_model="numpy")
 def close_intercept(prm, pl, bl, age, me):
     st = state_of(pl, me)
     keeper = is_keeper(prm, me)
@@ -634,6 +661,10 @@ def close_intercept(prm, pl, bl, age, me):
         if abs(normalize(h - s2[4])) < 25.0:
             return c
     if abs(normalize(h - st[4])) > 25.0:
+        if prm[VERSION] >= 1.0:  # keepaway-0.6 collides with the ball on purpose first (docs/fidelity.md 5.14)
+            c = collide_with_ball(prm, st, bl, h)
+            if c[0] != CMD_NONE:
+                return c
         c = dash_to_point(prm, st, st[0], st[1], 1)  # braking dash
         n1 = predict(prm, st, c)
         if norm(n1[0] - b2x, n1[1] - b2y) < 0.8 * KICKABLE_R:
