@@ -20,6 +20,11 @@ from keepaway_bench.sim.world import (
     EV_DECISION,
     EV_END,
     EVENT,
+    KP_ME_VALID,
+    KP_ME_VX,
+    KP_ME_VY,
+    KP_ME_X,
+    KP_ME_Y,
     KP_VALID,
     LAST_EXEC_ACTION,
     LAST_EXEC_CYCLE,
@@ -1132,3 +1137,64 @@ def test_turn_guard_of_move_command(version, turns):
     cmd = skills.move_command(prm, (0.0, 0.0, 0.0, 0.0, 0.0), 9.5, 1.1, 10)
     assert (int(cmd[0]) == physics.CMD_TURN) == turns
     assert int(cmd[0]) in (physics.CMD_TURN, physics.CMD_DASH)
+
+
+def sensed_collision_field(version, sensed_v, teammate_at=None):
+    """Keeper 0 predicted itself at (0.5, 0) moving (0.2, 0) after last cycle's command; its sense_body now
+    shows velocity sensed_v. Its ball, (1.2, 0.3) moving (-0.3, 0) last cycle, is carried to (0.9, 0.3)."""
+    f = HandField(TaskSpec(perception="unrestricted", communication=False, profile="modern", version=version))
+    f.place(0, 0.5, 0.0, *sensed_v)
+    f.kpred[0, 0, [KP_ME_VALID, KP_ME_X, KP_ME_Y, KP_ME_VX, KP_ME_VY]] = 1.0, 0.5, 0.0, 0.2, 0.0
+    f.believe_ball(0, 1.2, 0.3, -0.3, 0.0, age=3)
+    if teammate_at is not None:
+        f.believe(0, 1, *teammate_at, age=0)
+    f.update(t=4, see=False)
+    return f
+
+
+@pytest.mark.parametrize("version,sensed_v,teammate_at,moved", [
+    (1, (-0.02, 0.0), None, True),  # both signs changed (y: below 0.08), a tenth of the speed: a collision
+    (1, (0.0, 0.0), None, True),  # sensed at rest against a predicted 0.2, ball within 0.8 m
+    (1, (0.2, 0.0), None, False),  # moving as predicted
+    (1, (-0.02, 0.0), (0.7, 0.0), False),  # a believed player nearer than the ball: a collision with it
+    (0, (-0.02, 0.0), None, False),  # §7.5: the world model detects no collision
+])
+def test_v1_collision_read_from_the_sense_body_moves_the_believed_ball(version, sensed_v, teammate_at, moved):
+    """Version 1 (updateAgentAndBallAfterSense, updateBallForCollision; docs/fidelity.md 5.13): a collision
+    that the sensed velocity shows puts the believed ball 0.2 m from the predicted position on its side,
+    with -0.1 times its velocity, when the ball is nearer than every believed player. Ages stay."""
+    f = sensed_collision_field(version, sensed_v, teammate_at)
+    if moved:
+        np.testing.assert_allclose(f.bball[0, 0], [0.66, 0.12, 0.0282, 0.0], atol=1e-12)
+    else:
+        np.testing.assert_allclose(f.bball[0, 0], [0.9, 0.3, -0.282, 0.0], atol=1e-12)
+    assert f.age(0, BALL) == 4
+
+
+def test_v1_after_command_records_the_own_prediction_for_the_next_sense_body():
+    """Version 1: after_command keeps the player's own noise-free state after its command (a dash of 50
+    from rest along the body: 0.3 m, then decayed), for the collision test of the next cycle."""
+    f = HandField(TaskSpec(perception="unrestricted", profile="modern", version=1))
+    f.place(0, 1.0, 2.0, body=90.0)
+    f.say(0, (physics.CMD_DASH, 50.0, 0.0))
+    np.testing.assert_allclose(f.kpred[0, 0, [KP_ME_VALID, KP_ME_X, KP_ME_Y, KP_ME_VX, KP_ME_VY]],
+                               [1.0, 1.0, 2.3, 0.0, 0.12], atol=1e-12)
+
+
+@pytest.mark.parametrize("version", [0, 1])
+def test_v1_last_cycles_messages_are_heard_after_the_reset(version):
+    """Version 1 (WorldModel::resetEpisode only marks the objects unseen; the stored message is processed in
+    the next update; docs/fidelity.md 5.10): the messages said in an episode's last cycle survive the
+    referee's reset, so on the first cycle of the next episode a player without a see believes a heard ball.
+    Version 0 clears them with the beliefs (§7.5), and such a player knows no ball."""
+    w = new_world(TaskSpec(perception="unrestricted", profile="modern", version=version), seed=3)
+    engine.advance(w, POLICY_ALWAYS_HOLD)
+    assert w.fi[0, EVENT] == EV_END
+    said = w.msg[0, :, MSG_SAID]
+    assert np.all(said == (1.0 if version else 0.0))
+    t = int(w.fi[0, CYCLE])
+    blind = [q for q in range(P) if not sees_at(t, int(w.phase[0, q]))]
+    assert blind  # this seed has players without a see on the new episode's first cycle
+    engine.advance(w, POLICY_ALWAYS_HOLD, until=t + 1)
+    for q in blind:  # each heard a teammate whose message had a ball item: carried one cycle, confidence 0.98
+        assert w.bage[0, q, BALL, 0] == (2 if version == 1 else AGE_UNKNOWN)

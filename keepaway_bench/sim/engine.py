@@ -193,7 +193,7 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
         reason = referee.judge(b, prm, players, ball, fi)
         if reason != 0:
             referee.end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason)
-            clear_beliefs(b, bpl, bball, bage, kpred, msg, seen)
+            clear_beliefs(b, bpl, bball, bage, kpred, msg, seen, prm[VERSION] >= 1.0)
             fi[b, EVENT] = EV_END
             fi[b, ELAPSED] = fi[b, CYCLE] - t_start
             return
@@ -224,7 +224,7 @@ def _reset_all(prm, players, ball, fi, ff, kbook, mem, rng, bpl, bball, bage, kp
     for b in range(players.shape[0]):
         if prm[PERCEPTION] != PERCEPTION_FULL:
             draw_phases(b, prm, rng, phase)
-        clear_beliefs(b, bpl, bball, bage, kpred, msg, seen)
+        clear_beliefs(b, bpl, bball, bage, kpred, msg, seen, False)
         fi[b, :] = 0
         fi[b, EP_NUMBER] = 1
         fi[b, EP_START] = 0
@@ -248,7 +248,7 @@ def _restart_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, bpl, bball,
     fi[b, EVENT] = EV_NONE
     decide[b, :] = 0
     referee.reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng)
-    clear_beliefs(b, bpl, bball, bage, kpred, msg, seen)
+    clear_beliefs(b, bpl, bball, bage, kpred, msg, seen, False)
 
 
 def restart_episode(world: World, b: int) -> None:

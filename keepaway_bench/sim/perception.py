@@ -19,6 +19,8 @@ from .geom import DEG, clip, direction, norm, normalize
 from .params import (
     BALL_DECAY,
     BALL_RAND,
+    COLLISION_BALL,
+    COLLISION_VEL_FACTOR,
     COMMUNICATION,
     KICKABLE_R,
     N_KEEPERS,
@@ -36,6 +38,11 @@ from .physics import CMD_KICK
 from .skills import MEMO_EMPTY, ball_after_kick, fastest, predict, rint, state_of, usable
 from .world import (
     AGE_UNKNOWN,
+    KP_ME_VALID,
+    KP_ME_VX,
+    KP_ME_VY,
+    KP_ME_X,
+    KP_ME_Y,
     KP_VALID,
     KP_VX,
     KP_VY,
@@ -70,6 +77,9 @@ PASS_MARGIN = 0.2  # §7.6: a kick sending the ball beyond kickable + this margi
 MAP_AGE_MAX = 11  # version 1: confidence > 0.88 (PlayerSettings.cc, player_conf_thr), for mapUnknownPlayers
 MAP_DIST_TOLERANCE = 7.5  # version 1: player_dist_tolerance (PlayerSettings.cc:63)
 SAY_CHARS = 73  # version 1: the characters of keepaway-0.6's message code (SayMsgDataTypes.h:42, NUMCHARS)
+SENSE_SPEED_STEP = 0.01  # sense_body's speed amount is quantised to 0.01 (rcssserver bodysender.cpp:218)
+SENSE_EPSILON = 0.0001  # UvA Trilearn's EPSILON (Geometry.h:63)
+COLLISION_BALL_OFFSET = 0.2  # updateBallForCollision puts the ball this far from the player
 OPP_SHIFT_LIMIT = 41.0  # §7.5: unseen opponents beyond |x_own| = 41 are not shifted (soccer artefact)
 
 # one see report of one object, rep[o, :] (§7.3); o = P is the ball
@@ -143,13 +153,20 @@ def draw_phases(b, prm, rng, phase):
 
 
 @njit(cache=True, error_model="numpy")
-def clear_beliefs(b, bpl, bball, bage, kpred, msg, seen):
-    """Forget everything at an episode reset (§7.5: all ages infinite), pending messages included."""
+def clear_beliefs(b, bpl, bball, bage, kpred, msg, seen, keep_messages):
+    """Forget everything at an episode reset (§7.5: all ages infinite), the messages said in the last
+    cycle too unless ``keep_messages``.
+
+    keep_messages (version 1 at the referee's reset): keepaway-0.6's WorldModel::resetEpisode
+    (WorldModelKeepaway.cc:77-95) only marks every object unseen; the teammate message stored in the
+    episode's last cycle is still processed in the next update (WorldModel::updateAll,
+    WorldModelUpdate.cc:729-736), so it is heard on the new episode's first cycle (docs/fidelity.md 5.10)."""
     bpl[b] = 0.0
     bball[b] = 0.0
     bage[b] = AGE_UNKNOWN
     kpred[b] = 0.0
-    msg[b] = 0.0
+    if not keep_messages:
+        msg[b] = 0.0
     seen[b] = math.inf
 
 
@@ -319,6 +336,53 @@ def _average_seen_ball_velocity(bl, pvx, pvy):
         bl[3] = 0.5 * (bl[3] + pvy)
 
 
+@njit(cache=True, error_model="numpy")
+def _sign(v):
+    """UvA Trilearn's sign (Geometry.cc:62): 1 for v > 0, else -1."""
+    return 1.0 if v > 0.0 else -1.0
+
+
+@njit(cache=True, error_model="numpy")
+def _sensed_ball_collision(p, pl, bl, age, kp, ox, oy, vx, vy):
+    """Version 1: keepaway-0.6 reads a collision from its sense_body and moves its believed ball
+    (WorldModel::updateAgentAndBallAfterSense, WorldModelUpdate.cc:1215-1312; docs/fidelity.md 5.13).
+
+    kp holds the player's own state predicted after last cycle's command, (vx, vy) its velocity now
+    (the sense_body's speed, amount quantised to 0.01), (ox, oy) its position last cycle, bl the ball
+    already carried to this cycle. A collision is read when the sensed speed is zero against a predicted
+    one with the ball within 0.8 m, or zero with the ball within 0.385 m, or when, with the ball within
+    kickable distance + 0.5 m, both components changed sign (or were below 0.08) and the speed fell
+    under a quarter of the prediction. If the ball is nearer than every believed player of confidence
+    >= 0.88, updateBallForCollision (WorldModelUpdate.cc:1517-1531) puts it 0.2 m from the predicted
+    position, on its side, with -0.1 times its velocity. The ages stay: no information is new."""
+    if kp[KP_ME_VALID] < 0.5:
+        return
+    px, py, pvx, pvy = kp[KP_ME_X], kp[KP_ME_Y], kp[KP_ME_VX], kp[KP_ME_VY]
+    speed = norm(vx, vy)
+    sensed = rint(speed / SENSE_SPEED_STEP) * SENSE_SPEED_STEP
+    svx, svy = (vx * sensed / speed, vy * sensed / speed) if speed > 0.0 else (0.0, 0.0)
+    predicted = norm(pvx, pvy)
+    d_ball = norm(bl[0] - px, bl[1] - py)
+    still = sensed < SENSE_EPSILON
+    if not ((still and predicted > 0.01 and d_ball < 0.8)
+            or (d_ball < COLLISION_BALL and still)
+            or (d_ball < KICKABLE_R + 0.5 and not still
+                and (_sign(pvx) != _sign(svx) or abs(pvx) < 0.08)
+                and (_sign(pvy) != _sign(svy) or abs(pvy) < 0.08)
+                and sensed < 0.25 * predicted)):
+        return
+    d_player = 1000.0  # getClosestInSetTo's start value (WorldModelHighLevel.cc:234)
+    for j in range(pl.shape[0]):
+        if j != p and usable(age, j):
+            d_player = min(d_player, norm(pl[j, 0] - ox, pl[j, 1] - oy))
+    if d_ball < d_player:
+        a = direction(bl[0] - px, bl[1] - py) * DEG
+        bl[0] = px + COLLISION_BALL_OFFSET * math.cos(a)
+        bl[1] = py + COLLISION_BALL_OFFSET * math.sin(a)
+        bl[2] *= COLLISION_VEL_FACTOR
+        bl[3] *= COLLISION_VEL_FACTOR
+
+
 # ----------------------------------------------------------------------------------------------
 # the world-model update of one player (§7.5)
 # ----------------------------------------------------------------------------------------------
@@ -484,6 +548,7 @@ def update_world_models(b, prm, players, ball, t, rng, bpl, bball, bage, kpred, 
             for c in range(2):
                 if age[o, c] < AGE_UNKNOWN:
                     age[o, c] += 1
+        ox, oy = pl[p, 0], pl[p, 1]  # the own position of last cycle
         pl[p, :] = players[b, p, :]  # own state exact (§17, Q16)
         age[p, 0] = 0
         age[p, 1] = 0
@@ -500,6 +565,8 @@ def update_world_models(b, prm, players, ball, t, rng, bpl, bball, bage, kpred, 
                 if rep[j, REP_KIND] == KIND_NONE or rep[j, REP_ID] != ID_FULL:
                     need_fastest = True
         _predict(prm, p, n, pl, bl, age, kpred[b, p], need_fastest, memo)
+        if prm[VERSION] >= 1.0:
+            _sensed_ball_collision(p, pl, bl, age, kpred[b, p], ox, oy, players[b, p, 2], players[b, p, 3])
         if comm:
             _hear(b, prm, p, n, rng, msg, pl, bl, age)
         if sees_now:
@@ -540,12 +607,15 @@ def after_command(b, prm, q, cmd, bpl, bball, bage, kpred, msg, seen):
         nbx, nby = nb[0], nb[1]
         kp[KP_VALID] = 1.0
         kp[1], kp[2], kp[3], kp[4] = nb[0], nb[1], nb[2], nb[3]
+    v1 = prm[VERSION] >= 1.0
+    nx, ny, nvx, nvy, _ = predict(prm, st, cmd)
+    if v1:  # for the collision test of the next sense_body (_sensed_ball_collision)
+        kp[KP_ME_VALID] = 1.0
+        kp[KP_ME_X], kp[KP_ME_Y], kp[KP_ME_VX], kp[KP_ME_VY] = nx, ny, nvx, nvy
     if prm[COMMUNICATION] < 0.5:
         return
-    v1 = prm[VERSION] >= 1.0
     mg = msg[b, q]
     mg[MSG_SAID] = 1.0
-    nx, ny, _, _, _ = predict(prm, st, cmd)
     mg[MSG_SX] = nx
     mg[MSG_SY] = ny
     d_next = norm(nbx - nx, nby - ny) if kicking else 0.0

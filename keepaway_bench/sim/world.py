@@ -58,9 +58,11 @@ N_MSG = 12
 # what a player's see of this cycle told it about the ball (for its message, §7.6): seen[b, q, :]
 SEEN_BALL_VEL_DQ, SEEN_BALL_DQ = range(2)  # reported distance with velocity / with any report; inf if none
 N_SEEN = 2
-# the noise-free ball after the player's own kick of the previous cycle (§7.5 (a)): kpred[b, q, :]
-KP_VALID, KP_X, KP_Y, KP_VX, KP_VY = range(5)
-N_KPRED = 5
+# the noise-free ball after the player's own kick of the previous cycle (§7.5 (a)): kpred[b, q, :];
+# and (version 1) the player's own state predicted after its command, for the collision test of its
+# next sense_body (docs/fidelity.md 5.13)
+KP_VALID, KP_X, KP_Y, KP_VX, KP_VY, KP_ME_VALID, KP_ME_X, KP_ME_Y, KP_ME_VX, KP_ME_VY = range(10)
+N_KPRED = 10
 # random streams rng[b, :]
 RNG_PHYSICS, RNG_REFEREE, RNG_PERCEPTION, RNG_POLICY = range(4)
 N_STREAMS = 4
