@@ -575,7 +575,7 @@ def test_own_kick_prediction_replaces_the_ball_belief():
     f.say(0, cmd)
     want = skills.ball_after_kick(f.prm, skills.state_of(f.bpl[0, 0], 0), f.bball[0, 0], cmd)
     assert f.kpred[0, 0, KP_VALID] == 1.0
-    np.testing.assert_array_equal(f.kpred[0, 0, 1:], want)
+    np.testing.assert_array_equal(f.kpred[0, 0, KP_VALID + 1:KP_ME_VALID], want)
     assert want[2] > 1.0  # the kick really changes the ball
     f.update(t=1, see=False)
     np.testing.assert_array_equal(f.bball[0, 0], want)
@@ -732,7 +732,7 @@ def test_pass_message_gives_listeners_the_kick_prediction():
     f.msg[0, 2] = mg  # both teammates of keeper 0 say the same
     f.believe_ball(0, -3.0, -3.0, age=5)
     f.update(t=1, see=False)
-    np.testing.assert_allclose(f.bball[0, 0], f.kpred[0, 1, 1:], atol=1e-12)
+    np.testing.assert_allclose(f.bball[0, 0], f.kpred[0, 1, KP_VALID + 1:KP_ME_VALID], atol=1e-12)
 
 
 def test_message_ball_item_needs_a_seen_ball():
