@@ -47,6 +47,9 @@ class TaskSpec:
         the ball acts on a ball that an opponent has within kickable distance as stopped. The noisy
         modes have the same rule in their world model (§7.5), so the switch only acts in `full`; false
         with another mode is refused, as are communication=false and see_phase=aligned with `full`.
+        None (the default): the version's own value, :attr:`stops_controlled_ball`: on in version 0,
+        off in version 1 (the real player acts on the exact, moving ball under full state;
+        docs/fidelity.md 6). True or false overrides it.
     version: the dynamics. 0: as the spec gives them, before the comparison with the real server (every
         result committed before issue 16, the `-v0` env ids). 1: the mechanisms measured on rcssserver 19
         with the keepaway-0.6 players replace the spec's, one by one (issue 16, in progress: version 1
@@ -64,7 +67,7 @@ class TaskSpec:
     possession_radius: float = 1.085
     max_episode_cycles: int = 0
     soccer_artifacts: bool = True
-    controlled_ball_stops: bool = True
+    controlled_ball_stops: bool | None = None
     communication: bool = True
     see_phase: str = "random"
     version: int = 0
@@ -93,11 +96,14 @@ class TaskSpec:
             raise ConfigError(f"task.possession_radius: {r!r} is not allowed; allowed: a number in (0, 10] metres")
         object.__setattr__(self, "possession_radius", float(r))
         _check_int("task.max_episode_cycles", self.max_episode_cycles, 0, 10**9)
-        for name in ("soccer_artifacts", "controlled_ball_stops", "communication"):
+        for name in ("soccer_artifacts", "communication"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"task.{name}: {getattr(self, name)!r} is not allowed; allowed: true, false")
+        if self.controlled_ball_stops is not None and not isinstance(self.controlled_ball_stops, bool):
+            raise ConfigError(f"task.controlled_ball_stops: {self.controlled_ball_stops!r} is not allowed; "
+                              "allowed: true, false, null (the version's own value)")
         # an option that does not act in this perception mode is refused, not ignored
-        if self.perception != "full" and not self.controlled_ball_stops:
+        if self.perception != "full" and self.controlled_ball_stops is False:
             raise ConfigError(f"task.controlled_ball_stops: false acts only with task.perception=full (the noisy "
                               f"modes' world model stops the ball itself, §7.5); this task has {self.perception!r}")
         if self.perception == "full":
@@ -105,6 +111,14 @@ class TaskSpec:
                 if getattr(self, name) != default:
                     raise ConfigError(f"task.{name}: {getattr(self, name)!r} acts only in the noisy perception modes "
                                       f"(§7.2, §7.6); with task.perception=full leave it at {default!r}")
+
+    @property
+    def stops_controlled_ball(self) -> bool:
+        """The acting value of ``controlled_ball_stops``: the explicit one, or with None the version's
+        own (on in version 0, off in version 1). It acts only with ``perception="full"``."""
+        if self.controlled_ball_stops is None:
+            return self.version == 0
+        return self.controlled_ball_stops
 
     @property
     def n_players(self) -> int:

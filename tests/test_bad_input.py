@@ -71,6 +71,28 @@ def test_options_a_perception_mode_cannot_honour_are_refused(kwargs: dict, messa
     assert TaskSpec(perception="unrestricted", communication=False, see_phase="aligned").see_phase == "aligned"
 
 
+def test_controlled_ball_stops_defaults_to_the_versions_own_value() -> None:
+    """None (the default) is on in version 0 and off in version 1 (docs/fidelity.md 6: the real player acts
+    on the exact, moving ball under full state); an explicit value wins; None is accepted with every mode."""
+    from keepaway_bench.sim.params import CONTROLLED_BALL_STOPS, build
+    from keepaway_bench.task import TaskSpec
+
+    for perception in ("full", "unrestricted", "narrow"):
+        assert TaskSpec(perception=perception, version=0).controlled_ball_stops is None
+        assert TaskSpec(perception=perception, version=0).stops_controlled_ball is True
+        assert TaskSpec(perception=perception, version=1).stops_controlled_ball is False
+    for version in (0, 1):
+        assert TaskSpec(perception="full", version=version, controlled_ball_stops=True).stops_controlled_ball is True
+        assert TaskSpec(perception="full", version=version, controlled_ball_stops=False).stops_controlled_ball is False
+        assert TaskSpec(version=version, controlled_ball_stops=True).stops_controlled_ball is True
+    assert build(TaskSpec(perception="full", version=0))[CONTROLLED_BALL_STOPS] == 1.0
+    assert build(TaskSpec(perception="full", version=1))[CONTROLLED_BALL_STOPS] == 0.0
+    assert build(TaskSpec(perception="full", version=1, controlled_ball_stops=True))[CONTROLLED_BALL_STOPS] == 1.0
+    assert compose_config("eval", ["task.controlled_ball_stops=null"])["task"]["controlled_ball_stops"] is None
+    with pytest.raises(ConfigError, match=r"^task.controlled_ball_stops: 'yes' is not allowed; allowed: true, false, null"):
+        TaskSpec(controlled_ball_stops="yes")
+
+
 @pytest.mark.parametrize("version", [2, -1, True, "1", 1.5])
 def test_an_unknown_dynamics_version_is_refused(version) -> None:
     from keepaway_bench.task import TaskSpec

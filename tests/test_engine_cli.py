@@ -294,7 +294,7 @@ def test_controlled_ball_stops_switch_changes_the_takers_and_is_validated():
     assert sum(e[3] == "x" for e in off) >= 5
     from keepaway_bench.task import ConfigError
 
-    with pytest.raises(ConfigError, match="task.controlled_ball_stops: 'yes' is not allowed; allowed: true, false"):
+    with pytest.raises(ConfigError, match="task.controlled_ball_stops: 'yes' is not allowed; allowed: true, false, null"):
         TaskSpec(controlled_ball_stops="yes")
 
 

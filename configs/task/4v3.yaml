@@ -13,7 +13,7 @@ turnover_cycles: 4
 possession_radius: 1.085
 max_episode_cycles: 0  # 0 = no truncation (§3.2)
 soccer_artifacts: true
-controlled_ball_stops: true  # project rule for full perception, README "Fidelity"
+controlled_ball_stops: null  # project rule for full perception, README "Fidelity": null the version's own (on in 0, off in 1) | true | false
 communication: true    # noisy modes: one message per player per cycle (§7.6)
 see_phase: random      # random | aligned (every player sees on the same 2 of 3 cycles), §7.2
 version: 0             # dynamics: 0 the spec's (every result so far, the -v0 env ids) | 1 the real server's where measured (the -v1 env ids, with profile modern; issue 16, in progress; docs/fidelity.md)

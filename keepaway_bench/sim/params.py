@@ -113,7 +113,7 @@ def build(
     prm[HC_DIST_WEIGHT] = dist_weight
     prm[HC_HOLD_SCORE] = hold_score
     prm[NOISE] = 1.0 if noise else 0.0
-    prm[CONTROLLED_BALL_STOPS] = 1.0 if task.controlled_ball_stops else 0.0
+    prm[CONTROLLED_BALL_STOPS] = 1.0 if task.stops_controlled_ball else 0.0
     prm[PERCEPTION] = PERCEPTION_CODES[task.perception]
     prm[COMMUNICATION] = 1.0 if task.communication else 0.0
     prm[SEE_ALIGNED] = 1.0 if task.see_phase == "aligned" else 0.0
