@@ -16,7 +16,7 @@ TINY = ["task.perception=full", "algorithm=sarsa", "budget.sim_hours=null", "bud
 
 def test_train_writes_a_complete_run_folder(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["train", *TINY, f"out={out}"]) == 0
+    assert main(["train", *TINY, "task.profile=classic", "task.version=0", f"out={out}"]) == 0  # the names below
     assert "sarsa on 3v2-20x20/classic/full" in capsys.readouterr().out
     meta = json.loads((out / "run.json").read_text())
     assert meta["status"] == "complete" and meta["command"] == "train" and meta["episodes"] == 120
@@ -58,7 +58,8 @@ def test_learning_changes_the_weights_and_is_deterministic(tmp_path):
 
 def test_a_run_killed_at_a_checkpoint_and_resumed_equals_the_uninterrupted_run(tmp_path, monkeypatch):
     whole = tmp_path / "whole"
-    assert main(["train", *TINY, f"out={whole}"]) == 0
+    v0 = ["task.profile=classic", "task.version=0"]  # the dynamics of a package 0.1.0 run folder (below)
+    assert main(["train", *TINY, *v0, f"out={whole}"]) == 0
 
     killed = tmp_path / "killed"
     original = train_mod.Trainer.checkpoint
@@ -71,12 +72,14 @@ def test_a_run_killed_at_a_checkpoint_and_resumed_equals_the_uninterrupted_run(t
             raise KeyboardInterrupt  # the process dies right after its second checkpoint
 
     monkeypatch.setattr(train_mod.Trainer, "checkpoint", checkpoint_then_die)
-    assert main(["train", *TINY, f"out={killed}"]) == 130
+    assert main(["train", *TINY, *v0, f"out={killed}"]) == 130
     monkeypatch.setattr(train_mod.Trainer, "checkpoint", original)
     started = json.loads((killed / "run.json").read_text())
     assert started["status"] == "interrupted" and started["env_version"] == "v0"
-    # as a run folder started before run.json had env_version (package 0.1.0): the resume adds it
+    # as a run folder started before run.json had env_version and the task its version (package 0.1.0, when
+    # version 0 was the only one): the resume plays version 0 and adds env_version
     del started["env_version"]
+    del started["config"]["task"]["version"]
     (killed / "run.json").write_text(json.dumps(started))
     state = json.loads((killed / "checkpoint" / "state.json").read_text())
     assert 0 < state["episodes"] < 120
@@ -287,9 +290,10 @@ def _assert_refused(tmp_path, capsys, base, extra, message):
 
 def test_teammates_of_another_task_are_refused(tmp_path, capsys):
     source = tmp_path / "src"
-    assert main(["train", *PT, "budget.sim_hours=0.005", f"out={source}"]) == 0
+    v0 = ["task.profile=classic", "task.version=0"]  # the names below
+    assert main(["train", *PT, *v0, "budget.sim_hours=0.005", f"out={source}"]) == 0
     capsys.readouterr()
-    assert main(["train", *PT, "task.perception=narrow", f"teammates={source}", f"out={tmp_path / 'run'}"]) == 2
+    assert main(["train", *PT, *v0, "task.perception=narrow", f"teammates={source}", f"out={tmp_path / 'run'}"]) == 2
     assert capsys.readouterr().err == (f"error: teammates: '{source}' was trained on 3v2-20x20/classic/full; this run "
                                        "is 3v2-20x20/classic/narrow\n")
 

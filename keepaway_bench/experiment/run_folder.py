@@ -47,6 +47,17 @@ def task_fields(task: TaskSpec) -> dict[str, str]:
     return {"task": task.name, "task_id": task.task_id, "env_version": env_version(task)}
 
 
+def recorded_task(meta: dict[str, Any]) -> dict[str, Any]:
+    """``meta`` (a run.json) with its config's task as the run played it: a run folder written before
+    TaskSpec had ``version`` (package 0.1.0) played version 0, which is no longer the default, so the
+    missing field is filled in with 0 (its other task fields were all recorded)."""
+    config = meta.get("config") if isinstance(meta, dict) else None
+    task = config.get("task") if isinstance(config, dict) else None
+    if isinstance(task, dict):
+        task.setdefault("version", 0)
+    return meta
+
+
 def versions() -> dict[str, str]:
     import numba
     import numpy
@@ -198,7 +209,7 @@ class RunFolder:
         self.path = path
         self.lock = FolderLock(path, option)
         try:
-            self.meta = json.loads((path / "run.json").read_text())
+            self.meta = recorded_task(json.loads((path / "run.json").read_text()))
             if self.meta.get("status") == "complete":
                 raise ConfigError(f"{option}: {path} is complete; nothing to resume")
         except BaseException:

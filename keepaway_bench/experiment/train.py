@@ -36,7 +36,7 @@ from ..game import Episode, Game
 from ..task import ConfigError, TaskSpec, env_version
 from .evaluate import Summary, check_fields, compile_notice, play_fields, resolve_algorithm, restart_clock
 from .records import KwyWriter, episodes_frame, write_parquet_atomic
-from .run_folder import RunFolder, remove_run_folder, sigterm_interrupts, task_fields, write_json_atomic
+from .run_folder import RunFolder, recorded_task, remove_run_folder, sigterm_interrupts, task_fields, write_json_atomic
 
 EVAL_FIELD = 2**30  # field index of the evaluation episodes (seeded apart from the training field, §2.3)
 EVAL_COLUMNS = ["sim_hours", "evaluation", "field", "episode", "duration", "reason"]
@@ -493,7 +493,7 @@ def read_train_run(run_dir: Path, option: str) -> dict[str, Any]:
         raise ConfigError(f"{option}: {str(run_dir)!r} is not a train run folder ({type(e).__name__})") from None
     if meta.get("command") != "train" or "config" not in meta:
         raise ConfigError(f"{option}: {str(run_dir)!r} is not a train run folder (command {meta.get('command')!r})")
-    return meta
+    return recorded_task(meta)
 
 
 def load_agents(run_dir: Path) -> tuple[TaskSpec, base.AlgorithmEntry, list, dict[str, Any]]:

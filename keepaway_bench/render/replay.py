@@ -97,7 +97,9 @@ def read_run(run_dir: Path) -> dict[str, Any]:
         cmd = meta.get("command") if isinstance(meta, dict) else None
         raise ConfigError(f"run: {str(run_dir)!r} is not a run folder (command {cmd!r}); "
                           "allowed: an eval or train run folder")
-    return meta
+    from ..experiment.run_folder import recorded_task
+
+    return recorded_task(meta)
 
 
 def _episode_row(run_dir: Path, meta: dict[str, Any], episode: int) -> tuple[dict[str, Any] | None, int, int]:
