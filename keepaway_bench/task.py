@@ -35,7 +35,8 @@ class TaskSpec:
 
     keepers, takers: n >= 3, m >= 2 (§3.1). length, width: region in metres, > 8 (§3.1) and within the
         pitch (length <= 105, width <= 68).
-    profile: physics profile `classic` (default) or `modern` (§4.1).
+    profile: physics profile `modern` (default: rcssserver 19's parameters) or `classic` (rcssserver
+        9.4.5-era parameters, the paper-era profile; not validated against a real server) (§4.1).
     perception: `unrestricted` (default: 360-degree noisy vision), `narrow` (90-degree cone with
         close sensing and neck control) or `full` (exact state every cycle) (§7.1).
     communication: players say and hear one message per cycle in the noisy modes (§7.6).
@@ -50,18 +51,18 @@ class TaskSpec:
         None (the default): the version's own value, :attr:`stops_controlled_ball`: on in version 0,
         off in version 1 (the real player acts on the exact, moving ball under full state;
         docs/fidelity.md 6). True or false overrides it.
-    version: the dynamics. 0: as the spec gives them, before the comparison with the real server (every
-        result committed before issue 16, the `-v0` env ids). 1: the mechanisms measured on rcssserver 19
-        with the keepaway-0.6 players replace the spec's, one by one (issue 16, in progress: version 1
-        changes until that issue is closed; docs/fidelity.md lists each change and its evidence). The
-        configuration name ends in `/v1` for version 1.
+    version: the dynamics. 1 (default, with profile `modern` the validated configuration): the mechanisms
+        measured on rcssserver 19 with the keepaway-0.6 players replace the spec's (docs/fidelity.md lists
+        each change and its evidence; version 1 may still change until issue 16 is closed). 0: as the spec
+        gives them, before the comparison with the real server (every result committed before the default
+        changed, the `-v0` env ids). The configuration name ends in `/v1` for version 1.
     """
 
     keepers: int = 3
     takers: int = 2
     length: float = 20.0
     width: float = 20.0
-    profile: str = "classic"
+    profile: str = "modern"
     perception: str = "unrestricted"
     turnover_cycles: int = 4
     possession_radius: float = 1.085
@@ -70,7 +71,7 @@ class TaskSpec:
     controlled_ball_stops: bool | None = None
     communication: bool = True
     see_phase: str = "random"
-    version: int = 0
+    version: int = 1
 
     def __post_init__(self) -> None:
         _check_int("task.keepers", self.keepers, 3, 11)
@@ -136,8 +137,8 @@ class TaskSpec:
 
     @property
     def name(self) -> str:
-        """Full configuration name of §3.1, e.g. `3v2-20x20/classic/unrestricted`; `/v1` appended for
-        version 1 of the dynamics."""
+        """Full configuration name of §3.1, e.g. `3v2-20x20/classic/unrestricted` (version 0); `/v1`
+        appended for version 1 of the dynamics (the default: `3v2-20x20/modern/unrestricted/v1`)."""
         return f"{self.task_id}/{self.profile}/{self.perception}" + (f"/v{self.version}" if self.version else "")
 
     def to_dict(self) -> dict[str, Any]:

@@ -99,8 +99,9 @@ def test_an_unknown_dynamics_version_is_refused(version) -> None:
 
     with pytest.raises(ConfigError, match=r"^task.version: .* is unknown; allowed: 0, 1$"):
         TaskSpec(version=version)
-    assert TaskSpec(version=1).name == "3v2-20x20/classic/unrestricted/v1"
-    assert TaskSpec(version=0).name == "3v2-20x20/classic/unrestricted"  # the names of every run before it
+    assert TaskSpec(profile="classic", version=1).name == "3v2-20x20/classic/unrestricted/v1"
+    assert TaskSpec().name == "3v2-20x20/modern/unrestricted/v1"  # the default: profile modern, version 1
+    assert TaskSpec(profile="classic", version=0).name == "3v2-20x20/classic/unrestricted"  # the names of every run before it
 
 
 @pytest.mark.parametrize("args, message", [

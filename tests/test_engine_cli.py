@@ -94,9 +94,10 @@ def test_python_agents_match_native_policy(cls, policy, mode):
 def test_full_perception_reproduces_the_committed_fidelity_episodes(policy, tmp_path):
     """`full` stays exact and unchanged by the noisy modes: the first 300 episodes of the committed
     fidelity run (results/fidelity/full, seed 0, 2000 episodes on 20 fields: 100 a field, in field
-    order on one merged clock) are its first 3 fields, which come out byte for byte."""
+    order on one merged clock) are its first 3 fields, which come out byte for byte. The committed run is
+    profile classic, version 0 (the default when it was made)."""
     out = tmp_path / policy
-    assert main(["eval", "task.perception=full", f"algorithm={policy}", "episodes=300", "fields=3", "seed=0",
+    assert main(["eval", "task.perception=full", "task.profile=classic", "task.version=0", f"algorithm={policy}", "episodes=300", "fields=3", "seed=0",
                  f"out={out}", "progress=false"]) == 0
     committed = (ROOT / "results" / "fidelity" / "full" / policy / "episodes.kwy").read_text().splitlines()
     header = sum(1 for line in committed if line.startswith("#"))
@@ -165,7 +166,8 @@ def test_set_actions_rejects_bad_actions_and_changes_nothing():
 def test_cli_eval_writes_run_folder_and_is_deterministic(tmp_path, capsys):
     out1, out2 = tmp_path / "a", tmp_path / "b"
     for out in (out1, out2):
-        rc = main(["eval", "task=3v2", "algorithm=handcoded", "episodes=40", "seed=4", f"out={out}", "progress=false"])
+        rc = main(["eval", "task=3v2", "task.profile=classic", "task.version=0", "algorithm=handcoded", "episodes=40",
+                   "seed=4", f"out={out}", "progress=false"])
         assert rc == 0
     assert (out1 / "episodes.kwy").read_bytes() == (out2 / "episodes.kwy").read_bytes()
     text = (out1 / "episodes.kwy").read_text()
@@ -286,9 +288,10 @@ def test_bench_rejects_unknown_option(capsys):
 
 
 def test_controlled_ball_stops_switch_changes_the_takers_and_is_validated():
-    on = episodes(TaskSpec(perception="full"), 0, 10, POLICY_ALWAYS_HOLD)[0]
-    off = episodes(TaskSpec(perception="full", controlled_ball_stops=False, max_episode_cycles=600), 0, 10,
-                   POLICY_ALWAYS_HOLD)[0]
+    # classic, version 0: the configuration these numbers were measured on (the rule on by default there)
+    on = episodes(TaskSpec(profile="classic", version=0, perception="full"), 0, 10, POLICY_ALWAYS_HOLD)[0]
+    off = episodes(TaskSpec(profile="classic", version=0, perception="full", controlled_ball_stops=False,
+                            max_episode_cycles=600), 0, 10, POLICY_ALWAYS_HOLD)[0]
     # with the rule the takers win the ball within seconds; without it the always-hold episodes stall
     assert max(e[2] - e[1] for e in on) < 100
     assert sum(e[3] == "x" for e in off) >= 5
@@ -345,7 +348,7 @@ def test_bench_prints_single_and_batch_figures_per_perception_mode(capsys):
     assert main(["bench", "cycles=3000", "batch=4", "compile=false"]) == 0
     out = capsys.readouterr().out
     lines = [line for line in out.splitlines() if "cycles/s" in line]
-    assert [line.split(":")[0] for line in lines] == [f"3v2-20x20/classic/{m}" for m in ("full", "unrestricted", "narrow")]
+    assert [line.split(":")[0] for line in lines] == [f"3v2-20x20/modern/{m}/v1" for m in ("full", "unrestricted", "narrow")]
     for line in lines:
         figures = re.findall(r"([\d,]+) cycles/s", line)
         assert len(figures) == 2 and all(float(f.replace(",", "")) > 0 for f in figures)

@@ -29,10 +29,13 @@ REGISTERED_IDS = {"keepaway_bench/Keepaway-3v2-v0": (3, 2), "keepaway_bench/Keep
                   "keepaway_bench/Keepaway-4v3-v1": (4, 3), "keepaway_bench/Keepaway-5v4-v1": (5, 4)}
 REGION = {3: 20.0, 4: 30.0, 5: 35.0}  # the standard tasks' square regions (spec §3.1)
 DYNAMICS = {"v0": ("classic", 0), "v1": ("modern", 1)}  # id suffix -> (profile, version): KeepawayEnv's version history
+DYNAMICS_KW = {k: {"profile": p, "version": v} for k, (p, v) in DYNAMICS.items()}
 PZ_REASONS = {1: "o", 2: "t", 3: "x"}  # info["reason"] codes of the PettingZoo envs
 # Seeds (env seed = action-rng seed) whose first episode has two keepers deciding in one cycle (§13),
-# found by searching the shared env with uniform random actions; the alignment test asserts it.
+# found by searching the shared env with uniform random actions under MULTI_DECISION_TASK, the default
+# when they were found (profile classic, version 0); the alignment test asserts it.
 MULTI_DECISION_SEEDS = {"full": 932, "unrestricted": 2943}
+MULTI_DECISION_TASK = {"profile": "classic", "version": 0}
 KINDS = ("gym", "aec", "parallel", "vector", "vector_next")  # vector_next: NEXT_STEP autoreset
 
 
@@ -466,7 +469,7 @@ def paired_vector_steps(n_steps: int = 150, seed: int = 4):
     ours = gymnasium.make_vec("keepaway_bench/Keepaway-3v2-v0", num_envs=4, vectorization_mode="vector_entry_point",
                               autoreset_mode=AutoresetMode.SAME_STEP, perception="full")
     assert isinstance(ours, KeepawayVectorEnv) and ours.task.perception == "full"
-    theirs = SyncVectorEnv([lambda: KeepawayEnv(perception="full") for _ in range(4)],
+    theirs = SyncVectorEnv([lambda: KeepawayEnv(perception="full", **DYNAMICS_KW["v0"]) for _ in range(4)],
                            autoreset_mode=AutoresetMode.SAME_STEP)
     assert ours.metadata["autoreset_mode"] == theirs.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
     assert ours.observation_space == theirs.observation_space and ours.action_space == theirs.action_space
@@ -656,7 +659,8 @@ def test_one_action_sequence_gives_the_same_play_in_every_interface(perception):
     vector env (either autoreset mode) over 10 episodes, including a cycle where two keepers decide (increasing uniform
     number); rewards follow the team (gym, vector) and per-keeper (AEC, parallel) conventions."""
     seed = MULTI_DECISION_SEEDS[perception]
-    traces = {kind: replay(make_driver(kind, perception), seed, random_policy(seed), n_episodes=10) for kind in KINDS}
+    traces = {kind: replay(make_driver(kind, perception, **MULTI_DECISION_TASK), seed, random_policy(seed), n_episodes=10)
+              for kind in KINDS}
     gym_trace = traces["gym"]
     for kind in ("aec", "parallel", "vector", "vector_next"):
         assert_same_play(gym_trace, traces[kind])
@@ -940,7 +944,7 @@ def test_several_keepers_deciding_in_one_cycle(perception):
     uniform number; the step between them has 0 elapsed cycles and team reward 0 (shared mode), while
     in the per-keeper convention each still gets the time since its own previous decision."""
     seed = MULTI_DECISION_SEEDS[perception]
-    env = KeepawayEnv(perception=perception)
+    env = KeepawayEnv(perception=perception, **MULTI_DECISION_TASK)
     obs, info = env.reset(seed=seed)
     pick = random_policy(seed)
     found = None
@@ -958,7 +962,7 @@ def test_several_keepers_deciding_in_one_cycle(perception):
     assert second["keeper"] > first["keeper"]
     assert reward == 0.0
     # the same cycle through the AEC env: both keepers selected one after the other
-    aec = replay(make_driver("aec", perception), seed, random_policy(seed), n_decisions=2000)
+    aec = replay(make_driver("aec", perception, **MULTI_DECISION_TASK), seed, random_policy(seed), n_decisions=2000)
     at_cycle = [d for d in aec.decisions if (d.episode, d.cycle) == (first["episode_number"], first["cycle"])]
     assert [d.keeper for d in at_cycle] == [first["keeper"], second["keeper"]]
 

@@ -390,8 +390,9 @@ def test_taskspec_validation(kwargs, field):
 
 def test_taskspec_perception_modes_and_default():
     assert TaskSpec().perception == "unrestricted"  # the spec's default (§7.1)
+    assert (TaskSpec().profile, TaskSpec().version) == ("modern", 1)  # the validated default (issue 16)
     for mode in ("full", "unrestricted", "narrow"):
-        assert TaskSpec(perception=mode).name == f"3v2-20x20/classic/{mode}"
+        assert TaskSpec(perception=mode).name == f"3v2-20x20/modern/{mode}/v1"
     with pytest.raises(ConfigError, match=r"task.perception: 'telepathy' is unknown; allowed: full, unrestricted, narrow"):
         TaskSpec(perception="telepathy")
 
@@ -404,12 +405,15 @@ def test_taskspec_valid(kwargs):
 
 
 @pytest.mark.parametrize("kwargs,task_id,name", [
-    (dict(), "3v2-20x20", "3v2-20x20/classic/unrestricted"),
-    (dict(keepers=4, takers=3, length=30.0, width=30.0, profile="modern", perception="full"), "4v3-30x30",
+    (dict(), "3v2-20x20", "3v2-20x20/modern/unrestricted/v1"),  # the default
+    (dict(profile="classic", version=0), "3v2-20x20", "3v2-20x20/classic/unrestricted"),
+    (dict(keepers=4, takers=3, length=30.0, width=30.0, profile="modern", perception="full", version=0), "4v3-30x30",
      "4v3-30x30/modern/full"),
-    (dict(length=25, width=25, perception="narrow"), "3v2-25x25", "3v2-25x25/classic/narrow"),
-    (dict(length=22.5, width=20.0), "3v2-22.5x20", "3v2-22.5x20/classic/unrestricted"),
-    (dict(keepers=5, takers=4, length=35.0, width=17.25), "5v4-35x17.25", "5v4-35x17.25/classic/unrestricted"),
+    (dict(length=25, width=25, perception="narrow", profile="classic", version=0), "3v2-25x25",
+     "3v2-25x25/classic/narrow"),
+    (dict(length=22.5, width=20.0, profile="classic", version=0), "3v2-22.5x20", "3v2-22.5x20/classic/unrestricted"),
+    (dict(keepers=5, takers=4, length=35.0, width=17.25, profile="classic", version=0), "5v4-35x17.25",
+     "5v4-35x17.25/classic/unrestricted"),
 ])
 def test_task_id_and_name(kwargs, task_id, name):
     t = TaskSpec(**kwargs)

@@ -153,8 +153,8 @@ def test_interval_over_fields_covers_the_pooled_mean_about_95_percent():
     fields the interval covers the pooled mean of all 100 x 200 episodes in about 95% of the seeds
     (tolerance: 88%-99%, about 3 binomial sd; 94% measured); the per-episode interval of a one-field
     evaluation (the protocol before) covers it far less often (< 80%; 66% measured), since each field
-    keeps its see phases (spec §7.2)."""
-    task = TaskSpec(perception="unrestricted")
+    keeps its see phases (spec §7.2). Measured under profile classic, version 0 (the default then)."""
+    task = TaskSpec(profile="classic", version=0, perception="unrestricted")
     seeds = range(100)
 
     def summaries(fields):

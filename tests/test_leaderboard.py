@@ -265,7 +265,8 @@ def test_a_row_carries_the_env_version_of_its_runs(tmp_path, capsys):
     field, and without one it is v0."""
     v1 = TaskSpec(profile="modern", perception="full", version=1)
     make_task_run(tmp_path / "new_v1", [100] * 10, v1, command="eval", algorithm="random")
-    make_task_run(tmp_path / "new_v0", [100] * 10, TaskSpec(perception="full"), command="eval", algorithm="random")
+    make_task_run(tmp_path / "new_v0", [100] * 10, TaskSpec(profile="classic", perception="full", version=0),
+                  command="eval", algorithm="random")
     make_run(tmp_path / "old", [120] * 10, command="eval", algorithm="handcoded")  # no env_version, no config
     make_run(tmp_path / "old_v1", [130] * 10, command="eval", algorithm="handcoded", task=v1.name,
              config={"task": {"profile": "modern", "perception": "full", "version": 1}})

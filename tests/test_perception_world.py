@@ -605,7 +605,8 @@ def message(ball=None, opp=None, speaker_at=(0.0, 0.0)):
 
 
 def talking_field(seed=0):
-    f = HandField(TaskSpec(perception="unrestricted", communication=True), seed=seed)
+    # the spec's messages (§7.6): version 0 (version 1 codes and hears them as keepaway-0.6 does, below)
+    f = HandField(TaskSpec(perception="unrestricted", communication=True, profile="classic", version=0), seed=seed)
     for q in range(P):
         for o in range(P):
             if o != q:

@@ -90,7 +90,7 @@ def run_resets(task, count, seed=42):
 @pytest.mark.parametrize("keepers,takers,L,W", [(3, 2, 20.0, 20.0), (3, 2, 25.0, 15.0), (4, 3, 30.0, 30.0),
                                                 (5, 4, 35.0, 35.0)])
 def test_reset_layout(keepers, takers, L, W):
-    task = TaskSpec(keepers=keepers, takers=takers, length=L, width=W)
+    task = TaskSpec(keepers=keepers, takers=takers, length=L, width=W, profile="classic", version=0)  # §6.3: v0
     N = 10_000
     pos, vel, body, neck, ball, take = run_resets(task, N)
     n, m = keepers, takers

@@ -145,7 +145,7 @@ def test_eval_run_refuses_other_settings_missing_runs_and_checkpoints_of_another
         shutil.copy(other / "checkpoint" / name, mixed / "checkpoint" / name)
     shutil.copy(other / "checkpoint" / "state.json", mixed / "checkpoint" / "state.json")
     assert main(["eval", f"run={mixed}", f"out={tmp_path / 'y'}"]) == 2
-    assert "was written for task '4v3-30x30/classic/full', the run is '3v2-20x20/classic/full'" in capsys.readouterr().err
+    assert "was written for task '4v3-30x30/modern/full/v1', the run is '3v2-20x20/modern/full/v1'" in capsys.readouterr().err
     shutil.copy(run / "checkpoint" / "state.json", mixed / "checkpoint" / "state.json")
     with pytest.raises(ConfigError, match=r"trained for another task \(observations \(19,\), 4 actions\)"):
         load_agents(mixed)

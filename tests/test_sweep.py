@@ -146,9 +146,9 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
     assert board["seeds"].sum() == expected + nested
     assert main(["plot", str(sweep), f"out={tmp_path / 'fig'}"]) == 0  # the figures build from it too
     assert (tmp_path / "fig" / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    if study == "vision":
-        assert sorted(board["task"]) == ["3v2-20x20/classic/full", "3v2-20x20/classic/narrow",
-                                         "3v2-20x20/classic/unrestricted"]
+    if study == "vision":  # a study runs the default task: modern, version 1
+        assert sorted(board["task"]) == ["3v2-20x20/modern/full/v1", "3v2-20x20/modern/narrow/v1",
+                                         "3v2-20x20/modern/unrestricted/v1"]
     if study == "field_size":
         assert sorted(board["task"].str.split("/").str[0]) == ["3v2-15x15", "3v2-20x20", "3v2-25x25"]
     if study == "learners":

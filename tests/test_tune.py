@@ -16,7 +16,7 @@ SMALL = ["task.perception=full", "grid.hold_distance=[4,6]", "grid.dist_weight=[
 
 def test_tune_screens_selects_and_evaluates(tmp_path, capsys):
     out = tmp_path / "tune"
-    assert main(["tune", *SMALL, f"out={out}"]) == 0
+    assert main(["tune", *SMALL, "task.profile=classic", "task.version=0", f"out={out}"]) == 0  # the names below
     printed = capsys.readouterr().out
     meta = json.loads((out / "run.json").read_text())
     assert meta["status"] == "complete" and meta["command"] == "tune" and meta["label"] == tune.LABEL
@@ -83,10 +83,11 @@ def test_the_tune_folder_is_a_leaderboard_row(tmp_path, capsys):
 def test_handcoded_tuned_takes_its_configuration_parameters(tmp_path, capsys):
     params = {"3v2-20x20/classic/full": {"hold_distance": 6, "dist_weight": 2, "hold_score": 75}}
     cfg = HandCodedTunedConfig(params=params)
-    assert cfg.for_task(TaskSpec(perception="full")) == HandCodedConfig(6.0, 2.0, 75.0)
+    v0 = ["task.profile=classic", "task.version=0"]  # the configuration names below
+    assert cfg.for_task(TaskSpec(perception="full", profile="classic", version=0)) == HandCodedConfig(6.0, 2.0, 75.0)
     with pytest.raises(ConfigError, match=r"^algorithm.params: '3v2-20x20/classic/narrow' has no tuned parameters; "
                                           r"tuned: 3v2-20x20/classic/full"):
-        cfg.for_task(TaskSpec(perception="narrow"))
+        cfg.for_task(TaskSpec(perception="narrow", profile="classic", version=0))
     # an eval of handcoded_tuned is the eval of handcoded with the same parameters
     runs = {}
     for name, alg in (("tuned", ["algorithm=handcoded_tuned",
@@ -94,10 +95,10 @@ def test_handcoded_tuned_takes_its_configuration_parameters(tmp_path, capsys):
                       ("plain", ["algorithm=handcoded", "algorithm.hold_distance=6", "algorithm.dist_weight=2",
                                  "algorithm.hold_score=75"])):
         runs[name] = tmp_path / name
-        assert main(["eval", "task.perception=full", *alg, "episodes=15", "progress=false", f"out={runs[name]}"]) == 0
+        assert main(["eval", "task.perception=full", *v0, *alg, "episodes=15", "progress=false", f"out={runs[name]}"]) == 0
     assert (runs["tuned"] / "episodes.kwy").read_bytes() == (runs["plain"] / "episodes.kwy").read_bytes()
     capsys.readouterr()
-    assert main(["eval", "task.length=31", "task.width=31", "algorithm=handcoded_tuned", "episodes=5",
+    assert main(["eval", "task.length=31", "task.width=31", *v0, "algorithm=handcoded_tuned", "episodes=5",
                  f"out={tmp_path / 'none'}"]) == 2
     assert capsys.readouterr().err.startswith("error: algorithm.params: '3v2-31x31/classic/unrestricted' has no tuned")
 
@@ -117,7 +118,7 @@ def _task_of(name: str) -> dict:
     n, m = players.split("v")
     length, width = region.split("x")
     return {"keepers": int(n), "takers": int(m), "length": float(length), "width": float(width), "profile": profile,
-            "perception": perception}
+            "perception": perception, "version": 0}  # a name without /v<k> is version 0 (TaskSpec.name)
 
 
 def test_the_installed_table_is_the_committed_tuning_results():
