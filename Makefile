@@ -32,9 +32,10 @@ chromium:
 bench: $(STAMP)
 	$(BIN)/keepaway-bench bench
 
-# the README fidelity tables (results/fidelity/fidelity.md): benchmark policies under each perception mode
+# the README fidelity tables (results/fidelity/fidelity.md): benchmark policies under each perception mode,
+# classic profile, version 0 (the committed tables; the tool's own defaults are the default task's)
 fidelity: $(STAMP)
-	$(BIN)/python -m keepaway_bench.experiment.fidelity episodes=2000 seed=0 out=results/fidelity
+	$(BIN)/python -m keepaway_bench.experiment.fidelity episodes=2000 seed=0 profile=classic version=0 out=results/fidelity
 
 clean:
 	rm -rf $(VENV) outputs build *.egg-info $${XDG_CACHE_HOME:-$$HOME/.cache}/keepaway-bench

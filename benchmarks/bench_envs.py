@@ -1,4 +1,4 @@
-"""Decisions per second through each environment interface, random actions, 3v2 20x20 classic full.
+"""Decisions per second through each environment interface, random actions, 3v2 20x20 full (the default task).
 
     python benchmarks/bench_envs.py [decisions=30000] [batch=256] [perception=full]
 
@@ -19,7 +19,7 @@ import numpy as np
 
 from keepaway_bench.envs import KeepawayEnv, KeepawayVectorEnv, aec_env, parallel_env
 from keepaway_bench.envs.sb3_vec_env import KeepawaySB3VecEnv
-from keepaway_bench.task import ConfigError, parse_options
+from keepaway_bench.task import ConfigError, TaskSpec, parse_options
 
 
 def _timed(run: Callable[[], tuple[int, int]]) -> tuple[float, float]:
@@ -98,7 +98,7 @@ def main(args: list[str]) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     n, batch, mode = int(opts["decisions"]), int(opts["batch"]), opts["perception"]
-    print(f"keepaway-bench env speed: 3v2-20x20/classic/{mode}, random actions; {os.cpu_count()} cores, "
+    print(f"keepaway-bench env speed: {TaskSpec(perception=mode).name}, random actions; {os.cpu_count()} cores, "
           f"numba {numba.__version__} ({numba.config.NUMBA_NUM_THREADS} threads)")
     runs: list[tuple[str, Callable[[int], tuple[int, int]]]] = [
         ("gymnasium KeepawayEnv, one core", lambda k: gym_env(mode, k)),

@@ -16,7 +16,7 @@ import tempfile
 import time
 
 from keepaway_bench.cli import main as cli
-from keepaway_bench.task import ConfigError, parse_options
+from keepaway_bench.task import ConfigError, TaskSpec, parse_options
 
 
 def timed(args: list[str], out: str) -> str:
@@ -38,7 +38,7 @@ def main(args: list[str]) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     mode, n = opts["perception"], opts["episodes"]
-    print(f"keepaway-bench eval: 3v2-20x20/classic/{mode}, {n} episodes, {os.cpu_count()} cores")
+    print(f"keepaway-bench eval: {TaskSpec(perception=mode).name}, {n} episodes, {os.cpu_count()} cores")
     with tempfile.TemporaryDirectory() as d:
         train = f"{d}/train"
         cli(["train", f"task.perception={mode}", f"budget.sim_hours={opts['sarsa_hours']}", "progress=false",

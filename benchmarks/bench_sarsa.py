@@ -17,7 +17,7 @@ import time
 import numba
 
 from keepaway_bench.cli import main as cli
-from keepaway_bench.task import ConfigError, parse_options
+from keepaway_bench.task import ConfigError, TaskSpec, parse_options
 
 
 def main(args: list[str]) -> int:
@@ -28,7 +28,7 @@ def main(args: list[str]) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     numba.set_num_threads(1)
-    print(f"keepaway-bench sarsa trial: 3v2-20x20/classic, {opts['sim_hours']} simulated hours, seed {opts['seed']}, "
+    print(f"keepaway-bench sarsa trial: {TaskSpec().task_id}/{TaskSpec().profile} (v{TaskSpec().version}), {opts['sim_hours']} simulated hours, seed {opts['seed']}, "
           f"fused={opts['fused']}, one core of {os.cpu_count()}")
     # compile / load the kernels outside the timing
     with tempfile.TemporaryDirectory() as d:

@@ -1,6 +1,6 @@
 """Speed report: simulated cycles per second (spec §14.2 throughput; DESIGN.md §6).
 
-3v2 20x20, classic physics, hand-coded keepers (native policy path), for each perception mode (§7.1):
+3v2 20x20, the default task (TaskSpec(): modern physics, version 1), hand-coded keepers (native policy path), for each perception mode (§7.1):
   * B = 1 field on one core;
   * a batch of B fields spread over all cores (numba prange);
   * the cost of one cycle relative to `full` perception (B = 1);

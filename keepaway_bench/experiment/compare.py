@@ -3,7 +3,8 @@ simulated hours, the same run folders, the same evaluation.
 
     python -m keepaway_bench.experiment.compare [learners=sarsa,dqn,ppo,torchrl_dqn,torchrl_ppo]
         [policies=random,always_hold,handcoded] [seeds=3] [sim_hours=10] [eval_episodes=1000]
-        [task=3v2] [perception=full] [workers=2] [out=results/compare_3v2_full] [rerun=false]
+        [task=3v2] [perception=full] [profile=modern] [version=1] [workers=2] [out=results/compare_3v2_full]
+        [rerun=false]
 
 For each learner and seed 0..seeds-1: `keepaway-bench train` (one process per run, ``workers`` at a
 time), then `keepaway-bench eval run=<run> episodes=<eval_episodes>` of its saved agents (frozen, on the
@@ -11,13 +12,15 @@ evaluation fields of seed 0). Each benchmark policy: `keepaway-bench eval` with 
 run.json and episodes.parquet of every run under out/<name>/seed<k>/ (train) and .../eval/ (checkpoints
 and .kwy files are dropped) and writes out/summary.md: per learner the mean over seeds, with a 95% t
 interval, of (a) the last 1000 training episodes and (b) the frozen evaluation (spec §15.1), the wall
-time of a training run and its decisions per second. Runs already complete in ``out`` are kept unless
-``rerun=true`` (a sweep that was stopped goes on where it was; with everything done the command only
+time of a training run and its decisions per second. ``profile`` and ``version`` are task.profile and
+task.version (the defaults are TaskSpec's). Runs already complete in ``out`` on the same configuration are
+kept unless ``rerun=true`` (a sweep that was stopped goes on where it was; with everything done the command only
 rewrites the summary).
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import shutil
 import subprocess
@@ -28,11 +31,13 @@ from pathlib import Path
 import pandas as pd
 
 from ..analysis.curves import WINDOW, mean_ci
-from ..task import ConfigError, parse_options
+from ..task import ConfigError, TaskSpec, parse_options
+from .config import compose_config
 from .run_folder import remove_run_folder
 
 DEFAULTS = {"learners": "sarsa,dqn,ppo,torchrl_dqn,torchrl_ppo", "policies": "random,always_hold,handcoded",
             "seeds": "3", "sim_hours": "10", "eval_episodes": "1000", "task": "3v2", "perception": "full",
+            "profile": TaskSpec().profile, "version": str(TaskSpec().version),
             "workers": "2", "out": "results/compare_3v2_full", "rerun": "false"}
 
 
@@ -44,19 +49,37 @@ def _cli(args: list[str]) -> None:
         raise RuntimeError(f"keepaway-bench {' '.join(args)} failed:\n{done.stderr.strip()}")
 
 
-def _complete(path: Path) -> bool:
+def _task_overrides(opts: dict[str, str]) -> list[str]:
+    return [f"task={opts['task']}", f"task.perception={opts['perception']}", f"task.profile={opts['profile']}",
+            f"task.version={opts['version']}"]
+
+
+def task_name(opts: dict[str, str]) -> str:
+    """The configuration name of the options' task (TaskSpec.name); ConfigError for a bad one. Composed
+    once per task (main asks first, before the worker threads do)."""
+    return _task_name(tuple(_task_overrides(opts)))
+
+
+@functools.lru_cache(maxsize=None)
+def _task_name(overrides: tuple[str, ...]) -> str:
+    return TaskSpec.from_mapping(dict(compose_config("eval", list(overrides))["task"])).name
+
+
+def _complete(path: Path, opts: dict[str, str]) -> bool:
+    """A kept run: run.json complete, on the options' configuration."""
     try:
-        return json.loads((path / "run.json").read_text())["status"] == "complete"
+        meta = json.loads((path / "run.json").read_text())
+        return meta["status"] == "complete" and meta["task"] == task_name(opts)
     except (OSError, ValueError, KeyError):
         return False
 
 
 def _learner_job(name: str, seed: int, opts: dict[str, str], out: Path) -> None:
     run = out / name / f"seed{seed}"
-    if opts["rerun"] == "false" and _complete(run / "eval"):
+    if opts["rerun"] == "false" and _complete(run / "eval", opts):
         return
     remove_run_folder(run)
-    task = [f"task={opts['task']}", f"task.perception={opts['perception']}"]
+    task = _task_overrides(opts)
     _cli(["train", f"algorithm={name}", *task, f"seed={seed}", f"budget.sim_hours={opts['sim_hours']}", f"out={run}"])
     _cli(["eval", f"run={run}", f"episodes={opts['eval_episodes']}", f"out={run / 'eval'}"])
     shutil.rmtree(run / "checkpoint")
@@ -66,11 +89,10 @@ def _learner_job(name: str, seed: int, opts: dict[str, str], out: Path) -> None:
 
 def _policy_job(name: str, seed: int, opts: dict[str, str], out: Path) -> None:
     run = out / name / f"seed{seed}"
-    if opts["rerun"] == "false" and _complete(run):
+    if opts["rerun"] == "false" and _complete(run, opts):
         return
     remove_run_folder(run)
-    _cli(["eval", f"algorithm={name}", f"task={opts['task']}", f"task.perception={opts['perception']}",
-          f"seed={seed}", f"episodes={opts['eval_episodes']}", f"out={run}"])
+    _cli(["eval", f"algorithm={name}", *_task_overrides(opts), f"seed={seed}", f"episodes={opts['eval_episodes']}", f"out={run}"])
     (run / "episodes.kwy").unlink()
 
 
@@ -82,7 +104,7 @@ def _fmt(values: list[float]) -> str:
 def summarize(out: Path, learners: list[str], policies: list[str], opts: dict[str, str]) -> str:
     seeds = int(opts["seeds"])
     cmd = " ".join(f"{k}={v}" for k, v in opts.items() if k not in ("workers", "rerun"))
-    lines = [f"{opts['task']} ({opts['perception']} perception), {seeds} seeds (0..{seeds - 1}), "
+    lines = [f"{task_name(opts)}, {seeds} seeds (0..{seeds - 1}), "
              f"{opts['sim_hours']} simulated hours of training per learner; command: "
              f"`python -m keepaway_bench.experiment.compare {cmd}`.", "",
              f"Mean episode duration (s) across seeds with a 95% t interval: (a) the last {WINDOW} training "
@@ -118,6 +140,7 @@ def main(args: list[str]) -> int:
             raise ConfigError("seeds, workers: allowed: integers >= 1")
         if opts["rerun"] not in ("true", "false"):
             raise ConfigError(f"rerun: {opts['rerun']!r} is not allowed; allowed: true, false")
+        task_name(opts)
     except (ConfigError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -1,9 +1,10 @@
 """The README fidelity tables: benchmark policies beside the reference numbers of spec §16.
 
     python -m keepaway_bench.experiment.fidelity [episodes=2000] [fields=20] [seed=0] [out=results/fidelity]
+                                                 [profile=modern] [version=1]
 
-Runs `keepaway-bench eval` for random, always_hold and handcoded on 3v2-20x20/classic under each
-perception mode (run folders out/<mode>/<policy>, the episodes split over ``fields`` fields, intervals
+Runs `keepaway-bench eval` for random, always_hold and handcoded on 3v2-20x20 (``profile`` and dynamics
+``version``: task.profile, task.version; the defaults are TaskSpec's) under each perception mode (run folders out/<mode>/<policy>, the episodes split over ``fields`` fields, intervals
 over the field means) and writes results/fidelity/fidelity.md: the `full` table beside R8, the table of
 the three modes, and the pass times of R7.
 """
@@ -85,10 +86,10 @@ def belief_stats(task: TaskSpec, cycles: int, seed: int) -> tuple[float, float]:
     return lost / (cycles * n), blind / max(1, with_ball)
 
 
-def _run(root: Path, mode: str, name: str, episodes: str, fields: str, seed: str) -> Summary:
+def _run(root: Path, mode: str, name: str, episodes: str, fields: str, seed: str, dynamics: list[str]) -> Summary:
     run_dir = root / mode / name
     remove_run_folder(run_dir)
-    cfg = to_container(compose_config("eval", [f"task.perception={mode}", f"algorithm={name}",
+    cfg = to_container(compose_config("eval", [f"task.perception={mode}", *dynamics, f"algorithm={name}",
                                                f"episodes={episodes}", f"fields={fields}", f"seed={seed}",
                                                f"out={run_dir}", "progress=false"]))
     return run_eval(cfg)[1]
@@ -104,18 +105,20 @@ def _integer(opts: dict[str, str], name: str) -> int | str:
 
 def main(args: list[str]) -> int:
     try:
-        opts = parse_options(args, {"episodes": "2000", "fields": "20", "seed": "0", "out": "results/fidelity"},
-                             "fidelity")
+        opts = parse_options(args, {"episodes": "2000", "fields": "20", "seed": "0", "out": "results/fidelity",
+                                    "profile": TaskSpec().profile, "version": str(TaskSpec().version)}, "fidelity")
         check_counts({"episodes": _integer(opts, "episodes"), "fields": _integer(opts, "fields"),
                       "seed": _integer(opts, "seed")})
+        base = TaskSpec(profile=opts["profile"], version=_integer(opts, "version"))
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     root = Path(opts["out"])
-    runs = {(mode, name): _run(root, mode, name, opts["episodes"], opts["fields"], opts["seed"])
+    dynamics = [f"task.profile={base.profile}", f"task.version={base.version}"]
+    runs = {(mode, name): _run(root, mode, name, opts["episodes"], opts["fields"], opts["seed"], dynamics)
             for mode in PERCEPTIONS for name in POLICIES}
     command = (f"`python -m keepaway_bench.experiment.fidelity episodes={opts['episodes']} fields={opts['fields']} "
-               f"seed={opts['seed']}`")
+               f"seed={opts['seed']} profile={base.profile} version={base.version}`")
     full = runs["full", POLICIES[0]].task
     per = f"{opts['episodes']} episodes per policy on {opts['fields']} fields (seed {opts['seed']})"
     lines = [
@@ -130,7 +133,8 @@ def main(args: list[str]) -> int:
                      f"{100 * s.frac_out:.0f}% / {100 * s.frac_taken:.0f}% | {REFERENCE_R8[name]} |")
     lines += [
         "",
-        f"Perception modes (§7.1), 3v2-20x20/classic, {per} per cell; same command. Mean episode duration in "
+        f"Perception modes (§7.1), 3v2-20x20/{base.profile}" + (f" (dynamics v{base.version})" if base.version else "")
+        + f", {per} per cell; same command. Mean episode duration in "
         "seconds ± 95% CI over the field means (median; out-of-bounds share; sd of the field means):",
         "",
         "| policy | " + " | ".join(PERCEPTIONS) + " |",
@@ -144,11 +148,12 @@ def main(args: list[str]) -> int:
               f"{opts['seed']}: share of keeper cycles with the ball unusable (age > 10) / share of with-ball "
               "cycles without a state vector (another player unusable, age > 12):"]
     for mode in ("unrestricted", "narrow"):
-        lost, blind = belief_stats(TaskSpec(perception=mode), 20000, int(opts["seed"]))
+        lost, blind = belief_stats(TaskSpec(profile=base.profile, version=base.version, perception=mode), 20000,
+                                   int(opts["seed"]))
         lines.append(f"- `{mode}`: {100 * lost:.1f}% / {100 * blind:.1f}%")
     lines.append("")
     for mode in ("full", "unrestricted"):
-        task25 = TaskSpec(length=25, width=25, perception=mode)
+        task25 = TaskSpec(length=25, width=25, profile=base.profile, version=base.version, perception=mode)
         near, n_near, far, n_far = pass_times(task25, 500, int(opts["seed"]), min(int(opts["fields"]), 500))
         lines.append(f"Pass times, hand-coded keepers, `{task25.name}`, 500 episodes on {min(int(opts['fields']), 500)} "
                      f"fields: {near:.1f} cycles to the "

@@ -2,14 +2,17 @@
 
     python -m keepaway_bench.experiment.reproduce [seeds=5] [sim_hours=40] [perception=unrestricted,full]
                                                   [workers=2] [out=results/sarsa_3v2] [rerun=false]
+                                                  [profile=modern] [version=1]
 
 Trains `seeds` independent 3v2-20x20 Sarsa trials per perception mode with `keepaway-bench train`
+(``profile`` and dynamics ``version``: task.profile, task.version; the defaults are TaskSpec's)
 (one process per trial, `workers` at a time), keeps each run's run.json, episodes.parquet and
 curve.png under out/<mode>/seed<k>/ (the checkpoints are dropped), and writes out/curve.png (mean
 learning curve of §14.2 with a 95% band across trials, beside the keepaway-0.6 example trial R3 and the
 benchmark policies of results/fidelity) and out/summary.md (the last 1000 episodes of every trial).
-A trial already complete in ``out`` (run.json status complete, for the same hours) is kept unless
-``rerun=true``: with every trial there, the command only rewrites the summary and the figure.
+A trial already complete in ``out`` (run.json status complete, for the same hours and configuration) is
+kept unless ``rerun=true``: with every trial there, the command only rewrites the summary and the figure.
+A benchmark policy of results/fidelity made with another configuration is not shown beside the trials.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from ..analysis.curves import WINDOW, learning_curve, t95
-from ..task import ConfigError, parse_options
+from ..task import ConfigError, TaskSpec, parse_options
 from .run_folder import remove_run_folder
 
 # spec §16 R3: keepaway-0.6 tools/example.kwy, 1000-episode window means at h simulated hours
@@ -35,22 +38,28 @@ R3 = [(1, 7.1), (2, 8.3), (4, 8.8), (6, 9.5), (8, 10.2), (12, 11.1), (15, 11.1),
 FIDELITY = Path("results/fidelity")
 
 
-def _complete(run: Path, hours: float) -> bool:
-    """A kept trial: run.json complete, trained for ``hours``, with its episodes table."""
+def _complete(run: Path, hours: float, task: TaskSpec) -> bool:
+    """A kept trial: run.json complete, trained for ``hours`` on ``task``'s configuration, with its episodes table."""
     try:
         meta = json.loads((run / "run.json").read_text())
     except (OSError, ValueError):
         return False
-    return (meta.get("status") == "complete" and (run / "episodes.parquet").exists()
+    return (meta.get("status") == "complete" and (run / "episodes.parquet").exists() and meta.get("task") == task.name
             and meta.get("config", {}).get("budget", {}).get("sim_hours") == hours)
 
 
-def _train(mode: str, seed: int, hours: float, out: Path, rerun: bool) -> Path:
+def _task(mode: str, base: TaskSpec) -> TaskSpec:
+    return TaskSpec(profile=base.profile, version=base.version, perception=mode)
+
+
+def _train(mode: str, seed: int, hours: float, out: Path, rerun: bool, base: TaskSpec) -> Path:
     run = out / mode / f"seed{seed}"
-    if not rerun and _complete(run, hours):
+    task = _task(mode, base)
+    if not rerun and _complete(run, hours, task):
         return run
     remove_run_folder(run)
-    cmd = [sys.executable, "-m", "keepaway_bench.cli", "train", f"task.perception={mode}", f"seed={seed}",
+    cmd = [sys.executable, "-m", "keepaway_bench.cli", "train", f"task.perception={mode}",
+           f"task.profile={task.profile}", f"task.version={task.version}", f"seed={seed}",
            f"budget.sim_hours={hours}", "progress=false", f"out={run}"]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     shutil.rmtree(run / "checkpoint")
@@ -58,7 +67,7 @@ def _train(mode: str, seed: int, hours: float, out: Path, rerun: bool) -> Path:
     return run
 
 
-def summarize(out: Path, modes: list[str], seeds: int, hours: float) -> str:
+def summarize(out: Path, modes: list[str], seeds: int, hours: float, base: TaskSpec | None = None) -> str:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -66,9 +75,11 @@ def summarize(out: Path, modes: list[str], seeds: int, hours: float) -> str:
 
     grid = np.linspace(0, hours, 161)
     fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
-    lines = [f"3v2-20x20/classic, {seeds} independent Sarsa trials per mode, {hours:g} simulated hours each, "
+    base = base or TaskSpec()
+    lines = [f"{base.task_id}/{base.profile}" + (f" (dynamics v{base.version})" if base.version else "")
+             + f", {seeds} independent Sarsa trials per mode, {hours:g} simulated hours each, "
              f"seeds 0..{seeds - 1}; command: `python -m keepaway_bench.experiment.reproduce seeds={seeds} "
-             f"sim_hours={hours:g} perception={','.join(modes)}`.", "",
+             f"sim_hours={hours:g} perception={','.join(modes)} profile={base.profile} version={base.version}`.", "",
              "Mean episode duration (s) of the last 1000 episodes of each trial; across trials the mean and a "
              "95% t interval; the benchmark policies from results/fidelity (2000 episodes on 20 fields, seed 0, "
              "with the t interval over the field means):", "",
@@ -94,7 +105,11 @@ def summarize(out: Path, modes: list[str], seeds: int, hours: float) -> str:
         ci = t95(seeds - 1) * f.std(ddof=1) / math.sqrt(seeds) if seeds > 1 else float("nan")
         ref = {}
         for pol in ("handcoded", "random"):
-            meta = json.loads((FIDELITY / mode / pol / "run.json").read_text())["summary"]
+            run_json = json.loads((FIDELITY / mode / pol / "run.json").read_text())
+            if run_json.get("task") != _task(mode, base).name:  # another configuration: not comparable
+                ref[pol] = f"— (results/fidelity has {run_json.get('task')})"
+                continue
+            meta = run_json["summary"]
             ref[pol] = f"{meta['mean_s']:.2f} ± {meta['ci95_s']:.2f}"
             ax.axhline(meta["mean_s"], ls=":" if pol == "random" else "--", lw=1,
                        color=ax.lines[-1].get_color(), alpha=0.7)
@@ -118,9 +133,15 @@ def summarize(out: Path, modes: list[str], seeds: int, hours: float) -> str:
 def main(args: list[str]) -> int:
     try:
         opts = parse_options(args, {"seeds": "5", "sim_hours": "40", "perception": "unrestricted,full",
-                                    "workers": "2", "out": "results/sarsa_3v2", "rerun": "false"}, "reproduce")
+                                    "workers": "2", "out": "results/sarsa_3v2", "rerun": "false",
+                                    "profile": TaskSpec().profile, "version": str(TaskSpec().version)}, "reproduce")
         if opts["rerun"] not in ("true", "false"):
             raise ConfigError(f"reproduce: rerun={opts['rerun']!r} is not allowed; allowed: true, false")
+        try:
+            version: int | str = int(opts["version"])
+        except ValueError:
+            version = opts["version"]
+        base = TaskSpec(profile=opts["profile"], version=version)  # type: ignore[arg-type]
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -129,9 +150,9 @@ def main(args: list[str]) -> int:
     out = Path(opts["out"])
     jobs = [(mode, seed) for mode in modes for seed in range(seeds)]
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        for run in pool.map(lambda j: _train(j[0], j[1], hours, out, opts["rerun"] == "true"), jobs):
+        for run in pool.map(lambda j: _train(j[0], j[1], hours, out, opts["rerun"] == "true", base), jobs):
             print(f"done: {run}", flush=True)
-    print(summarize(out, modes, seeds, hours))
+    print(summarize(out, modes, seeds, hours, base))
     return 0
 
 
