@@ -90,7 +90,8 @@ class KeepawayEnv(gym.Env):
     * v1 (package 0.2.0): ``profile="modern"`` (rcssserver 19's parameters) with ``version=1``: the real
       server's mechanisms, as measured by the validation harness against rcssserver 19.0.0 with the
       keepaway-0.6 players, replace the spec's one at a time. docs/fidelity.md section 5 lists each
-      change and its evidence, and the rest of that page the differences still open. Version 1 changes
+      change and its evidence, and the rest of that page the differences still open. It is TaskSpec's
+      default, so an env built without ``profile`` and ``version`` plays it too. Version 1 changes
       until issue 16 is closed, so cite the package version and commit with a v1 number.
     * v0: the pre-validation dynamics: the spec's rules (``version=0``) with ``profile="classic"``
       (rcssserver 9.4.5-era parameters). Every result made before version 0.2.0 of the package has version
