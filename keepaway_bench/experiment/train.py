@@ -116,7 +116,7 @@ def transfer_source(cfg: dict[str, Any], task: TaskSpec) -> tuple[dict[str, Any]
     folder = Path(spec)
     if not (folder / "run.json").is_file():
         raise ConfigError(f"init_from: {spec!r} is not allowed; allowed: {allowed} ({', '.join(tasks)})")
-    meta = read_train_run(folder, "init_from")
+    meta = recorded_task(read_train_run(folder, "init_from"))
     if meta["algorithm"] != cfg["algorithm"]["name"]:
         raise ConfigError(f"init_from: {spec!r} trained {meta['algorithm']!r}; this run trains {cfg['algorithm']['name']!r}")
     return meta["config"], folder
@@ -493,7 +493,7 @@ def read_train_run(run_dir: Path, option: str) -> dict[str, Any]:
         raise ConfigError(f"{option}: {str(run_dir)!r} is not a train run folder ({type(e).__name__})") from None
     if meta.get("command") != "train" or "config" not in meta:
         raise ConfigError(f"{option}: {str(run_dir)!r} is not a train run folder (command {meta.get('command')!r})")
-    return recorded_task(meta)
+    return meta
 
 
 def load_agents(run_dir: Path) -> tuple[TaskSpec, base.AlgorithmEntry, list, dict[str, Any]]:
@@ -501,7 +501,7 @@ def load_agents(run_dir: Path) -> tuple[TaskSpec, base.AlgorithmEntry, list, dic
     run's task, its algorithm, one agent per keeper, and what was loaded (folder, the run's status, the
     checkpoint folder (find_checkpoint), simulated hours and episodes of training, the run's task,
     algorithm and agents settings)."""
-    meta = read_train_run(run_dir, "run")
+    meta = recorded_task(read_train_run(run_dir, "run"))
     cfg = meta["config"]
     task, entry, agent_cfg = validate(cfg)
     ck = find_checkpoint(run_dir) or run_dir / CHECKPOINT
