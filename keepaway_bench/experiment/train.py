@@ -36,7 +36,7 @@ from ..game import Episode, Game
 from ..task import ConfigError, TaskSpec, env_version
 from .evaluate import Summary, check_fields, compile_notice, play_fields, resolve_algorithm, restart_clock
 from .records import KwyWriter, episodes_frame, write_parquet_atomic
-from .run_folder import RunFolder, remove_run_folder, sigterm_interrupts, task_fields, write_json_atomic
+from .run_folder import RunFolder, recorded_task, remove_run_folder, sigterm_interrupts, task_fields, write_json_atomic
 
 EVAL_FIELD = 2**30  # field index of the evaluation episodes (seeded apart from the training field, §2.3)
 EVAL_COLUMNS = ["sim_hours", "evaluation", "field", "episode", "duration", "reason"]
@@ -116,7 +116,7 @@ def transfer_source(cfg: dict[str, Any], task: TaskSpec) -> tuple[dict[str, Any]
     folder = Path(spec)
     if not (folder / "run.json").is_file():
         raise ConfigError(f"init_from: {spec!r} is not allowed; allowed: {allowed} ({', '.join(tasks)})")
-    meta = read_train_run(folder, "init_from")
+    meta = recorded_task(read_train_run(folder, "init_from"))
     if meta["algorithm"] != cfg["algorithm"]["name"]:
         raise ConfigError(f"init_from: {spec!r} trained {meta['algorithm']!r}; this run trains {cfg['algorithm']['name']!r}")
     return meta["config"], folder
@@ -501,7 +501,7 @@ def load_agents(run_dir: Path) -> tuple[TaskSpec, base.AlgorithmEntry, list, dic
     run's task, its algorithm, one agent per keeper, and what was loaded (folder, the run's status, the
     checkpoint folder (find_checkpoint), simulated hours and episodes of training, the run's task,
     algorithm and agents settings)."""
-    meta = read_train_run(run_dir, "run")
+    meta = recorded_task(read_train_run(run_dir, "run"))
     cfg = meta["config"]
     task, entry, agent_cfg = validate(cfg)
     ck = find_checkpoint(run_dir) or run_dir / CHECKPOINT
