@@ -686,13 +686,13 @@ def test_one_action_sequence_gives_the_same_play_in_every_interface(perception):
 def test_truncation_is_aligned_across_interfaces():
     """§3.2, §13: with max_episode_cycles an episode that reaches the limit is truncated ('x'),
     identically in every interface, with the same reward conventions as a terminated one."""
-    traces = {kind: replay(make_driver(kind, max_episode_cycles=40), 8, random_policy(8), n_episodes=8)
+    traces = {kind: replay(make_driver(kind, max_episode_cycles=50), 8, random_policy(8), n_episodes=8)
               for kind in KINDS}
     for kind in ("aec", "parallel", "vector", "vector_next"):
         assert_same_play(traces["gym"], traces[kind])
     reasons = [e.reason for e in traces["gym"].ends]
     assert "x" in reasons and ("o" in reasons or "t" in reasons)
-    assert all(e.duration <= 40 and (e.reason != "x" or e.duration == 40) for e in traces["gym"].ends)
+    assert all(e.duration <= 50 and (e.reason != "x" or e.duration == 50) for e in traces["gym"].ends)
     assert_team_rewards(traces["gym"])
     assert_same_rewards(traces["gym"], traces["vector"])
     assert_same_rewards(traces["gym"], traces["vector_next"])
