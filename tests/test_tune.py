@@ -107,28 +107,33 @@ def test_the_installed_table_holds_complete_tune_results():
     """Every line of configs/algorithm/handcoded_tuned.yaml names a configuration and three numbers."""
     for name, p in tuned_table().items():
         task = name.split("/")
-        assert len(task) == 3 and sorted(p) == sorted(tune.PARAMETERS)
+        assert len(task) in (3, 4) and sorted(p) == sorted(tune.PARAMETERS)
         assert HandCodedTunedConfig().for_task(TaskSpec.from_mapping(_task_of(name))) == HandCodedConfig(
             float(p["hold_distance"]), float(p["dist_weight"]), float(p["hold_score"]))
 
 
 def _task_of(name: str) -> dict:
-    task_id, profile, perception = name.split("/")
+    task_id, profile, perception, *version = name.split("/")
     players, region = task_id.split("-")
     n, m = players.split("v")
     length, width = region.split("x")
     return {"keepers": int(n), "takers": int(m), "length": float(length), "width": float(width), "profile": profile,
-            "perception": perception, "version": 0}  # a name without /v<k> is version 0 (TaskSpec.name)
+            "perception": perception,
+            "version": int(version[0][1:]) if version else 0}  # a name without /v<k> is version 0 (TaskSpec.name)
 
 
 def test_the_installed_table_is_the_committed_tuning_results():
     """configs/algorithm/handcoded_tuned.yaml holds, per configuration, the `selected` parameters of the
-    tune folder committed for it in results/study/handcoded_tuning/."""
+    tune folder committed for it: results/study/handcoded_tuning/ (classic, version 0) and
+    results/v1/study/handcoded_tuning/ (the default, modern and version 1), and no other line."""
     from pathlib import Path
 
-    folders = sorted((Path(__file__).parent.parent / "results" / "study" / "handcoded_tuning").glob("*/run.json"))
-    assert len(folders) == 3  # full, unrestricted, narrow
+    results = Path(__file__).parent.parent / "results"
+    classic = sorted((results / "study" / "handcoded_tuning").glob("*/run.json"))
+    assert len(classic) == 3  # full, unrestricted, narrow
+    folders = classic + sorted((results / "v1" / "study" / "handcoded_tuning").glob("*/run.json"))
     table = tuned_table()
+    assert sorted(table) == sorted(json.loads(f.read_text())["task"] for f in folders)
     for f in folders:
         meta = json.loads(f.read_text())
         assert meta["status"] == "complete" and meta["command"] == "tune"
