@@ -348,3 +348,10 @@ def test_reproduce_keeps_complete_trials_and_rewrites_the_summary(tmp_path, monk
     assert reproduce.main(args) == 0
     assert run.read_text() == before and "| full | " in (tmp_path / "summary.md").read_text()
     assert reproduce.main([*args, "rerun=maybe"]) == 2
+    # the default task's committed benchmark policies (results/v1/fidelity) stand beside its trials
+    summary = (tmp_path / "summary.md").read_text()
+    hand = json.loads(Path("results/v1/fidelity/full/handcoded/run.json").read_text())["summary"]
+    assert f"| {hand['mean_s']:.2f} ± {hand['ci95_s']:.2f} |" in summary and "benchmarks=" not in summary
+    assert reproduce.main([*args, "benchmarks=results/fidelity"]) == 0  # classic / version 0's: not comparable
+    assert "— (results/fidelity has 3v2-20x20/classic/full)" in (tmp_path / "summary.md").read_text()
+    assert reproduce.main([*args, f"benchmarks={tmp_path}"]) == 2  # no fidelity runs there
