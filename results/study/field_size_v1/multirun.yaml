@@ -2,7 +2,7 @@ hydra:
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
-    dir: results/study/field_size_v1
+    dir: results/study/field_size_v1.new
     subdir: ${hydra.job.num}
   launcher:
     _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
@@ -96,16 +96,17 @@ hydra:
     - hydra.output_subdir=null
     - hydra/job_logging=none
     - hydra/hydra_logging=none
-    - hydra.sweep.dir=results/study/field_size_v1
+    - hydra.sweep.dir=results/study/field_size_v1.new
     - hydra.mode=MULTIRUN
     task:
     - +study=field_size
     - task.length=25
+    - task.profile=classic
     - task.version=1
   job:
     name: sweep
     chdir: null
-    override_dirname: +study=field_size,task.length=25,task.version=1
+    override_dirname: +study=field_size,task.length=25,task.profile=classic,task.version=1
     id: ???
     num: ???
     config_name: train
@@ -156,7 +157,7 @@ task:
   possession_radius: 1.085
   max_episode_cycles: 0
   soccer_artifacts: true
-  controlled_ball_stops: true
+  controlled_ball_stops: null
   communication: true
   see_phase: random
   version: 1
