@@ -90,16 +90,18 @@ def test_python_agents_match_native_policy(cls, policy, mode):
     assert episodes(task, 11, 25, POLICY_EXTERNAL, agents)[0] == episodes(task, 11, 25, policy)[0]
 
 
+@pytest.mark.parametrize("folder,dynamics", [("fidelity", ["task.profile=classic", "task.version=0"]),
+                                             ("v1/fidelity", [])])
 @pytest.mark.parametrize("policy", ["random", "always_hold", "handcoded"])
-def test_full_perception_reproduces_the_committed_fidelity_episodes(policy, tmp_path):
-    """`full` stays exact and unchanged by the noisy modes: the first 300 episodes of the committed
-    fidelity run (results/fidelity/full, seed 0, 2000 episodes on 20 fields: 100 a field, in field
-    order on one merged clock) are its first 3 fields, which come out byte for byte. The committed run is
-    profile classic, version 0 (the default when it was made)."""
+def test_full_perception_reproduces_the_committed_fidelity_episodes(policy, folder, dynamics, tmp_path):
+    """`full` stays exact and unchanged by the noisy modes: the first 300 episodes of a committed
+    fidelity run (results/<folder>/full, seed 0, 2000 episodes on 20 fields: 100 a field, in field
+    order on one merged clock) are its first 3 fields, which come out byte for byte: results/fidelity is
+    profile classic, version 0 (the default when it was made), results/v1/fidelity the default."""
     out = tmp_path / policy
-    assert main(["eval", "task.perception=full", "task.profile=classic", "task.version=0", f"algorithm={policy}", "episodes=300", "fields=3", "seed=0",
-                 f"out={out}", "progress=false"]) == 0
-    committed = (ROOT / "results" / "fidelity" / "full" / policy / "episodes.kwy").read_text().splitlines()
+    assert main(["eval", "task.perception=full", *dynamics, f"algorithm={policy}", "episodes=300", "fields=3",
+                 "seed=0", f"out={out}", "progress=false"]) == 0
+    committed = (ROOT / "results" / folder / "full" / policy / "episodes.kwy").read_text().splitlines()
     header = sum(1 for line in committed if line.startswith("#"))
     assert (out / "episodes.kwy").read_text().splitlines() == committed[:header + 300]
 
