@@ -96,6 +96,25 @@ def test_the_real_excerpt_reads_and_its_statistics_are_fixed():
     assert len(st.taker_turned["g1"]) == len(st.taker_speed["g1"]) and st.taker_turned["g1"].sum() == 55
 
 
+def test_a_half_written_line_after_the_kept_episodes_does_not_count(tmp_path):
+    """A real game is stopped while the server writes its log: the line it was writing is cut. The trace
+    reads the log only to the end of the last kept episode, so it still reads; read_rcg of the whole log
+    refuses the cut line."""
+    import gzip
+
+    from keepaway_bench.render.rcg import RcgError, read_rcg
+
+    lines = gzip.decompress((DATA / "real_hold360.rcg.gz").read_bytes()).splitlines(keepends=True)
+    last_show = next(ln for ln in reversed(lines) if ln.startswith(b"(show "))
+    cut = tmp_path / "cut.rcg"
+    cut.write_bytes(b"".join(lines) + last_show.replace(b"(show 158 ", b"(show 159 ")[: len(last_show) // 2])
+    tr = bh.read_trace(cut, DATA / "real_hold360.kwy", episodes=2)
+    assert list(tr.episodes["episode"]) == [2, 3]
+    assert tr.keepers.shape[0] < 159  # only the shows up to the first one after episode 3's end were read
+    with pytest.raises(RcgError, match=r"cut.rcg:\d+: truncated line"):
+        read_rcg(cut)
+
+
 def test_a_log_without_an_episode_s_frames_is_refused(tmp_path):
     kwy = tmp_path / "k.kwy"
     lines = (DATA / "real_hold360.kwy").read_text().splitlines()

@@ -260,9 +260,12 @@ def _header(path: Path, raw: bytes) -> int:
     return int(v)
 
 
-def read_rcg(path: str | os.PathLike) -> RcgLog:
+def read_rcg(path: str | os.PathLike, until: int | None = None) -> RcgLog:
     """Read a text game log (.rcg, or gzipped .rcg.gz) of versions 4-6 (module docstring). Anything else,
-    a truncated or malformed line, raises :class:`RcgError` naming the file and the line number."""
+    a truncated or malformed line, raises :class:`RcgError` naming the file and the line number.
+
+    ``until``: stop after the first show of a cycle later than ``until``; the lines after it are not read
+    (the tail of a real game's log that the server was writing when the game was stopped)."""
     path = Path(path)
     try:
         f = open_log(path)
@@ -296,12 +299,16 @@ def read_rcg(path: str | os.PathLike) -> RcgLog:
                         continue
                     if line.startswith("(show ") and _fast_show(line, cycles, balls, shows):
                         pm_at.append(pm)
+                        if until is not None and cycles[-1] > until:
+                            break
                         continue
                     rec = _sexp(line)
                     head = rec[0]
                     if head == "show":
                         pm = _show(rec, cycles, balls, shows, pm)
                         pm_at.append(pm)
+                        if until is not None and cycles[-1] > until:
+                            break
                     elif head == "playmode":
                         if len(rec) != 3 or isinstance(rec[2], list):
                             raise _Bad("expected (playmode <time> <name>)")

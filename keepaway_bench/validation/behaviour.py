@@ -88,14 +88,15 @@ def read_trace(rcg: str | os.PathLike, kwy: str | os.PathLike, drop_first: bool 
                episodes: int | None = None) -> Trace:
     """The trace of a game: its rcg game log and .kwy episode log (episode 1 dropped with ``drop_first``:
     the real clients are still settling, server.py), at most ``episodes`` of them (a game may log one
-    more before it is stopped). Every kept episode must have all its frames."""
-    log = read_rcg(rcg)
+    more before it is stopped). Every kept episode must have all its frames; the log is read only to the
+    end of the last kept episode, so the tail that a stopped server left half-written does not count."""
     eps = read_kwy(kwy).episodes
     if drop_first:
         eps = eps[eps["episode"] > 1]
     if episodes is not None:
         eps = eps.iloc[:episodes]
     eps = eps.reset_index(drop=True)
+    log = read_rcg(rcg, until=int(eps["end"].max()) if len(eps) else None)
     k, t = log.team("l"), log.team("r")
     if not len(k) or not len(t):
         raise TraceError(f"{rcg}: expected keepers (left team) and takers (right team), got {len(k)} and {len(t)}")
