@@ -95,21 +95,13 @@ def _run(root: Path, mode: str, name: str, episodes: str, fields: str, seed: str
     return run_eval(cfg)[1]
 
 
-def _integer(opts: dict[str, str], name: str) -> int | str:
-    """opts[name] as an int where it is one (check_counts names the option otherwise)."""
-    try:
-        return int(opts[name])
-    except ValueError:
-        return opts[name]
-
-
 def main(args: list[str]) -> int:
     try:
         opts = parse_options(args, {"episodes": "2000", "fields": "20", "seed": "0", "out": "results/fidelity",
                                     "profile": TaskSpec().profile, "version": str(TaskSpec().version)}, "fidelity")
-        check_counts({"episodes": _integer(opts, "episodes"), "fields": _integer(opts, "fields"),
-                      "seed": _integer(opts, "seed")})
-        base = TaskSpec(profile=opts["profile"], version=_integer(opts, "version"))
+        check_counts({"episodes": int_or_text(opts["episodes"]), "fields": int_or_text(opts["fields"]),
+                      "seed": int_or_text(opts["seed"])})
+        base = TaskSpec(profile=opts["profile"], version=int_or_text(opts["version"]))
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

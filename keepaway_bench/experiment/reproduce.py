@@ -11,8 +11,7 @@ curve.png under out/<mode>/seed<k>/ (the checkpoints are dropped), and writes ou
 learning curve of §14.2 with a 95% band across trials, beside the keepaway-0.6 example trial R3 and the
 benchmark policies of ``benchmarks``, a folder written by experiment.fidelity; by default the committed
 one of the dynamics version, results/fidelity for version 0 and results/v1/fidelity for version 1) and
-out/summary.md (the last 1000 episodes of
-every trial).
+out/summary.md (the last 1000 episodes of every trial).
 A trial already complete in ``out`` (run.json status complete, for the same hours and configuration) is
 kept unless ``rerun=true``: with every trial there, the command only rewrites the summary and the figure.
 A benchmark policy of ``benchmarks`` made with another configuration is not shown beside the trials.
@@ -32,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from ..analysis.curves import WINDOW, learning_curve, t95
-from ..task import ConfigError, TaskSpec, parse_options
+from ..task import ConfigError, TaskSpec, int_or_text, parse_options
 from .run_folder import remove_run_folder
 
 # spec §16 R3: keepaway-0.6 tools/example.kwy, 1000-episode window means at h simulated hours
@@ -144,11 +143,7 @@ def main(args: list[str]) -> int:
                                     "benchmarks": ""}, "reproduce")
         if opts["rerun"] not in ("true", "false"):
             raise ConfigError(f"reproduce: rerun={opts['rerun']!r} is not allowed; allowed: true, false")
-        try:
-            version: int | str = int(opts["version"])
-        except ValueError:
-            version = opts["version"]
-        base = TaskSpec(profile=opts["profile"], version=version)  # type: ignore[arg-type]
+        base = TaskSpec(profile=opts["profile"], version=int_or_text(opts["version"]))  # type: ignore[arg-type]
         benchmarks = Path(opts["benchmarks"]) if opts["benchmarks"] else FIDELITY[base.version]
         modes = opts["perception"].split(",")
         missing = [m for m in modes for pol in ("handcoded", "random")

@@ -288,6 +288,8 @@ def read_rcg(path: str | os.PathLike, until: int | None = None) -> RcgLog:
             try:
                 version = _header(path, f.readline())
                 for n, raw in enumerate(f, start=2):
+                    if until is not None and cycles and cycles[-1] > until:
+                        break
                     line = raw.decode("utf-8", errors="replace").strip()
                     if not line:
                         continue
@@ -299,16 +301,12 @@ def read_rcg(path: str | os.PathLike, until: int | None = None) -> RcgLog:
                         continue
                     if line.startswith("(show ") and _fast_show(line, cycles, balls, shows):
                         pm_at.append(pm)
-                        if until is not None and cycles[-1] > until:
-                            break
                         continue
                     rec = _sexp(line)
                     head = rec[0]
                     if head == "show":
                         pm = _show(rec, cycles, balls, shows, pm)
                         pm_at.append(pm)
-                        if until is not None and cycles[-1] > until:
-                            break
                     elif head == "playmode":
                         if len(rec) != 3 or isinstance(rec[2], list):
                             raise _Bad("expected (playmode <time> <name>)")

@@ -608,11 +608,14 @@ def after_command(b, prm, q, cmd, bpl, bball, bage, kpred, msg, seen):
         kp[KP_VALID] = 1.0
         kp[1], kp[2], kp[3], kp[4] = nb[0], nb[1], nb[2], nb[3]
     v1 = prm[VERSION] >= 1.0
+    comm = prm[COMMUNICATION] > 0.5
+    if not (v1 or comm):
+        return
     nx, ny, nvx, nvy, _ = predict(prm, st, cmd)
     if v1:  # for the collision test of the next sense_body (_sensed_ball_collision)
         kp[KP_ME_VALID] = 1.0
         kp[KP_ME_X], kp[KP_ME_Y], kp[KP_ME_VX], kp[KP_ME_VY] = nx, ny, nvx, nvy
-    if prm[COMMUNICATION] < 0.5:
+    if not comm:
         return
     mg = msg[b, q]
     mg[MSG_SAID] = 1.0
