@@ -1,7 +1,7 @@
 """Benchmark keeper policies: random, always_hold, handcoded, handcoded_tuned (spec §11).
 
-Each policy is a numba kernel on the state vector (used by the native runner in
-``keepaway_bench.sim.engine``) wrapped in an agent class with the protocol of ``base.Agent``.
+Each policy is a numba kernel of the simulator (``keepaway_bench.sim.native_policy``, which the
+compiled loop runs itself) wrapped in an agent class with the protocol of ``base.Agent``.
 """
 
 from __future__ import annotations
@@ -13,32 +13,10 @@ from typing import Any
 
 import numpy as np
 from omegaconf import OmegaConf
-from numba import njit
 
+from ..sim.native_policy import POLICY_ALWAYS_HOLD, POLICY_HANDCODED, POLICY_RANDOM, handcoded_action
 from ..task import ConfigError, TaskSpec
 from .base import register
-
-# native policy codes understood by keepaway_bench.sim.engine.advance
-POLICY_EXTERNAL = 0
-POLICY_RANDOM = 1
-POLICY_ALWAYS_HOLD = 2
-POLICY_HANDCODED = 3
-
-
-@njit(cache=True, error_model="numpy")
-def handcoded_action(s, n, m, hold_distance, dist_weight, hold_score):
-    """HandCodedAgent::handCoded (§11): hold unless a teammate's lane scores above hold_score."""
-    if s[n] > hold_distance:  # d(K1, T1)
-        return 0
-    best = 0
-    best_score = hold_score
-    for i in range(1, n):  # action i passes to K(i+1)
-        score = dist_weight * s[2 * n + 2 * m - 2 + i] + s[3 * n + 2 * m - 3 + i]  # minD, minA
-        if score > best_score:
-            best = i
-            best_score = score
-    return best
-
 
 @dataclass
 class HandCodedConfig:

@@ -12,8 +12,13 @@ third-party environments do on import of their package, one per task and version
     keepaway_bench/Keepaway-5v4-v1   5v4 on 35x35, v1
 
 The entry points are strings, so the env modules (and PettingZoo) load only when ``gymnasium.make`` or
-``gymnasium.make_vec`` builds an env.
+``gymnasium.make_vec`` builds an env. Where gymnasium is not imported yet, the ids are registered the
+moment it is, so that the simulator alone (``keepaway_bench.sim``) loads no gymnasium.
 """
+
+import importlib.abc
+import importlib.util
+import sys
 
 from ._numba_cache import configure as _configure_numba_cache
 
@@ -50,7 +55,29 @@ def _register_envs() -> None:
                                vector_entry_point="keepaway_bench.envs.vector_env:make_vector_env")
 
 
-_register_envs()
+class _RegisterOnGymnasiumImport(importlib.abc.MetaPathFinder):
+    """Finds gymnasium once, for the import system, and registers the ids right after its module runs."""
+
+    def find_spec(self, fullname, path=None, target=None):  # noqa: ANN001, ANN201 (importlib's signature)
+        if fullname != "gymnasium":
+            return None
+        sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(fullname)
+        if spec is not None and spec.loader is not None:
+            run_module = spec.loader.exec_module
+
+            def run_and_register(module) -> None:  # noqa: ANN001
+                run_module(module)
+                _register_envs()
+
+            spec.loader.exec_module = run_and_register  # type: ignore[method-assign]
+        return spec
+
+
+if "gymnasium" in sys.modules:
+    _register_envs()
+else:
+    sys.meta_path.insert(0, _RegisterOnGymnasiumImport())
 
 
 def __getattr__(name: str):

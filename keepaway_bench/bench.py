@@ -19,7 +19,7 @@ import time
 import numba
 import numpy as np
 
-from .algorithms.baselines import POLICY_HANDCODED
+from .sim.native_policy import POLICY_HANDCODED
 from .sim import engine
 from .sim.world import CYCLE, World, field_seeds
 from .task import PERCEPTIONS, ConfigError, TaskSpec, parse_options
@@ -28,7 +28,7 @@ _COMPILE_SNIPPET = (
     "import time; t0 = time.time();"
     "from keepaway_bench.task import TaskSpec; from keepaway_bench.sim import engine;"
     "from keepaway_bench.sim.world import World, field_seeds;"
-    "from keepaway_bench.algorithms.baselines import POLICY_HANDCODED;"
+    "from keepaway_bench.sim.native_policy import POLICY_HANDCODED;"
     "w = World(TaskSpec(perception='full'), field_seeds(0, 1)); engine.reset(w); engine.advance(w, POLICY_HANDCODED);"
     "print(time.time() - t0)"
 )

@@ -26,7 +26,7 @@ from typing import Callable, Sequence
 import numpy as np
 from numba import njit
 
-from .algorithms.baselines import POLICY_EXTERNAL
+from .sim.native_policy import POLICY_EXTERNAL
 from .sim import engine
 from .sim.world import (
     CYCLE,

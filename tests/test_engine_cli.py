@@ -10,13 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from keepaway_bench.algorithms.baselines import (
-    POLICY_ALWAYS_HOLD,
-    POLICY_EXTERNAL,
-    POLICY_HANDCODED,
-    AlwaysHoldAgent,
-    HandCodedAgent,
-)
+from keepaway_bench.algorithms.baselines import AlwaysHoldAgent, HandCodedAgent
+from keepaway_bench.sim.native_policy import POLICY_ALWAYS_HOLD, POLICY_EXTERNAL, POLICY_HANDCODED
 from keepaway_bench.cli import main
 from keepaway_bench.experiment.records import read_kwy
 from keepaway_bench.game import Game

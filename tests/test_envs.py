@@ -17,7 +17,8 @@ import gymnasium
 import numpy as np
 import pytest
 
-from keepaway_bench.algorithms.baselines import POLICY_EXTERNAL, HandCodedAgent, handcoded_action
+from keepaway_bench.algorithms.baselines import HandCodedAgent
+from keepaway_bench.sim.native_policy import POLICY_EXTERNAL, handcoded_action
 from keepaway_bench.envs import KeepawayEnv, KeepawayVectorEnv, aec_env, parallel_env
 from keepaway_bench.envs.sb3_vec_env import KeepawaySB3VecEnv
 from keepaway_bench.game import Game

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from keepaway_bench import features
-from keepaway_bench.algorithms.baselines import POLICY_EXTERNAL, HandCodedAgent, HandCodedConfig, handcoded_action
-from keepaway_bench.sim import engine, params, skills
+from keepaway_bench.algorithms.baselines import HandCodedAgent, HandCodedConfig
+from keepaway_bench.sim.native_policy import POLICY_EXTERNAL, handcoded_action
+from keepaway_bench.sim import engine, params, skills, state_vector
 from keepaway_bench.sim.world import EV_DECISION, EVENT, PENDING, World, field_seeds
 from keepaway_bench.task import ConfigError, TaskSpec
 
@@ -127,10 +128,10 @@ def test_no_state_vector_when_a_player_is_not_usable(stale):
     order = np.zeros(n + m, dtype=np.int64)
     age = np.zeros((n + m + 1, 2), dtype=np.int64)
     age[stale, 0] = 12
-    assert features.state_vector(pl, age, 0, n, m, out, order)
+    assert state_vector.state_vector(pl, age, 0, n, m, out, order)
     np.testing.assert_allclose(out, ref_state(pl[:n, :2], pl[n:, :2]), atol=1e-9)
     age[stale, 0] = 13
-    assert not features.state_vector(pl, age, 0, n, m, out, order)
+    assert not state_vector.state_vector(pl, age, 0, n, m, out, order)
 
 
 # ------------------------------------------------------------------------------------------------

@@ -9,7 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from keepaway_bench.algorithms.baselines import POLICY_ALWAYS_HOLD, POLICY_EXTERNAL, POLICY_HANDCODED, RandomAgent
+from keepaway_bench.algorithms.baselines import RandomAgent
+from keepaway_bench.sim.native_policy import POLICY_ALWAYS_HOLD, POLICY_EXTERNAL, POLICY_HANDCODED
 from keepaway_bench.algorithms.sarsa.agent import SarsaAgent, SarsaConfig
 from keepaway_bench.analysis.curves import t95
 from keepaway_bench.analysis.leaderboard import collect, leaderboard

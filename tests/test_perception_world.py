@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from keepaway_bench import features
-from keepaway_bench.algorithms.baselines import POLICY_ALWAYS_HOLD, POLICY_EXTERNAL, POLICY_HANDCODED, handcoded_action
-from keepaway_bench.sim import engine, params, physics, skills
+from keepaway_bench.sim.native_policy import POLICY_ALWAYS_HOLD, POLICY_EXTERNAL, POLICY_HANDCODED, handcoded_action
+from keepaway_bench.sim import engine, params, physics, skills, state_vector
 from keepaway_bench.sim import perception as pc
 from keepaway_bench.sim.behaviours import keeper_command, neck_to_point, taker_command
 from keepaway_bench.sim.world import (
@@ -456,7 +456,7 @@ def test_observation_is_computed_from_the_deciders_beliefs(mode):
             if mode == "full":
                 np.testing.assert_allclose(w.obs[b, k], truth, rtol=1e-6, atol=1e-6)
             else:
-                assert features.state_vector(w.bpl[b, k], w.bage[b, k], k, N, M, out, order)
+                assert state_vector.state_vector(w.bpl[b, k], w.bage[b, k], k, N, M, out, order)
                 np.testing.assert_array_equal(w.obs[b, k], out.astype(np.float32))
                 assert np.abs(w.obs[b, k] - truth).max() > 1e-3
             checked += 1

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from keepaway_bench.algorithms.baselines import POLICY_HANDCODED, POLICY_RANDOM
+from keepaway_bench.sim.native_policy import POLICY_HANDCODED, POLICY_RANDOM
 from keepaway_bench.sim import engine, params, referee
 from keepaway_bench.sim.world import (
     BVX,

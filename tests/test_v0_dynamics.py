@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from keepaway_bench.algorithms.baselines import POLICY_ALWAYS_HOLD, POLICY_HANDCODED, POLICY_RANDOM, HandCodedAgent
+from keepaway_bench.algorithms.baselines import HandCodedAgent
+from keepaway_bench.sim.native_policy import POLICY_ALWAYS_HOLD, POLICY_HANDCODED, POLICY_RANDOM
 from keepaway_bench.experiment.evaluate import play_fields
 from keepaway_bench.sim import params as prm_mod
 from keepaway_bench.task import TaskSpec

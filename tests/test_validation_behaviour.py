@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from keepaway_bench.algorithms.baselines import POLICY_ALWAYS_HOLD
+from keepaway_bench.sim.native_policy import POLICY_ALWAYS_HOLD
 from keepaway_bench.cli import main
 from keepaway_bench.experiment.evaluate import play_fields
 from keepaway_bench.sim.params import BALL_DECAY, KICKABLE_R

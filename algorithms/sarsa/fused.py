@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from keepaway_bench.algorithms.baselines import POLICY_EXTERNAL
+from keepaway_bench.sim.native_policy import POLICY_EXTERNAL
 from keepaway_bench.analysis.curves import CYCLES_PER_HOUR
 from keepaway_bench.game import Episode, Game
 from keepaway_bench.sim.engine import run_field

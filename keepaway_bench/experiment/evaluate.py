@@ -13,7 +13,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ..algorithms import base
-from ..algorithms.baselines import POLICY_EXTERNAL
+from ..sim.native_policy import POLICY_EXTERNAL
 from ..analysis.curves import CYCLES_PER_HOUR, t95
 from ..game import Episode, Game
 from ..sim.world import field_seeds

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..algorithms.baselines import POLICY_EXTERNAL, POLICY_HANDCODED, HandCodedAgent
+from ..algorithms.baselines import HandCodedAgent
+from ..sim.native_policy import POLICY_EXTERNAL, POLICY_HANDCODED
 from ..game import Game
 from ..sim import engine
 from ..sim.params import KICKABLE_R

@@ -31,7 +31,7 @@ from tqdm import tqdm
 
 from ..algorithms import base
 from ..analysis.curves import CYCLES_PER_HOUR, WINDOW, learning_curve
-from ..algorithms.baselines import POLICY_EXTERNAL
+from ..sim.native_policy import POLICY_EXTERNAL
 from ..game import Episode, Game
 from ..task import ConfigError, TaskSpec, env_version
 from .evaluate import Summary, check_fields, compile_notice, play_fields, resolve_algorithm, restart_clock

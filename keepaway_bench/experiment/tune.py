@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from ..algorithms.baselines import POLICY_HANDCODED
+from ..sim.native_policy import POLICY_HANDCODED
 from ..sim import params as prm_mod
 from ..task import ConfigError, TaskSpec
 from .evaluate import Summary, check_fields, compile_notice, evaluate_into, play_fields

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..algorithms import base
-from ..algorithms.baselines import POLICY_EXTERNAL
+from ..sim.native_policy import POLICY_EXTERNAL
 from ..game import Episode, Game, _as_action, _ended_episode
 from ..sim import engine
 from ..sim import params as prm_mod

@@ -6,7 +6,6 @@ The neck is simulated in every mode and only changes what a player sees in `narr
 
 from numba import njit
 
-from ..features import sort_by_distance
 from .geom import clip, direction, norm, normalize
 from .params import (
     HOLD_RATIO_KEEPER,
@@ -21,6 +20,7 @@ from .params import (
 from .skills import (
     BALL_USABLE_AGE,
     ball_after,
+    ball_kickable,
     closest_to,
     fastest,
     get_open,
@@ -34,13 +34,8 @@ from .skills import (
     turn_body_to_point,
     usable,
 )
+from .state_vector import sort_by_distance
 from .world import DECIDE_CLUELESS, DECIDE_POLICY, LAST_EXEC_ACTION, LAST_EXEC_CYCLE, PASS_TARGET
-
-
-@njit(cache=True, error_model="numpy")
-def ball_kickable(pl, bl, p):
-    """The player believes the ball kickable: distance < 1.085 (§9)."""
-    return norm(bl[0] - pl[p, 0], bl[1] - pl[p, 1]) < KICKABLE_R
 
 
 @njit(cache=True, error_model="numpy")

@@ -18,21 +18,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ..algorithms.baselines import (
-    POLICY_ALWAYS_HOLD,
-    POLICY_EXTERNAL,
-    POLICY_HANDCODED,
-    POLICY_RANDOM,
-    handcoded_action,
-)
-from ..features import state_vector
 from . import physics, referee
-from .behaviours import ball_kickable, follows_through, keeper_command, taker_command
+from .behaviours import follows_through, keeper_command, taker_command
+from .native_policy import NATIVE_POLICIES, POLICY_EXTERNAL, native_action
 from .params import (
     CONTROLLED_BALL_STOPS,
-    HC_DIST_WEIGHT,
-    HC_HOLD_DISTANCE,
-    HC_HOLD_SCORE,
     INTERCEPT_HORIZON,
     N_KEEPERS,
     N_TAKERS,
@@ -41,7 +31,8 @@ from .params import (
     VERSION,
 )
 from .perception import N_REP, after_command, clear_beliefs, draw_phases, update_world_models
-from .skills import BALL_USABLE_AGE, MEMO_EMPTY
+from .skills import BALL_USABLE_AGE, MEMO_EMPTY, ball_kickable
+from .state_vector import state_vector
 from .world import (
     CYCLE,
     DECIDE_CLUELESS,
@@ -55,22 +46,8 @@ from .world import (
     EV_NONE,
     EVENT,
     PENDING,
-    RNG_POLICY,
     World,
-    randint,
 )
-
-NATIVE_POLICIES = (POLICY_RANDOM, POLICY_ALWAYS_HOLD, POLICY_HANDCODED)
-
-
-@njit(cache=True, error_model="numpy")
-def _native_action(prm, policy, rng, b, s, n, m):
-    if policy == POLICY_RANDOM:
-        return randint(rng, b, RNG_POLICY, n)
-    if policy == POLICY_HANDCODED:
-        return handcoded_action(s, n, m, prm[HC_HOLD_DISTANCE], prm[HC_DIST_WEIGHT], prm[HC_HOLD_SCORE])
-    return 0
-
 
 @njit(cache=True, error_model="numpy")
 def ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl):
@@ -151,7 +128,7 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
                     return
                 for k in range(n):
                     if decide[b, k] == DECIDE_POLICY:
-                        actions[b, k] = _native_action(prm, policy, rng, b, obs[b, k], n, m)
+                        actions[b, k] = native_action(prm, policy, rng, b, obs[b, k], n, m)
         fi[b, PENDING] = 0
         # ball views (`full`, project rule, see ball_view): 0 the true ball, 1 the ball stopped
         keeper_ctrl = False

@@ -40,3 +40,13 @@ def clip(v, lo, hi):
 def angle_between(ax, ay, ox, oy, bx, by):
     """Angle at o between the rays to a and to b, in degrees, in [0, 180]."""
     return abs(normalize(direction(ax - ox, ay - oy) - direction(bx - ox, by - oy)))
+
+
+@njit(cache=True, error_model="numpy")
+def rint(x):
+    """Round half to even, as C rint (§2.2)."""
+    r = math.floor(x)
+    d = x - r
+    if d > 0.5 or (d == 0.5 and r % 2 != 0):
+        r += 1.0
+    return r

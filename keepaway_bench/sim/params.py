@@ -6,9 +6,13 @@ folds at compile time. :func:`build` is the only place where a TaskSpec becomes 
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from ..task import TaskSpec
+if TYPE_CHECKING:  # the task is read by attribute only: the simulator imports nothing outside sim/
+    from ..task import TaskSpec
+
 
 # --- indices into prm -------------------------------------------------------------------------
 N_KEEPERS = 0

@@ -14,8 +14,7 @@ import math
 
 from numba import njit
 
-from .behaviours import ball_kickable
-from .geom import DEG, clip, direction, norm, normalize
+from .geom import DEG, clip, direction, norm, normalize, rint
 from .params import (
     BALL_DECAY,
     BALL_RAND,
@@ -35,7 +34,7 @@ from .params import (
     VISIBLE_DISTANCE,
 )
 from .physics import CMD_KICK
-from .skills import MEMO_EMPTY, ball_after_kick, fastest, predict, rint, state_of, usable
+from .skills import MEMO_EMPTY, ball_after_kick, ball_kickable, fastest, predict, state_of, usable
 from .world import (
     AGE_UNKNOWN,
     KP_ME_VALID,

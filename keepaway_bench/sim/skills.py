@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .geom import DEG, clip, direction, norm, normalize
+from .geom import DEG, clip, direction, norm, normalize, rint
 from .params import (
     BALL_ACCEL_MAX,
     BALL_DECAY,
@@ -61,16 +61,6 @@ BALL_DECAY_POW = np.array([BALL_DECAY**k for k in range(_POW_N)])
 # ----------------------------------------------------------------------------------------------
 # prediction primitives (§8.1)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
-def rint(x):
-    """Round half to even, as C rint (§2.2)."""
-    r = math.floor(x)
-    d = x - r
-    if d > 0.5 or (d == 0.5 and r % 2 != 0):
-        r += 1.0
-    return r
-
-
 @njit(cache=True, error_model="numpy")
 def state_of(pl, p):
     return (pl[p, 0], pl[p, 1], pl[p, 2], pl[p, 3], pl[p, 4])
@@ -172,6 +162,12 @@ def k_eff(st, bl):
 @njit(cache=True, error_model="numpy")
 def usable(age, q):
     return age[q, 0] <= PLAYER_USABLE_AGE
+
+
+@njit(cache=True, error_model="numpy")
+def ball_kickable(pl, bl, p):
+    """The player believes the ball kickable: distance < 1.085 (§9)."""
+    return norm(bl[0] - pl[p, 0], bl[1] - pl[p, 1]) < KICKABLE_R
 
 
 @njit(cache=True, error_model="numpy")

@@ -7,11 +7,15 @@ independent per purpose: physics noise, referee resets, perception, stochastic p
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numba import njit
 
-from ..task import TaskSpec
 from . import params as prm_mod
+
+if TYPE_CHECKING:  # the task is read by attribute only: the simulator imports nothing outside sim/
+    from ..task import TaskSpec
 
 # players[b, p, :]
 PX, PY, PVX, PVY, PBODY, PNECK = range(6)

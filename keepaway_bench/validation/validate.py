@@ -75,7 +75,8 @@ def cell_task(cell: str, version: int = 1) -> TaskSpec:
 
 def native_policy(name: str) -> tuple[int, np.ndarray | None]:
     """The native code of a benchmark policy and, for handcoded, its default parameters (baselines.py)."""
-    from ..algorithms.baselines import POLICY_ALWAYS_HOLD, POLICY_HANDCODED, POLICY_RANDOM, HandCodedAgent
+    from ..algorithms.baselines import HandCodedAgent
+    from ..sim.native_policy import POLICY_ALWAYS_HOLD, POLICY_HANDCODED, POLICY_RANDOM
 
     code = {"random": POLICY_RANDOM, "always_hold": POLICY_ALWAYS_HOLD, "handcoded": POLICY_HANDCODED}[name]
     return code, (HandCodedAgent(3, 2).native_params() if name == "handcoded" else {})
