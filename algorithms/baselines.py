@@ -14,12 +14,12 @@ from typing import Any
 import numpy as np
 from omegaconf import OmegaConf
 
-from ..sim.native_policy import POLICY_ALWAYS_HOLD, POLICY_HANDCODED, POLICY_RANDOM, handcoded_action
+from ..sim.native_policy import handcoded_action
 from ..task import ConfigError, TaskSpec
-from .base import register
+from .base import AlgorithmConfig
 
 @dataclass
-class HandCodedConfig:
+class HandCodedConfig(AlgorithmConfig):
     """Parameters of the hand-coded policy (§11, A.4)."""
 
     hold_distance: float = 5.0
@@ -39,8 +39,6 @@ class HandCodedConfig:
 
 class HandCodedAgent:
     """keepaway-0.6's hand-coded keeper policy, labelled upstream as the policy of AB05."""
-
-    native_policy = POLICY_HANDCODED
 
     def __init__(self, n_keepers: int, n_takers: int, config: HandCodedConfig | None = None, seed: int = 0) -> None:
         self.n, self.m = n_keepers, n_takers
@@ -78,7 +76,7 @@ def tuned_table() -> dict[str, dict[str, float]]:
 
 
 @dataclass
-class HandCodedTunedConfig:
+class HandCodedTunedConfig(AlgorithmConfig):
     """``handcoded_tuned`` (spec §11): the hand-coded rule with parameters chosen per configuration
     (``<task>/<profile>/<perception>``) by the project's tuning sweep."""
 
@@ -100,17 +98,19 @@ class HandCodedTunedConfig:
 
 
 @dataclass
-class NoConfig:
+class NoConfig(AlgorithmConfig):
     """A policy without parameters."""
 
 
 class AlwaysHoldAgent:
     """Always hold the ball (HandCodedAgent::alwaysHold)."""
 
-    native_policy = POLICY_ALWAYS_HOLD
-
     def __init__(self, n_keepers: int, n_takers: int, config: NoConfig | None = None, seed: int = 0) -> None:
         self.n = n_keepers
+
+    def native_params(self) -> dict[str, float]:
+        """None: the native runner's always-hold policy has no parameters (keepaway_bench.sim.native_policy)."""
+        return {}
 
     def start_episode(self, obs: np.ndarray) -> int:
         return 0
@@ -133,11 +133,13 @@ class RandomAgent:
     field's policy stream, so the two paths give different (equally distributed) episodes.
     """
 
-    native_policy = POLICY_RANDOM
-
     def __init__(self, n_keepers: int, n_takers: int, config: NoConfig | None = None, seed: int = 0) -> None:
         self.n, self.m, self.seed = n_keepers, n_takers, seed
         self.rng = np.random.default_rng(seed)
+
+    def native_params(self) -> dict[str, float]:
+        """None: the native runner draws from each field's policy stream (keepaway_bench.sim.native_policy)."""
+        return {}
 
     def for_field(self, field: int) -> "RandomAgent":
         """An agent for evaluation field ``field`` with its own stream, seeded by (seed, field) (base.py,
@@ -154,9 +156,3 @@ class RandomAgent:
 
     def end_episode(self, reward: float) -> None:
         return None
-
-
-register("random", RandomAgent, NoConfig)
-register("always_hold", AlwaysHoldAgent, NoConfig)
-register("handcoded", HandCodedAgent, HandCodedConfig)
-register("handcoded_tuned", HandCodedAgent, HandCodedTunedConfig)

@@ -15,7 +15,7 @@ reward already carries the elapsed time, so with gamma = 1 the two agree.
 
 Saved agents: ``policy.pt`` (a weights-only torch state dict of the SB3 policy) and ``policy.json``
 (algorithm, n_features, n_actions, net_arch) in the run's checkpoint/, as the TorchRL learners save
-theirs (``save_policy``, ``read_policy_meta``, ``load_weights``). Loading rebuilds the policy from the
+theirs (``common.save_policy``, ``common.read_policy_meta``, ``common.load_weights``). Loading rebuilds the policy from the
 run's config and the task's spaces. SB3's own ``model.zip`` is never written or read: its JSON holds
 cloudpickled objects that SB3 unpickles on load, so a received run folder could run code; a checkpoint
 that holds only a ``model.zip`` (the format before) is refused.
@@ -23,11 +23,6 @@ that holds only a ``model.zip`` (the format before) is refused.
 
 from __future__ import annotations
 
-import json
-import math
-import pickle
-import warnings
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,152 +30,26 @@ from typing import Any
 import numpy as np
 
 from ..task import ConfigError, TaskSpec
-from .base import register
+from .base import AlgorithmConfig
+from .common import (
+    META,
+    OLD_ZIP,
+    WEIGHTS,
+    ScaledPolicy,
+    check_fields,
+    feature_scale,
+    load_weights,
+    read_policy_meta,
+    save_policy,
+    scaled_env,
+    scaled_space,
+)
 
 # SB3 needs a total step count for its schedules; the run's budget stops training long before this.
 TOTAL_TIMESTEPS = 2**40
 
-WEIGHTS = "policy.pt"  # a saved agent's weights-only torch state dict
-META = "policy.json"  # what rebuilds its network: algorithm, n_features, n_actions, net_arch
-OLD_ZIP = "model.zip"  # SB3's own format, written before; never loaded (it unpickles)
-
-
-def feature_scale(task: TaskSpec) -> np.ndarray:
-    """Per-variable divisors of the §10 state vector: metres by the region's longer side, degrees by 180."""
-    s = np.full(task.n_features, float(max(task.length, task.width)), dtype=np.float32)
-    s[-(task.keepers - 1):] = 180.0
-    return s
-
-
-class ScaledPolicy:
-    """The Agent protocol (base.Agent) over a trained network: greedy action of the scaled state vector.
-    One object serves every keeper (the policy is shared and keeps no per-keeper state)."""
-
-    def __init__(self, predict: Any, scale: np.ndarray) -> None:
-        self._predict, self._scale = predict, scale
-
-    def act(self, obs: np.ndarray) -> int:
-        return int(self._predict(np.asarray(obs, dtype=np.float32) / self._scale))
-
-    def for_field(self, field: int) -> "ScaledPolicy":
-        """Itself: the greedy network keeps no state between decisions (base.py, Agent.for_field)."""
-        return self
-
-    def start_episode(self, obs: np.ndarray) -> int:
-        return self.act(obs)
-
-    def step(self, reward: float, obs: np.ndarray) -> int:
-        return self.act(obs)
-
-    def end_episode(self, reward: float) -> None:
-        return None
-
-
-def _check_positive(name: str, value: Any, integer: bool = False, zero: bool = False) -> None:
-    ok = not isinstance(value, bool) and isinstance(value, int if integer else (int, float)) and math.isfinite(value)
-    if not ok or value < 0 or (value == 0 and not zero):
-        kind = "integers" if integer else "finite numbers"
-        raise ConfigError(f"algorithm.{name}: {value!r} is out of range; allowed: {kind} {'>= 0' if zero else '> 0'}")
-
-
-def _check_unit(name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1:
-        raise ConfigError(f"algorithm.{name}: {value!r} is out of range; allowed: a number in [0, 1]")
-
-
-def _is_count(value: Any) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool) and value >= 1
-
-
-def _is_net(net_arch: Any) -> bool:
-    return isinstance(net_arch, list) and bool(net_arch) and all(_is_count(h) for h in net_arch)
-
-
-def _check_net(net_arch: Any) -> None:
-    if not _is_net(net_arch):
-        raise ConfigError(f"algorithm.net_arch: {net_arch!r} is not allowed; allowed: a list of layer sizes >= 1")
-
-
-def check_fields(c: Any, positive: tuple = (), counts: tuple = (), counts_or_zero: tuple = (),
-                 nonnegative: tuple = (), units: tuple = ()) -> None:
-    """One-line ConfigErrors for a learner config: ``positive`` numbers > 0, ``counts`` integers > 0,
-    ``counts_or_zero`` integers >= 0, ``nonnegative`` numbers >= 0, ``units`` numbers in [0, 1], and
-    ``net_arch`` a list of layer sizes."""
-    for name in positive:
-        _check_positive(name, getattr(c, name))
-    for name in counts:
-        _check_positive(name, getattr(c, name), integer=True)
-    for name in counts_or_zero:
-        _check_positive(name, getattr(c, name), integer=True, zero=True)
-    for name in nonnegative:
-        _check_positive(name, getattr(c, name), zero=True)
-    for name in units:
-        _check_unit(name, getattr(c, name))
-    _check_net(c.net_arch)
-
-
-# -- saved agents: policy.pt + policy.json, shared with the TorchRL learners --------------------------
-def one_line(e: BaseException) -> str:
-    """An exception as one short line: its type and its message with whitespace collapsed."""
-    text = " ".join(str(e).split())
-    return f"{type(e).__name__}: {text[:200]}{'...' if len(text) > 200 else ''}"
-
-
-def save_policy(folder: Path, module: Any, kind: str, task: TaskSpec, net_arch: list) -> None:
-    """``module``'s weights as a torch state dict (policy.pt) and what rebuilds it (policy.json)."""
-    import torch
-
-    torch.save(module.state_dict(), folder / WEIGHTS)
-    (folder / META).write_text(json.dumps({"algorithm": kind, "n_features": task.n_features,
-                                           "n_actions": task.keepers, "net_arch": list(net_arch)}))
-
-
-def read_policy_meta(folder: Path, kind: str, task: TaskSpec) -> list:
-    """The net_arch of ``folder``/policy.json, after checking its keys and types, that it is a ``kind``
-    agent and that it was trained for ``task``; anything else is a one-line ConfigError naming the file."""
-    path = Path(folder) / META
-    try:
-        meta = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as e:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
-        raise ConfigError(f"run: {path} is missing or corrupt ({one_line(e)})") from None
-    keys = ("algorithm", "n_features", "n_actions", "net_arch")
-    if not isinstance(meta, dict) or sorted(meta) != sorted(keys):
-        found = sorted(meta) if isinstance(meta, dict) else type(meta).__name__
-        raise ConfigError(f"run: {path} is corrupt (keys {found}; expected {', '.join(keys)})")
-    for key, ok, allowed in (("algorithm", isinstance(meta["algorithm"], str), "a name"),
-                             ("n_features", _is_count(meta["n_features"]), "an integer >= 1"),
-                             ("n_actions", _is_count(meta["n_actions"]), "an integer >= 1"),
-                             ("net_arch", _is_net(meta["net_arch"]), "a list of layer sizes >= 1")):
-        if not ok:
-            raise ConfigError(f"run: {path} is corrupt ({key}: {meta[key]!r}; allowed: {allowed})")
-    if meta["algorithm"] != kind:
-        raise ConfigError(f"run: {path} holds a {meta['algorithm']!r} agent, not {kind!r}")
-    n_in, n_out = meta["n_features"], meta["n_actions"]
-    if (n_in, n_out) != (task.n_features, task.keepers):
-        raise ConfigError(f"run: {path} was trained for another task (observations ({n_in},), {n_out} actions); "
-                          f"this task has ({task.n_features},), {task.keepers}")
-    return meta["net_arch"]
-
-
-def load_weights(module: Any, folder: Path, kind: str) -> None:
-    """Load ``folder``/policy.pt into ``module`` with torch's weights-only loader (tensors and plain
-    containers only: a pickled object is refused, never run); a missing file, a pickle payload or
-    weights of another network are a one-line ConfigError naming the file."""
-    import torch
-
-    path = Path(folder) / WEIGHTS
-    try:
-        with warnings.catch_warnings():  # torch warns about a foreign pickle protocol before refusing it
-            warnings.filterwarnings("ignore", message="Detected pickle protocol")
-            state = torch.load(path, map_location="cpu", weights_only=True)
-        module.load_state_dict(state)
-    except (OSError, EOFError, ValueError, KeyError, TypeError, RuntimeError, AttributeError,
-            pickle.UnpicklingError, zipfile.BadZipFile) as e:
-        raise ConfigError(f"run: {path} is missing or not a {kind} network ({one_line(e)})") from None
-
-
 @dataclass
-class DQNConfig:
+class DQNConfig(AlgorithmConfig):
     """SB3 DQN settings (configs/algorithm/dqn.yaml says where each default comes from)."""
 
     learning_rate: float = 5e-4
@@ -202,7 +71,7 @@ class DQNConfig:
 
 
 @dataclass
-class PPOConfig:
+class PPOConfig(AlgorithmConfig):
     """SB3 PPO settings (configs/algorithm/ppo.yaml says where each default comes from)."""
 
     n_envs: int = 16  # fields of the batched vector env
@@ -301,25 +170,6 @@ class _SB3Learner:
         return cls(policy, task, arch)
 
 
-def scaled_space(task: TaskSpec) -> Any:
-    """The observation space of the scaled state vector (the env's divided by feature_scale)."""
-    from gymnasium import spaces
-
-    from ..envs.common import observation_space
-
-    return spaces.Box(low=0.0, high=observation_space(task).high / feature_scale(task), dtype=np.float32)
-
-
-def scaled_env(env: Any, task: TaskSpec) -> Any:
-    """The gymnasium env with the state vector divided by feature_scale."""
-    import gymnasium as gym
-    from gymnasium import spaces
-
-    scale = feature_scale(task)
-    space = spaces.Box(low=0.0, high=env.observation_space.high / scale, dtype=np.float32)
-    return gym.wrappers.TransformObservation(env, lambda o: (o / scale).astype(np.float32), space)
-
-
 class SB3DQN(_SB3Learner):
     """Stable-Baselines3 DQN on the shared-policy gymnasium env."""
 
@@ -387,8 +237,3 @@ def scaled_vec_env(venv: Any, scale: np.ndarray) -> Any:
             return (obs / scale).astype(np.float32), rewards, dones, infos
 
     return Scaled()
-
-
-SB3_FLAGS = dict(learner=True, needs_torch=True, independent=False, shared=True)
-register("dqn", SB3DQN, DQNConfig, **SB3_FLAGS)
-register("ppo", SB3PPO, PPOConfig, on_policy=True, **SB3_FLAGS)

@@ -19,7 +19,7 @@
 Both stop when the simulated-hours (or episodes) budget of the train run is spent, checked after every
 collected batch (PPO: ``n_envs * n_steps`` decisions; a budget shorter than one batch trains nothing), and
 every episode the envs play goes to the run folder. The networks see the state vector divided by
-``feature_scale``: a gymnasium wrapper in training (``sb3.scaled_env``, ``_scaled_vector_env``) and
+``feature_scale``: a gymnasium wrapper in training (``common.scaled_env``, ``_scaled_vector_env``) and
 ``ScaledPolicy`` in the saved agents, the same float32 division. The runner trains and evaluates on one
 torch thread (``base.torch_threads``). gamma
 defaults to 1, the paper's undiscounted SMDP return (§12.2); as in SB3, TorchRL discounts per decision,
@@ -40,12 +40,12 @@ from typing import Any, Iterator
 import numpy as np
 
 from ..task import ConfigError, TaskSpec
-from .base import register
-from .sb3 import ScaledPolicy, check_fields, feature_scale, load_weights, read_policy_meta, save_policy, scaled_env
+from .base import AlgorithmConfig
+from .common import ScaledPolicy, check_fields, feature_scale, load_weights, read_policy_meta, save_policy, scaled_env
 
 
 @dataclass
-class TorchRLDQNConfig:
+class TorchRLDQNConfig(AlgorithmConfig):
     """TorchRL DQN settings (configs/algorithm/torchrl_dqn.yaml says where each default comes from)."""
 
     learning_rate: float = 5e-4
@@ -68,7 +68,7 @@ class TorchRLDQNConfig:
 
 
 @dataclass
-class TorchRLPPOConfig:
+class TorchRLPPOConfig(AlgorithmConfig):
     """TorchRL PPO settings (configs/algorithm/torchrl_ppo.yaml says where each default comes from)."""
 
     n_envs: int = 16  # fields of the batched vector env
@@ -125,7 +125,7 @@ class _Gate:
 
 
 def _scaled_vector_env(venv: Any, scale: np.ndarray) -> Any:
-    """The vector env with observations divided by ``scale`` (as sb3.scaled_env does for the single env)
+    """The vector env with observations divided by ``scale`` (as common.scaled_env does for the single env)
     and its info cut down to the ended episodes' (scaled) last observations, all that TorchRL reads:
     TorchRL would otherwise copy every info entry into every frame."""
     from gymnasium import spaces
@@ -200,7 +200,7 @@ class _TorchRLLearner:
         return [policy] * self.task.keepers
 
     def save(self, folder: Path) -> None:
-        """policy.pt (the greedy network's state dict) and policy.json in ``folder`` (sb3.save_policy)."""
+        """policy.pt (the greedy network's state dict) and policy.json in ``folder`` (common.save_policy)."""
         save_policy(folder, self.net, self.KIND, self.task, self.net_arch)
 
     @classmethod
@@ -334,8 +334,3 @@ class TorchRLPPO(_TorchRLLearner):
         finally:
             collector.shutdown()
         return learner
-
-
-TORCHRL_FLAGS = dict(learner=True, needs_torch=True, independent=False, shared=True)
-register("torchrl_dqn", TorchRLDQN, TorchRLDQNConfig, **TORCHRL_FLAGS)
-register("torchrl_ppo", TorchRLPPO, TorchRLPPOConfig, on_policy=True, **TORCHRL_FLAGS)

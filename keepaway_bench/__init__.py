@@ -24,25 +24,10 @@ from ._numba_cache import configure as _configure_numba_cache
 
 _configure_numba_cache()
 
-from .task import ConfigError, TaskSpec  # noqa: E402
+from .task import ENV_IDS, ENV_VERSIONS, STANDARD_TASKS, ConfigError, TaskSpec  # noqa: E402
 
 __version__ = "0.2.0"
 __all__ = ["ConfigError", "ENV_IDS", "ENV_VERSIONS", "STANDARD_TASKS", "TaskSpec", "__version__"]
-
-STANDARD_TASKS = {"3v2": (3, 2, 20.0), "4v3": (4, 3, 30.0), "5v4": (5, 4, 35.0)}
-"""The standard tasks of spec §3.1: name -> (keepers, takers, side of the square region in m)."""
-
-ENV_VERSIONS = {"v0": {"profile": "classic", "version": 0}, "v1": {"profile": "modern", "version": 1}}
-"""The dynamics of each env-id suffix, as TaskSpec fields (keepaway_bench.task.env_version(task) gives a
-task's suffix): v0, the pre-validation dynamics with the classic profile; v1, the real server's mechanisms
-(task.version=1) with the modern profile (rcssserver 19's parameters). Both fields are explicit, so that a
-change of TaskSpec's defaults cannot move an id."""
-
-ENV_IDS = {f"keepaway_bench/Keepaway-{name}-{suffix}": {"keepers": n, "takers": m, "length": size, "width": size,
-                                                        **dynamics}
-           for suffix, dynamics in ENV_VERSIONS.items() for name, (n, m, size) in STANDARD_TASKS.items()}
-"""The registered gymnasium ids -> the KeepawayEnv keywords (TaskSpec fields) they stand for."""
-
 
 def _register_envs() -> None:
     """gymnasium ids with string entry points (gymnasium's ``register``; ``make`` imports the module);

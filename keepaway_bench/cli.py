@@ -327,7 +327,7 @@ def show_config(name: str, what: str, args: list[str]) -> int:
         _check_conflicts(name, args)
         resume = next((a.split("=", 1)[1] for a in args if a.startswith("resume=")), None)
         if name == "train" and resume:  # a resumed run goes on with its own config (run.json's)
-            from .experiment.train import read_train_run
+            from .experiment.agents import read_train_run
 
             print(f"# resume: the config of {resume}'s run.json")
             print(OmegaConf.to_yaml(read_train_run(Path(resume), "resume")["config"]), end="")

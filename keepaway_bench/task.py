@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
+from importlib import resources
 from typing import Any
 
 PROFILES = ("classic", "modern")
@@ -156,6 +157,34 @@ class TaskSpec:
         if extra:
             raise ConfigError(f"task.{extra[0]}: unknown field; allowed: {', '.join(sorted(allowed))}")
         return cls(**data)
+
+
+def _standard_tasks() -> dict[str, tuple[int, int, float]]:
+    """configs/task/<name>.yaml's players and square region, read where they are written (the Hydra
+    task group; the other fields of those files' tasks are TaskSpec's defaults)."""
+    import yaml
+
+    tasks = {}
+    for path in sorted(resources.files("keepaway_bench.configs").joinpath("task").iterdir(), key=lambda p: p.name):
+        if path.name.endswith(".yaml"):
+            data = yaml.safe_load(path.read_text("utf-8"))
+            tasks[path.name[:-5]] = (int(data["keepers"]), int(data["takers"]), float(data["length"]))
+    return tasks
+
+
+STANDARD_TASKS = _standard_tasks()
+"""The standard tasks of spec §3.1: name -> (keepers, takers, side of the square region in m)."""
+
+ENV_VERSIONS = {"v0": {"profile": "classic", "version": 0}, "v1": {"profile": "modern", "version": 1}}
+"""The dynamics of each env-id suffix, as TaskSpec fields (:func:`env_version` gives a task's suffix):
+v0, the pre-validation dynamics with the classic profile; v1, the real server's mechanisms (version 1)
+with the modern profile (rcssserver 19's parameters). Both fields are explicit, so that a change of
+TaskSpec's defaults cannot move an id."""
+
+ENV_IDS = {f"keepaway_bench/Keepaway-{name}-{suffix}": {"keepers": n, "takers": m, "length": size, "width": size,
+                                                        **dynamics}
+           for suffix, dynamics in ENV_VERSIONS.items() for name, (n, m, size) in STANDARD_TASKS.items()}
+"""The registered gymnasium ids -> the KeepawayEnv keywords (TaskSpec fields) they stand for."""
 
 
 def env_version(task: TaskSpec | int) -> str:

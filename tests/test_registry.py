@@ -3,14 +3,17 @@ the same runner into the same run folder, and `keepaway-bench eval run=<folder>`
 
 import json
 import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from keepaway_bench.algorithms import base
+from keepaway_bench.algorithms import registry
 from keepaway_bench.cli import main
-from keepaway_bench.experiment.train import EVAL_FIELD, load_agents
+from keepaway_bench.experiment.agents import load_agents
+from keepaway_bench.experiment.evaluate import EVAL_FIELD
 from keepaway_bench.task import ConfigError, TaskSpec
 
 FULL = ["task.perception=full", "progress=false"]
@@ -33,7 +36,7 @@ def sb3_runs(tmp_path_factory):
 
 
 def test_the_registry_lists_every_learner_with_its_flags():
-    reg = base.load_all()
+    reg = registry.load_all()
     assert {"random", "always_hold", "handcoded", "sarsa", "dqn", "ppo"} <= set(reg)
     assert [n for n, e in sorted(reg.items()) if not e.learner][:4] == ["always_hold", "handcoded", "handcoded_tuned", "random"]
     assert reg["sarsa"].independent and reg["sarsa"].shared and not reg["sarsa"].needs_torch
@@ -46,7 +49,7 @@ def test_the_registry_lists_every_learner_with_its_flags():
 
 def test_an_unknown_algorithm_lists_the_registered_ones():
     with pytest.raises(KeyError, match="'nope' is unknown; registered: always_hold, dqn, handcoded, handcoded_tuned, ppo, random, sarsa"):
-        base.get("nope")
+        registry.get("nope")
 
 
 @pytest.mark.parametrize("args, message", [
@@ -67,10 +70,21 @@ def test_impossible_pairings_and_bad_learner_settings_are_refused_before_trainin
 
 def test_registering_a_name_twice_or_a_learner_without_keepers_is_an_error():
     with pytest.raises(ValueError, match="already registered"):
-        base.register("sarsa", object, object)
+        registry.register("sarsa", object, object)
     with pytest.raises(ValueError, match="neither independent nor shared"):
-        base.register("nobody", object, object, independent=False, shared=False)
-    assert "nobody" not in base.REGISTRY
+        registry.register("nobody", object, object, independent=False, shared=False)
+    with pytest.raises(ValueError, match="config class object is not allowed; allowed: a dataclass derived from "
+                                         "keepaway_bench.algorithms.base.AlgorithmConfig"):
+        registry.register("nobody", object, object)
+    assert "nobody" not in registry.REGISTRY
+
+
+def test_listing_the_algorithms_imports_no_implementation():
+    code = ("import sys; from keepaway_bench.algorithms import registry; "
+            "print(registry.benchmark_policies(), 'keepaway_bench.algorithms.sb3' in sys.modules, "
+            "'keepaway_bench.algorithms.sarsa' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "['always_hold', 'handcoded', 'handcoded_tuned', 'random'] False False"
 
 
 @pytest.mark.parametrize("name", ["dqn", "ppo"])
@@ -177,7 +191,7 @@ TINY_SETTINGS = {**SB3_TINY,  # every registered learner, with settings that mak
                  "torchrl_ppo": ["algorithm.n_envs=2", "algorithm.n_steps=16", "algorithm.batch_size=16"]}
 
 
-@pytest.mark.parametrize("name", sorted(n for n, e in base.load_all().items() if e.learner))
+@pytest.mark.parametrize("name", sorted(n for n, e in registry.load_all().items() if e.learner))
 def test_every_registered_learner_trains_and_its_saved_agent_evaluates(tmp_path, name):
     """Smoke test over the whole registry (a learner registered later is covered without a new test)."""
     run = tmp_path / "run"

@@ -20,7 +20,7 @@ import torch  # noqa: E402
 
 from keepaway_bench.algorithms.sb3 import SB3DQN, SB3PPO, DQNConfig, PPOConfig  # noqa: E402
 from keepaway_bench.cli import main  # noqa: E402
-from keepaway_bench.experiment.train import load_agents  # noqa: E402
+from keepaway_bench.experiment.agents import load_agents  # noqa: E402
 from keepaway_bench.task import ConfigError, TaskSpec  # noqa: E402
 
 FULL = ["task.perception=full", "progress=false"]
@@ -155,7 +155,7 @@ def learned():
 
 def _outputs(learner, obs: np.ndarray) -> torch.Tensor:
     """The greedy network's outputs: Q-values (DQN) or action logits (PPO) of scaled observations."""
-    from keepaway_bench.algorithms.sb3 import feature_scale
+    from keepaway_bench.algorithms.common import feature_scale
 
     x = torch.from_numpy(obs / feature_scale(TASK))
     with torch.no_grad():

@@ -29,14 +29,14 @@ from keepaway_bench.features import RANDOM_INPUT, select_state_vars
 from keepaway_bench.sim.world import field_seeds, stream_states, uniform
 from keepaway_bench.task import ConfigError, TaskSpec
 
-from ..base import register
+from ..base import AlgorithmConfig
 from .tiles import active_tiles, copy_tiles, tile_widths
 
 TILINGS = 32
 
 
 @dataclass
-class SarsaConfig:
+class SarsaConfig(AlgorithmConfig):
     """§12.2 parameters (keepaway-0.6 / learning-code-0.1 defaults) and §12.1 tile coding."""
 
     alpha: float = 0.125  # step size, split over the N active tiles of an action
@@ -231,8 +231,6 @@ class SarsaAgent:
     stream and its hash function (upstream seeds the hash from the clock; §12.2). The train runner
     can run a team of them inside the simulator's loop (``algorithms/sarsa/fused.py``)."""
 
-    fused = True  # keepaway_bench.experiment.train: train_fused gives the same run without Python per decision
-
     def __init__(self, n_keepers: int, n_takers: int, config: SarsaConfig | None = None, seed: int = 0) -> None:
         c = config or SarsaConfig()
         _check(c)
@@ -400,8 +398,3 @@ def _check(c: SarsaConfig) -> None:
     for name, ok, allowed in rules:
         if not ok:
             raise ConfigError(f"algorithm.{name}: {getattr(c, name)!r} is out of range; allowed: {allowed}")
-
-
-
-
-register("sarsa", SarsaAgent, SarsaConfig, learner=True, independent=True, shared=True)

@@ -284,9 +284,9 @@ def _label_variants(runs: list[Run]) -> None:
 def _config_defaults(name: str) -> dict[str, Any]:
     """The registered algorithm's config defaults (none for one that is not installed)."""
     try:
-        from ..algorithms import base
+        from ..algorithms import registry
 
-        return dataclasses.asdict(base.get(name).config_cls())
+        return dataclasses.asdict(registry.get(name).config_cls())
     except Exception:  # not registered here, or a config without defaults
         return {}
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .. import STANDARD_TASKS
+from ..task import STANDARD_TASKS
 from .gym_env import KeepawayEnv
 from .pettingzoo_env import KeepawayAECEnv, KeepawayParallelEnv
 from .vector_env import KeepawayVectorEnv

@@ -10,7 +10,7 @@ from typing import Any, Sequence
 import numpy as np
 from gymnasium import spaces
 
-from ..algorithms import base
+from ..algorithms import base, registry
 from ..game import Episode
 from ..task import ConfigError, TaskSpec
 
@@ -116,7 +116,7 @@ def check_action(action: Any, n: int) -> int:
 def check_teammates(spec: Any, task: TaskSpec, learner: int) -> None:
     """``teammates`` of learner mode (``learner``: the 0-based learning keeper, whose slot is not used):
 
-    * a benchmark policy by name (``algorithms.base.benchmark_policies``), one agent per keeper;
+    * a benchmark policy by name (``algorithms.registry.benchmark_policies``), one agent per keeper;
     * or a sequence of n agent objects (``start_episode``, ``step``, ``end_episode``: DESIGN.md §4),
       e.g. the frozen agents of a train run folder (``keepaway_bench.experiment.train.load_agents``).
 
@@ -124,13 +124,12 @@ def check_teammates(spec: Any, task: TaskSpec, learner: int) -> None:
     train runner refuses it too, ``teammates=``; it trains ``pretrained:<hours>`` teammates first).
     """
     n = task.keepers
-    allowed = (f"a benchmark policy ({', '.join(base.benchmark_policies())}) or a sequence of {n} agent objects "
+    allowed = (f"a benchmark policy ({', '.join(registry.benchmark_policies())}) or a sequence of {n} agent objects "
                "(start_episode, step, end_episode)")
     if isinstance(spec, str):
-        registry = base.load_all()
-        if spec not in registry:
+        if spec not in registry.load_all():
             raise ConfigError(f"teammates: {spec!r} is unknown; allowed: {allowed}")
-        if registry[spec].learner:
+        if registry.get(spec).learner:
             raise ConfigError(f"teammates: {spec!r} is a learner (untrained teammates that learn); allowed: {allowed}")
         return
     if not isinstance(spec, Sequence):
@@ -144,11 +143,9 @@ def check_teammates(spec: Any, task: TaskSpec, learner: int) -> None:
 
 def make_teammates(spec: Any, task: TaskSpec, seed: int) -> list:
     """The fixed keepers' agents (checked by check_teammates; the learner's slot is not used). Named
-    policies get seeds ``seed * 1000 + k``, as in the eval runner."""
+    policies get the team seed rule of every runner (``AlgorithmEntry.make_team``), and their config's
+    ``for_task`` (handcoded_tuned: the parameters tuned for this configuration)."""
     if isinstance(spec, str):
-        entry = base.get(spec)
-        cfg = entry.config_cls()
-        if hasattr(cfg, "for_task"):  # handcoded_tuned: the parameters tuned for this configuration
-            cfg = cfg.for_task(task)
-        return [entry.agent_cls(task.keepers, task.takers, cfg, seed=seed * 1000 + k) for k in range(task.keepers)]
+        entry = registry.get(spec)
+        return entry.make_team(task, entry.config_cls().for_task(task), seed)
     return list(spec)

@@ -121,9 +121,9 @@ def check_keys(cfg: Any, schema: type, prefix: str = "") -> None:
 
 
 def plugin_overrides() -> list[str]:
-    """The Hydra override that puts plugins' config packages (algorithms/base.py ``config_module``) on
+    """The Hydra override that puts plugins' config packages (algorithms/registry.py ``config_module``) on
     the search path; none without plugins."""
-    from ..algorithms.base import config_modules
+    from ..algorithms.registry import config_modules
 
     plugins = config_modules()
     return [f"hydra.searchpath=[{','.join('pkg://' + m for m in plugins)}]"] if plugins else []
@@ -131,7 +131,7 @@ def plugin_overrides() -> list[str]:
 
 def compose_config(config_name: str, overrides: list[str]) -> DictConfig:
     """Compose configs/<config_name>.yaml with command-line overrides; ConfigError on a bad one.
-    Plugins' config packages (algorithms/base.py ``config_module``) are on Hydra's search path."""
+    Plugins' config packages (algorithms/registry.py ``config_module``) are on Hydra's search path."""
     store_schemas()
     for o in overrides:  # Hydra answers a null group with a bare ValueError that names no group
         key, _, value = o.lstrip("+~").partition("=")

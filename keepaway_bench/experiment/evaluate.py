@@ -12,18 +12,19 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from tqdm import tqdm
 
-from ..algorithms import base
+from ..algorithms.base import AlgorithmEntry, torch_threads
 from ..sim.native_policy import POLICY_EXTERNAL
 from ..analysis.curves import CYCLES_PER_HOUR, t95
 from ..game import Episode, Game
 from ..sim.world import field_seeds
-from ..sim import params as prm_mod
 from ..task import ConfigError, TaskSpec
+from .agents import load_agents, native_setup, resolve_algorithm
 from .records import episodes_frame, write_kwy_atomic, write_parquet_atomic
 from .run_folder import RunFolder, sigterm_interrupts, task_fields
 
 
 
+EVAL_FIELD = 2**30  # field index of train's frozen evaluation episodes (seeded apart from the training field, §2.3)
 DEFAULT_FIELDS = 20  # fields of an evaluation (eval, train's frozen evaluations, tune, fidelity): see-phase draws
 COMPILE_NOTICE = "compiling the simulator (first run only, about a minute; cached afterwards)..."
 
@@ -126,6 +127,12 @@ def check_fields(fields: Any, episodes: int, name: str = "fields") -> int:
     return fields
 
 
+def eval_fields(cfg: dict[str, Any]) -> int:
+    """The fields of a run's frozen evaluations (null: 20, or eval_episodes if fewer); a run made before
+    the option existed evaluated on one."""
+    return check_fields(cfg["eval_fields"], int(cfg.get("eval_episodes", 100)), "eval_fields") if "eval_fields" in cfg else 1
+
+
 def field_quotas(episodes: int, fields: int) -> list[int]:
     """Episodes per field: ``episodes`` split evenly, the first ``episodes % fields`` fields one more."""
     base, extra = divmod(episodes, fields)
@@ -191,39 +198,7 @@ def merged_rows(per_field: list[list[Episode]], wall_s: dict[tuple[int, int], fl
     return rows
 
 
-def make_agent_config(entry: base.AlgorithmEntry, cfg: dict[str, Any], task: TaskSpec | None = None) -> Any:
-    """The algorithm's config dataclass from its YAML section; unknown keys are refused, and so are bad
-    values where the config has a ``check()``. A config with ``for_task(task)`` (handcoded_tuned's table
-    of tuned parameters) gives the config of ``task``."""
-    data = {k: v for k, v in cfg.items() if k != "name"}
-    allowed = {f.name for f in dataclasses.fields(entry.config_cls)}
-    for k in data:
-        if k not in allowed:
-            raise ConfigError(f"algorithm.{k}: unknown field for {entry.name!r}; allowed: {', '.join(sorted(allowed)) or 'none'}")
-    config = entry.config_cls(**data)
-    if hasattr(config, "check"):  # value checks before any run folder is made
-        config.check()
-    if task is not None and hasattr(config, "for_task"):
-        config = config.for_task(task)
-    return config
-
-
-def resolve_algorithm(cfg: dict[str, Any], learner: bool, task: TaskSpec | None = None) -> tuple[base.AlgorithmEntry, Any]:
-    """The registered algorithm of cfg['algorithm'] and its config (of ``task``: make_agent_config);
-    ``learner`` says which kind the command needs (train: learners; eval: fixed policies)."""
-    alg = cfg.get("algorithm") or {}
-    name = alg.get("name")
-    try:
-        entry = base.get(name)
-    except KeyError as e:
-        raise ConfigError(str(e.args[0])) from None
-    if entry.learner != learner:
-        raise ConfigError(f"algorithm: {name!r} learns; train it with keepaway-bench train" if entry.learner
-                          else f"algorithm: {name!r} does not learn; evaluate it with keepaway-bench eval")
-    return entry, make_agent_config(entry, alg, task)
-
-
-def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
+def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, AlgorithmEntry, Any]:
     """The task and the benchmark policy of an eval config (run_eval checks the counts first)."""
     task = TaskSpec.from_mapping(cfg["task"])
     entry, agent_cfg = resolve_algorithm(cfg, learner=False, task=task)
@@ -234,8 +209,6 @@ def check_eval(cfg: dict[str, Any]) -> None:
     """What run_eval checks before a run folder is made (with ``run``: the saved agents load)."""
     check_counts(cfg)
     if cfg.get("run"):
-        from .train import load_agents
-
         load_agents(Path(cfg["run"]))
     else:
         validate(cfg)
@@ -303,8 +276,6 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
     fields = check_fields(cfg.get("fields"), int(cfg["episodes"]))
     first_field = 0
     if cfg.get("run"):
-        from .train import EVAL_FIELD, load_agents
-
         task, entry, agents, trained = load_agents(Path(cfg["run"]))
         if trained["status"] != "complete":  # a run in progress, or one that was cut off: legitimate, but say so
             print(f"warning: run: {cfg['run']} is {trained['status']}, not complete; evaluating its "
@@ -315,17 +286,14 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         policy, prm, source = POLICY_EXTERNAL, None, {"trained": trained}
     else:
         task, entry, agent_cfg = validate(cfg)
-        agents = [entry.agent_cls(task.keepers, task.takers, agent_cfg, seed=seed * 1000 + k) for k in range(task.keepers)]
-        native = getattr(entry.agent_cls, "native_policy", POLICY_EXTERNAL)
-        policy = native if cfg.get("native", True) else POLICY_EXTERNAL
-        native_params = agents[0].native_params() if hasattr(agents[0], "native_params") else {}
-        prm = prm_mod.build(task, **native_params)
+        agents = entry.make_team(task, agent_cfg, seed)
+        policy, prm = native_setup(entry, agents, task, bool(cfg.get("native", True)))
         source = {}
     out = Path(cfg["out"]) if cfg.get("out") else default_out(task, entry.name)
     run = RunFolder(out, {"command": "eval", "config": cfg, **task_fields(task),
                           "algorithm": entry.name, "seed": seed, "first_field": first_field, **source,
                           "path": "python" if policy == POLICY_EXTERNAL else "native"})
-    with run.guard(), base.torch_threads(entry):
+    with run.guard(), torch_threads(entry):
         s, record = evaluate_into(out, task, seed, int(cfg["episodes"]), fields, first_field=first_field,
                                   policy=policy, team=agents if policy == POLICY_EXTERNAL else None, prm=prm,
                                   desc=f"eval {entry.name} {task.name}", progress=bool(cfg.get("progress", True)))

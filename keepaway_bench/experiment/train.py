@@ -15,32 +15,37 @@ import dataclasses
 import json
 import math
 import os
-import shutil
 import sys
 import tempfile
 import time
 import zipfile
-from importlib import resources
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import pandas as pd
-from omegaconf import OmegaConf
 from tqdm import tqdm
 
-from ..algorithms import base
+from ..algorithms import registry
+from ..algorithms.base import AlgorithmEntry, torch_threads
 from ..analysis.curves import CYCLES_PER_HOUR, WINDOW, learning_curve
 from ..sim.native_policy import POLICY_EXTERNAL
 from ..game import Episode, Game
-from ..task import ConfigError, TaskSpec, env_version
-from .evaluate import Summary, check_fields, compile_notice, play_fields, resolve_algorithm, restart_clock
+from ..task import STANDARD_TASKS, ConfigError, TaskSpec, env_version
+from .agents import PRETRAINED, fixed_teammates, load_agents, read_train_run, resolve_algorithm
+from .checkpoint import (
+    CHECKPOINT,
+    EPS_HOURS,
+    is_number,
+    read_state,
+    settle_checkpoint,
+    write_checkpoint,
+)
+from .evaluate import EVAL_FIELD, Summary, check_fields, compile_notice, eval_fields, play_fields, restart_clock
 from .records import KwyWriter, episodes_frame, write_parquet_atomic
 from .run_folder import RunFolder, recorded_task, remove_run_folder, sigterm_interrupts, task_fields, write_json_atomic
 
-EVAL_FIELD = 2**30  # field index of the evaluation episodes (seeded apart from the training field, §2.3)
 EVAL_COLUMNS = ["sim_hours", "evaluation", "field", "episode", "duration", "reason"]
-EPS_HOURS = 1e-9  # below one cycle: a sum of checkpoint or evaluation intervals that float rounding put past the hour it names
 
 
 def evaluations_frame(rows: list[tuple]) -> pd.DataFrame:
@@ -53,7 +58,7 @@ _WORLD_ARRAYS = ("players", "ball", "fi", "ff", "kbook", "mem", "rng", "decide",
                  "bage", "kpred", "msg", "seen", "phase")
 
 
-def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
+def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, AlgorithmEntry, Any]:
     """Everything that can be checked before a run folder is created."""
     task = TaskSpec.from_mapping(cfg["task"])
     entry, agent_cfg = resolve_algorithm(cfg, learner=True, task=task)
@@ -75,10 +80,10 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, base.AlgorithmEntry, Any]:
     sharing = entry.sharing(cfg.get("agents"))
     entry.check_installed()
     if not entry.owns_loop:  # the agents' own checks (e.g. sarsa's), before a run folder exists
-        make_team(entry, task, agent_cfg, 0, sharing)
+        entry.make_team(task, agent_cfg, 0, sharing)
     check_teammates(cfg, task, entry)
     if cfg.get("init_from") is not None:
-        if not hasattr(entry.agent_cls, "transfer_from"):
+        if not entry.transfer:
             raise ConfigError(f"init_from: {entry.name!r} has no mapping between tasks; allowed with sarsa (§15.2 S7)")
         if cfg.get("teammates") is not None:
             raise ConfigError("init_from: a transferred team and fixed teammates exclude each other; use teammates=null")
@@ -91,7 +96,7 @@ def _check_hours(name: str, v: Any, or_null: str | None) -> None:
     never reached), or None where ``or_null`` is not None (its words end the allowed values)."""
     if v is None and or_null is not None:
         return
-    if not (_number(v) and v > 0):
+    if not (is_number(v) and v > 0):
         raise ConfigError(f"{name}: {v!r} is not allowed; allowed: a finite number > 0{or_null or ''}")
 
 
@@ -104,14 +109,13 @@ def transfer_source(cfg: dict[str, Any], task: TaskSpec) -> tuple[dict[str, Any]
     if not isinstance(spec, str) or not spec:
         raise ConfigError(f"init_from: {spec!r} is not allowed; allowed: {allowed}")
     name, _, hours = spec.partition(":")
-    groups = resources.files("keepaway_bench.configs") / "task"
-    tasks = sorted(p.name[:-5] for p in groups.iterdir() if p.name.endswith(".yaml"))
+    tasks = sorted(STANDARD_TASKS)
     if hours and name in tasks:
         h = _positive_hours(hours)
         if h is None:
             raise ConfigError(f"init_from: {spec!r} is not allowed; allowed: {allowed} with hours > 0")
-        players = OmegaConf.create((groups / f"{name}.yaml").read_text("utf-8"))  # read, not composed: also in a sweep job
-        source_task = {**cfg["task"], **{k: players[k] for k in ("keepers", "takers", "length", "width")}}
+        n, m, size = STANDARD_TASKS[name]
+        source_task = {**cfg["task"], "keepers": n, "takers": m, "length": size, "width": size}
         return _source_config(cfg, h, task=source_task), None
     folder = Path(spec)
     if not (folder / "run.json").is_file():
@@ -122,17 +126,13 @@ def transfer_source(cfg: dict[str, Any], task: TaskSpec) -> tuple[dict[str, Any]
     return meta["config"], folder
 
 
-PRETRAINED = "pretrained:"  # teammates=pretrained:<hours> (§15.2 S6 (b))
-
-
-def check_teammates(cfg: dict[str, Any], task: TaskSpec, entry: base.AlgorithmEntry) -> None:
+def check_teammates(cfg: dict[str, Any], task: TaskSpec, entry: AlgorithmEntry) -> None:
     """``teammates`` (§15.2 S6): null; a benchmark policy; pretrained:<hours>; or a train run folder of
     this task whose saved agents load. Only a protocol learner with independent keepers trains beside them."""
     spec = cfg.get("teammates")
     if spec is None:
         return
-    registry = base.load_all()
-    policies = ", ".join(base.benchmark_policies())
+    policies = ", ".join(registry.benchmark_policies())
     allowed = f"null, a benchmark policy ({policies}), {PRETRAINED}<hours>, or a train run folder"
     if not isinstance(spec, str) or not spec:
         raise ConfigError(f"teammates: {spec!r} is not allowed; allowed: {allowed}")
@@ -145,8 +145,8 @@ def check_teammates(cfg: dict[str, Any], task: TaskSpec, entry: base.AlgorithmEn
         if _positive_hours(spec[len(PRETRAINED):]) is None:
             raise ConfigError(f"teammates: {spec!r} is not allowed; allowed: {PRETRAINED}<hours> with hours > 0")
         return
-    if spec in registry:
-        if registry[spec].learner:
+    if spec in registry.load_all():
+        if registry.get(spec).learner:
             raise ConfigError(f"teammates: {spec!r} learns; allowed: {allowed}")
         return
     if not (Path(spec) / "run.json").is_file():
@@ -156,7 +156,7 @@ def check_teammates(cfg: dict[str, Any], task: TaskSpec, entry: base.AlgorithmEn
         raise ConfigError(f"teammates: {spec!r} was trained on {source_task.name}; this run is {task.name}")
 
 
-def make_run_team(cfg: dict[str, Any], task: TaskSpec, entry: base.AlgorithmEntry, agent_cfg: Any,
+def make_run_team(cfg: dict[str, Any], task: TaskSpec, entry: AlgorithmEntry, agent_cfg: Any,
                   out: Path) -> tuple[list, int, dict[str, str]]:
     """The keepers of a protocol run: its learners (all keepers, or keeper 1 with ``teammates``) then the
     fixed teammates; returns (agents, number of learners, labels of run.json: ``teammates`` and ``init``,
@@ -164,22 +164,16 @@ def make_run_team(cfg: dict[str, Any], task: TaskSpec, entry: base.AlgorithmEntr
     teammates are trained first into out/teammates/ (a complete train run folder: every keeper learning,
     the same config and seed), unless that folder holds a complete run already (a resumed run)."""
     seed = int(cfg["seed"])
-    agents = make_team(entry, task, agent_cfg, seed, entry.sharing(cfg.get("agents")))
+    agents = entry.make_team(task, agent_cfg, seed, entry.sharing(cfg.get("agents")))
     if cfg.get("init_from") is not None:
         return agents, len(agents), {"init": transfer_into(agents, cfg, task, out)}
     spec = cfg.get("teammates")
     if spec is None:
         return agents, len(agents), {}
-    if spec in base.load_all():
-        from ..envs.common import make_teammates
-
-        return agents[:1] + make_teammates(spec, task, seed)[1:], 1, {"teammates": spec}
-    if spec.startswith(PRETRAINED):
-        source = _nested_run(_source_config(cfg, float(spec[len(PRETRAINED):])), out / "teammates")
-    else:
-        source = Path(spec)
-    _, source_entry, frozen, info = load_agents(source)
-    return agents[:1] + frozen[1:], 1, {"teammates": f"frozen {source_entry.name} after {info['sim_hours']:.3g} h"}
+    if spec.startswith(PRETRAINED):  # trained first into out/teammates/, where fixed_teammates finds it
+        _nested_run(_source_config(cfg, float(spec[len(PRETRAINED):])), out / "teammates")
+    teammates, label = fixed_teammates(cfg, task, out)
+    return agents[:1] + teammates[1:], 1, {"teammates": label}
 
 
 def transfer_into(agents: list, cfg: dict[str, Any], task: TaskSpec, out: Path) -> str:
@@ -277,12 +271,6 @@ def budget_spent(cfg: dict[str, Any], records: Records) -> bool:
             or (b.get("episodes") is not None and len(records.rows) >= b["episodes"]))
 
 
-def eval_fields(cfg: dict[str, Any]) -> int:
-    """The fields of a run's frozen evaluations (null: 20, or eval_episodes if fewer); a run made before
-    the option existed evaluated on one."""
-    return check_fields(cfg["eval_fields"], int(cfg.get("eval_episodes", 100)), "eval_fields") if "eval_fields" in cfg else 1
-
-
 def evaluate_agents(task: TaskSpec, seed: int, agents: list, episodes: int, fields: int) -> list[Episode]:
     """``episodes`` frozen episodes of per-keeper ``agents`` on ``fields`` evaluation fields of ``seed``
     (fields EVAL_FIELD.. : the same episodes' random streams at every call, apart from every training
@@ -349,7 +337,7 @@ class Trainer:
     def _fusable(self) -> bool:
         """The fused loop runs keepers of one Sarsa input set and tiling (frozen teammates of the same
         config included); other teams take the generic path."""
-        if not getattr(self.entry.agent_cls, "fused", False):
+        if not self.entry.fused:
             return False
         a0 = self.agents[0]
         return all(type(a) is type(a0) and np.array_equal(a.inputs, a0.inputs) and np.array_equal(a.widths, a0.widths)
@@ -475,7 +463,7 @@ class FrameworkTrainer:
     def run(self, kwy: KwyWriter, bar: tqdm) -> None:
         records = Records(kwy, bar, self.rows)
         self.session = Session(self.cfg, self.task, self.out, records)
-        with base.torch_threads(self.entry):
+        with torch_threads(self.entry):
             self.learner = self.entry.agent_cls.learn(self.task, self.agent_cfg, int(self.cfg["seed"]), self.session)
         self.eval_rows = self.session.eval_rows
         self.cycles = records.cycles
@@ -483,159 +471,6 @@ class FrameworkTrainer:
 
     def checkpoint(self) -> None:
         self.session.save(self.learner)
-
-
-def read_train_run(run_dir: Path, option: str) -> dict[str, Any]:
-    """run.json of a train run folder given as ``option`` (run= or resume=); anything else is a one-line error."""
-    try:
-        meta = json.loads((run_dir / "run.json").read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise ConfigError(f"{option}: {str(run_dir)!r} is not a train run folder ({type(e).__name__})") from None
-    if meta.get("command") != "train" or "config" not in meta:
-        raise ConfigError(f"{option}: {str(run_dir)!r} is not a train run folder (command {meta.get('command')!r})")
-    return meta
-
-
-def load_agents(run_dir: Path) -> tuple[TaskSpec, base.AlgorithmEntry, list, dict[str, Any]]:
-    """The saved agents of a train run folder (its checkpoint/), frozen: greedy, no learning. Returns the
-    run's task, its algorithm, one agent per keeper, and what was loaded (folder, the run's status, the
-    checkpoint folder (find_checkpoint), simulated hours and episodes of training, the run's task,
-    algorithm and agents settings)."""
-    meta = recorded_task(read_train_run(run_dir, "run"))
-    cfg = meta["config"]
-    task, entry, agent_cfg = validate(cfg)
-    ck = find_checkpoint(run_dir) or run_dir / CHECKPOINT
-    state = read_state(ck, "run", task.name)
-    if entry.owns_loop:
-        agents = entry.agent_cls.load(ck, task, agent_cfg).agents()
-    else:
-        agents, n_learners, _ = make_run_team(cfg, task, entry, agent_cfg, run_dir)
-        for k, a in enumerate(agents[:n_learners]):
-            try:
-                a.load(ck / f"keeper_{k + 1}.npz")
-            except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as e:
-                raise ConfigError(f"run: keeper {k + 1}'s saved agent in {ck} cannot be loaded ({type(e).__name__}: {e})") from None
-            a.set_learning(False)
-    return task, entry, agents, {"run": str(run_dir), "status": meta.get("status"), "checkpoint": ck.name,
-                                 "sim_hours": state["cycles"] / CYCLES_PER_HOUR, "episodes": state["episodes"],
-                                 "task": cfg["task"], "algorithm": cfg["algorithm"], "agents": cfg.get("agents")}
-
-
-CHECKPOINT, CHECKPOINT_TMP, CHECKPOINT_OLD = "checkpoint", "checkpoint.tmp", "checkpoint.old"
-COMPLETE = ".complete"  # written last into checkpoint.tmp/: every file of the write, with its size
-
-
-def write_checkpoint(out: Path, fill: Callable[[Path], None]) -> None:
-    """out/checkpoint/, written so that a kill at any point leaves a complete checkpoint: ``fill`` writes
-    checkpoint.tmp/, its files are synced, the marker .complete is written last, and settle_checkpoint
-    renames the new folder into place (the previous one through checkpoint.old/)."""
-    settle_checkpoint(out)  # the leftovers of a write that was killed
-    tmp = out / CHECKPOINT_TMP
-    tmp.mkdir()
-    fill(tmp)
-    files = {}
-    for p in sorted(tmp.rglob("*")):
-        if p.is_file():
-            with open(p, "rb") as f:
-                os.fsync(f.fileno())
-            files[p.relative_to(tmp).as_posix()] = p.stat().st_size
-    write_json_atomic(tmp / COMPLETE, {"files": files})
-    settle_checkpoint(out)
-
-
-def _complete(folder: Path) -> bool:
-    """Whether ``folder`` (a checkpoint.tmp/) holds a finished write: its marker, and every file it lists
-    at its size."""
-    try:
-        files = json.loads((folder / COMPLETE).read_text())["files"]
-        return all((folder / name).stat().st_size == size for name, size in files.items())
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
-        return False
-
-
-def find_checkpoint(out: Path) -> Path | None:
-    """The newest complete checkpoint of run folder ``out``, found without changing anything: a finished
-    checkpoint.tmp/, else checkpoint/, else checkpoint.old/ (a write killed between its renames); None
-    when there is none."""
-    if _complete(out / CHECKPOINT_TMP):
-        return out / CHECKPOINT_TMP
-    return next((p for p in (out / CHECKPOINT, out / CHECKPOINT_OLD) if p.is_dir()), None)
-
-
-def settle_checkpoint(out: Path) -> None:
-    """Leave ``out`` with one checkpoint/, the one find_checkpoint finds, and no checkpoint.tmp/ or
-    checkpoint.old/: the end of every write, and of a write that was killed (resume). A kill between
-    any two steps leaves a folder that find_checkpoint reads the same way."""
-    tmp, final, old = out / CHECKPOINT_TMP, out / CHECKPOINT, out / CHECKPOINT_OLD
-    if _complete(tmp):
-        if final.exists():
-            if old.exists():
-                shutil.rmtree(old)
-            os.replace(final, old)
-        os.replace(tmp, final)
-    elif tmp.exists():
-        shutil.rmtree(tmp)
-    if old.exists():
-        if final.exists():
-            shutil.rmtree(old)
-        else:
-            os.replace(old, final)
-    if final.exists():
-        (final / COMPLETE).unlink(missing_ok=True)
-
-
-_MISSING = object()
-
-
-def _number(v: Any, low: float = 0.0, integer: bool = False) -> bool:
-    """``v`` is a finite number >= ``low`` (an int with ``integer``), not a bool."""
-    kinds = int if integer else (int, float)
-    return isinstance(v, kinds) and not isinstance(v, bool) and math.isfinite(v) and v >= low
-
-
-def read_state(ck: Path, option: str, task: str, config: dict[str, Any] | None = None) -> dict[str, Any]:
-    """``ck``/state.json with every field checked: types and ranges, the task it was written for, and for
-    a resume (``config``: the run's config) the config and the next checkpoint and evaluation points.
-    Anything else is a one-line ConfigError naming the field and what is allowed. Every reader of a
-    checkpoint (resume, eval run=, teammates=, init_from=) goes through here."""
-    path = ck / "state.json"
-    try:
-        state = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError) as e:
-        raise ConfigError(f"{option}: {ck} has no readable checkpoint ({type(e).__name__})") from None
-    if not isinstance(state, dict):
-        raise ConfigError(f"{option}: {path}: {type(state).__name__} is not allowed; allowed: a JSON object")
-
-    def check(name: str, ok: Callable[[Any], bool], allowed: str) -> None:
-        v = state.get(name, _MISSING)
-        if v is _MISSING:
-            raise ConfigError(f"{option}: {path}: {name} is missing; allowed: {allowed}")
-        if not ok(v):
-            raise ConfigError(f"{option}: {path}: {name}: {v!r} is not allowed; allowed: {allowed}")
-
-    check("task", lambda v: isinstance(v, str), "a task configuration name")
-    for name in ("episodes", "cycles", "decisions"):
-        check(name, lambda v: _number(v, integer=True), "integers >= 0")
-    check("wall_s", _number, "a finite number >= 0")
-    check("config", lambda v: isinstance(v, dict), "the run's config (a JSON object)")
-    if state["task"] != task:
-        raise ConfigError(f"{option}: {ck} was written for task {state['task']!r}, the run is {task!r}")
-    if config is None:
-        return state
-    if state["config"] != config:
-        raise ConfigError(f"{option}: {ck} was written for another configuration")
-    hours = state["cycles"] / CYCLES_PER_HOUR
-    every = float(config["checkpoint_every_sim_hours"])
-    check("next_checkpoint", lambda v: _number(v) and 0 < v <= hours + every + EPS_HOURS,
-          f"a number in (0, {hours + every:.6g}] (at most checkpoint_every_sim_hours past the checkpoint's "
-          f"{hours:.6g} h)")
-    ev = config.get("eval_every_sim_hours")
-    if ev is None:
-        check("next_eval", lambda v: v is None, "null (the run has no frozen evaluations)")
-    else:
-        check("next_eval", lambda v: _number(v) and 0 < v <= hours + ev + EPS_HOURS,
-              f"a number in (0, {hours + ev:.6g}] (at most eval_every_sim_hours past the checkpoint's {hours:.6g} h)")
-    return state
 
 
 class Session:
@@ -695,18 +530,6 @@ def add_evaluation(eval_rows: list[tuple], sim_hours: float, eps: list[Episode])
     eval_rows += [(sim_hours, number, ep.field, ep.number, ep.duration, ep.reason) for ep in eps]
 
 
-def make_team(entry: base.AlgorithmEntry, task: TaskSpec, agent_cfg: Any, seed: int, sharing: str) -> list:
-    """One protocol agent per keeper (seeds seed*1000 + k), sharing weights with ``sharing='shared'``."""
-    n, m = task.keepers, task.takers
-    seeds = [seed * 1000 + k for k in range(n)]
-    cls = entry.agent_cls
-    if hasattr(cls, "team"):
-        return cls.team(n, m, agent_cfg, seeds, shared=sharing == "shared")
-    if sharing == "shared":
-        raise ConfigError(f"agents: {entry.name!r} has no shared team; allowed: independent")
-    return [cls(n, m, agent_cfg, seed=s) for s in seeds]
-
-
 def _copy_into(dst: np.ndarray, src: np.ndarray, what: str) -> None:
     if src.shape != dst.shape or src.dtype != dst.dtype:
         raise ValueError(f"{what}: shape {src.shape} {src.dtype}, expected {dst.shape} {dst.dtype}")
@@ -747,7 +570,7 @@ def resume_run(out: Path) -> tuple[RunFolder, Trainer, KwyWriter]:
     records the resume only once everything is checked: a refused resume leaves it as it was."""
     meta = read_train_run(out, "resume")
     try:
-        entry = base.get(meta.get("algorithm", ""))
+        entry = registry.get(meta.get("algorithm", ""))
     except KeyError as e:
         raise ConfigError(f"resume: {e.args[0]}") from None
     if entry.owns_loop:
@@ -786,7 +609,7 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         cfg = {**cfg, "out": str(out)}
         run = RunFolder(out, {"command": "train", "config": cfg, **task_fields(task),
                               "algorithm": entry.name, "seed": cfg["seed"]})
-        fused = getattr(entry.agent_cls, "fused", False) and cfg.get("fused", True) and cfg.get("teammates") is None
+        fused = entry.fused and cfg.get("fused", True) and cfg.get("teammates") is None
         compile_notice(progress, ["engine._reset_all"] + (["fused._run"] if fused else []))
     with run.guard():
         if not resume:  # with teammates=pretrained:<hours> this trains the teammates first

@@ -26,11 +26,10 @@ from typing import Any
 
 import numpy as np
 
-from ..algorithms import base
+from ..algorithms.base import AlgorithmEntry, torch_threads
 from ..sim.native_policy import POLICY_EXTERNAL
 from ..game import Episode, Game, _as_action, _ended_episode
 from ..sim import engine
-from ..sim import params as prm_mod
 from ..sim.world import CYCLE, EP_NUMBER, EP_START, EV_END, EVENT, PASS_TARGET
 from ..task import ConfigError, TaskSpec
 
@@ -108,8 +107,7 @@ def _episode_row(run_dir: Path, meta: dict[str, Any], episode: int) -> tuple[dic
     if isinstance(episode, bool) or not isinstance(episode, (int, np.integer)):
         raise ConfigError(f"episode: {episode!r} is not allowed; allowed: integers >= 1")
     if meta["command"] == "train":
-        from ..experiment.evaluate import field_quotas
-        from ..experiment.train import eval_fields
+        from ..experiment.evaluate import eval_fields, field_quotas
 
         cfg = meta["config"]
         n = cfg.get("eval_episodes", 100)
@@ -138,11 +136,11 @@ def _field_team(agents: list, field: int) -> list:
     return [a.for_field(field) if hasattr(a, "for_field") else a for a in agents]
 
 
-def _setup(run_dir: Path, meta: dict[str, Any], field: int) -> tuple[TaskSpec, base.AlgorithmEntry, list, int, Game, dict]:
+def _setup(run_dir: Path, meta: dict[str, Any], field: int) -> tuple[TaskSpec, AlgorithmEntry, list, int, Game, dict]:
     """Task, algorithm, agents, policy code and a fresh one-field Game of field ``field`` (counted from
     the run's first field) as the run had them."""
-    from ..experiment.evaluate import resolve_algorithm
-    from ..experiment.train import EVAL_FIELD, load_agents
+    from ..experiment.agents import load_agents, native_setup, resolve_algorithm
+    from ..experiment.evaluate import EVAL_FIELD
 
     cfg = meta["config"]
     seed = int(meta.get("seed", cfg.get("seed", 0)))
@@ -158,14 +156,12 @@ def _setup(run_dir: Path, meta: dict[str, Any], field: int) -> tuple[TaskSpec, b
             "seed": seed, "first_field": first, "path": "python", "trained": str(src)}
     task = TaskSpec.from_mapping(cfg["task"])
     entry, agent_cfg = resolve_algorithm(cfg, learner=False, task=task)
-    agents = [entry.agent_cls(task.keepers, task.takers, agent_cfg, seed=seed * 1000 + k) for k in range(task.keepers)]
-    native = getattr(entry.agent_cls, "native_policy", POLICY_EXTERNAL)
-    path = meta.get("path", "native" if cfg.get("native", True) and native != POLICY_EXTERNAL else "python")
-    policy = native if path == "native" else POLICY_EXTERNAL
-    if path == "native" and native == POLICY_EXTERNAL:
+    agents = entry.make_team(task, agent_cfg, seed)
+    has_native = entry.native_policy != POLICY_EXTERNAL
+    path = meta.get("path", "native" if cfg.get("native", True) and has_native else "python")
+    if path == "native" and not has_native:
         raise ConfigError(f"run: {str(run_dir)!r} records the native path, which {entry.name!r} does not have")
-    native_params = agents[0].native_params() if hasattr(agents[0], "native_params") else {}
-    prm = prm_mod.build(task, **native_params)
+    policy, prm = native_setup(entry, agents, task, path == "native")
     first = int(meta.get("first_field", 0)) + field
     game = Game(task, seed, batch=1, first_field=first, prm=prm)
     return task, entry, _field_team(agents, first), policy, game, {"seed": seed, "first_field": first, "path": path}
@@ -235,7 +231,7 @@ def capture(run_dir: str | Path, episode: int = 1) -> Replay:
     meta = read_run(run_dir)
     record, field_index, field_episode = _episode_row(run_dir, meta, episode)
     task, entry, agents, policy, game, how = _setup(run_dir, meta, field_index)
-    with base.torch_threads(entry):
+    with torch_threads(entry):
         ep, cycles, players, ball, decisions = _play(game, agents, policy, field_episode)
     # a row of a one-field run has the field's own clock; rows of many fields a merged clock (durations agree)
     on_field = record is not None and "field" not in record

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 def register_algorithms() -> None:
     """Entry point of the group ``keepaway_bench.algorithms``: called once when keepaway-bench's registry loads."""
-    from keepaway_bench.algorithms.base import register
+    from keepaway_bench.algorithms.registry import register
 
     from .linear_q import LinearQAgent, LinearQConfig
 

@@ -19,11 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
+from keepaway_bench.algorithms.base import AlgorithmConfig
 from keepaway_bench.task import ConfigError
 
 
 @dataclass
-class LinearQConfig:
+class LinearQConfig(AlgorithmConfig):
     """Fields of configs/algorithm/linear_q.yaml (each documented there)."""
 
     alpha: float = 0.1
