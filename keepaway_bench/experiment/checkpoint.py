@@ -111,7 +111,7 @@ def read_state(ck: Path, option: str, task: str, config: dict[str, Any] | None =
     check("task", lambda v: isinstance(v, str), "a task configuration name")
     for name in ("episodes", "cycles", "decisions"):
         check(name, lambda v: is_number(v, integer=True), "integers >= 0")
-    check("wall_s", _number, "a finite number >= 0")
+    check("wall_s", is_number, "a finite number >= 0")
     check("config", lambda v: isinstance(v, dict), "the run's config (a JSON object)")
     if state["task"] != task:
         raise ConfigError(f"{option}: {ck} was written for task {state['task']!r}, the run is {task!r}")
