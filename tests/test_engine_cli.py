@@ -77,6 +77,15 @@ def test_parallel_batch_equals_serial_batch(mode):
         np.testing.assert_array_equal(getattr(w1, name), getattr(w2, name), err_msg=name)
 
 
+def test_a_world_lists_its_own_state_arrays_for_checkpoints():
+    w = World(TaskSpec(), field_seeds(0, 2))
+    assert sorted(w.state_arrays()) == ["actions", "bage", "ball", "bball", "bpl", "decide", "ff", "fi", "kbook",
+                                        "kpred", "mem", "msg", "obs", "phase", "players", "rng", "seen"]
+    assert w.state_arrays()["rng"] is w.rng  # the arrays themselves: a restore writes into them
+    w.extra = np.zeros(3)  # an array added later is saved and restored without a change to the checkpoints
+    assert "extra" in w.state_arrays()
+
+
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("cls,policy", [(HandCodedAgent, POLICY_HANDCODED), (AlwaysHoldAgent, POLICY_ALWAYS_HOLD)])
 def test_python_agents_match_native_policy(cls, policy, mode):

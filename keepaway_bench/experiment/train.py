@@ -53,9 +53,9 @@ def evaluations_frame(rows: list[tuple]) -> pd.DataFrame:
     df = pd.DataFrame(rows, columns=EVAL_COLUMNS)
     return df.astype({"sim_hours": np.float64, "evaluation": np.int64, "field": np.int64, "episode": np.int64,
                       "duration": np.int64, "reason": str})
+
+
 _GAME_ARRAYS = ("t_dec", "t_team", "pending")
-_WORLD_ARRAYS = ("players", "ball", "fi", "ff", "kbook", "mem", "rng", "decide", "obs", "actions", "bpl", "bball",
-                 "bage", "kpred", "msg", "seen", "phase")
 
 
 def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, AlgorithmEntry, Any]:
@@ -383,7 +383,7 @@ class Trainer:
         w = self.game.world
         df = episodes_frame(self.rows)
         ev = evaluations_frame(self.eval_rows)
-        np.savez(tmp / "game.npz", **{f"world_{k}": getattr(w, k) for k in _WORLD_ARRAYS},
+        np.savez(tmp / "game.npz", **{f"world_{k}": v for k, v in w.state_arrays().items()},
                  **{f"game_{k}": getattr(self.game, k) for k in _GAME_ARRAYS},
                  **{f"rows_{c}": df[c].to_numpy() for c in df.columns if c != "reason"},
                  rows_reason=df["reason"].to_numpy().astype("U1"),
@@ -407,8 +407,8 @@ class Trainer:
                 agent.load(ck / f"keeper_{k + 1}.npz")
             with np.load(ck / "game.npz", allow_pickle=False) as f:
                 w = self.game.world
-                for k in _WORLD_ARRAYS:
-                    _copy_into(getattr(w, k), f[f"world_{k}"], f"world {k}")
+                for k, v in w.state_arrays().items():
+                    _copy_into(v, f[f"world_{k}"], f"world {k}")
                 for k in _GAME_ARRAYS:
                     _copy_into(getattr(self.game, k), f[f"game_{k}"], f"game {k}")
                 cols = [f[f"rows_{c}"] for c in ("episode", "start", "end", "duration", "reason", "sim_hours", "wall_s")]

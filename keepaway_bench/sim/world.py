@@ -173,3 +173,10 @@ class World:
         self.seen = np.full((B, P, N_SEEN), np.inf)
         self.phase = np.zeros((B, P), dtype=np.int64)  # see phase of each player, drawn at reset (§7.2)
         self.all_fields = np.ones(B, dtype=np.bool_)
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Every array that holds the fields' state, by attribute name: what a checkpoint saves and
+        restores for an exact continuation. A new array is in it without a change here; the parameter
+        array and the constant all-fields mask are not state."""
+        return {name: v for name, v in vars(self).items()
+                if isinstance(v, np.ndarray) and name not in ("prm", "all_fields")}
