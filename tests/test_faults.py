@@ -15,6 +15,7 @@ import pandas as pd
 import pytest
 
 from keepaway_bench.cli import main
+from keepaway_bench.experiment import checkpoint as checkpoint_mod
 from keepaway_bench.experiment import train as train_mod
 
 TINY = ["task.perception=full", "algorithm=sarsa", "budget.sim_hours=null", "budget.episodes=120", "seed=3",
@@ -126,8 +127,8 @@ class Killed(BaseException):
 
 def _fill(version: int):
     def fill(tmp: Path) -> None:
-        train_mod.write_json_atomic(tmp / "weights.json", {"w": [version] * 1000})
-        train_mod.write_json_atomic(tmp / "state.json", {"version": version})
+        checkpoint_mod.write_json_atomic(tmp / "weights.json", {"w": [version] * 1000})
+        checkpoint_mod.write_json_atomic(tmp / "state.json", {"version": version})
     return fill
 
 
@@ -160,16 +161,16 @@ def test_a_checkpoint_write_killed_at_any_point_leaves_the_newest_complete_check
     while True:
         out = tmp_path / f"kill{at}"
         out.mkdir()
-        train_mod.write_checkpoint(out, _fill(1))
+        checkpoint_mod.write_checkpoint(out, _fill(1))
         with pytest.MonkeyPatch.context() as mp:
             _kill_at(mp, at)
             try:
-                train_mod.write_checkpoint(out, _fill(2))
+                checkpoint_mod.write_checkpoint(out, _fill(2))
                 finished = True
             except Killed:
                 finished = False
         states.add(tuple(sorted(p.name for p in out.iterdir())))
-        found = train_mod.find_checkpoint(out)
+        found = checkpoint_mod.find_checkpoint(out)
         assert found is not None, f"kill at operation {at}: no checkpoint"
         v = _version(found)
         assert v == 2 or (v == 1 and not finished)
@@ -180,15 +181,15 @@ def test_a_checkpoint_write_killed_at_any_point_leaves_the_newest_complete_check
             with pytest.MonkeyPatch.context() as mp:
                 _kill_at(mp, at2)
                 try:
-                    train_mod.settle_checkpoint(copy)
+                    checkpoint_mod.settle_checkpoint(copy)
                 except Killed:
                     pass
-            assert _version(train_mod.find_checkpoint(copy)) == v
-        train_mod.settle_checkpoint(out)
+            assert _version(checkpoint_mod.find_checkpoint(copy)) == v
+        checkpoint_mod.settle_checkpoint(out)
         assert sorted(p.name for p in out.iterdir()) == ["checkpoint"]
         assert sorted(p.name for p in (out / "checkpoint").iterdir()) == ["state.json", "weights.json"]
         assert _version(out / "checkpoint") == v
-        train_mod.write_checkpoint(out, _fill(3))
+        checkpoint_mod.write_checkpoint(out, _fill(3))
         assert _version(out / "checkpoint") == 3 and sorted(p.name for p in out.iterdir()) == ["checkpoint"]
         if finished:
             break

@@ -9,6 +9,7 @@ import pytest
 
 from keepaway_bench.cli import main
 from keepaway_bench.experiment import train as train_mod
+from keepaway_bench.experiment.agents import load_agents
 
 TINY = ["task.perception=full", "algorithm=sarsa", "budget.sim_hours=null", "budget.episodes=120", "seed=3",
         "progress=false", "checkpoint_every_sim_hours=0.05", "eval_every_sim_hours=0.04", "eval_episodes=4"]
@@ -249,8 +250,8 @@ def test_one_learner_beside_pretrained_frozen_teammates(tmp_path):
     assert sorted(p.name for p in (out / "checkpoint").iterdir()) == ["game.npz", "keeper_1.npz", "state.json"]
     with np.load(out / "checkpoint" / "keeper_1.npz") as a, np.load(alone / "checkpoint" / "keeper_1.npz") as b:
         assert not np.array_equal(a["theta"], b["theta"])
-    task, _, agents, _ = train_mod.load_agents(out)  # keeper 1 from the run, keepers 2-3 from teammates/
-    _, _, pre, _ = train_mod.load_agents(out / "teammates")
+    task, _, agents, _ = load_agents(out)  # keeper 1 from the run, keepers 2-3 from teammates/
+    _, _, pre, _ = load_agents(out / "teammates")
     for k in (1, 2):
         assert np.array_equal(agents[k].theta, pre[k].theta) and agents[k].st[5] == 0.0  # frozen: learning off
 
@@ -260,7 +261,7 @@ def test_one_learner_beside_handcoded_teammates_and_its_frozen_eval(tmp_path):
     assert main(["train", *PT, "teammates=handcoded", f"out={out}"]) == 0
     meta = json.loads((out / "run.json").read_text())
     assert meta["teammates"] == "handcoded" and meta["config"]["teammates"] == "handcoded"
-    _, _, agents, _ = train_mod.load_agents(out)
+    _, _, agents, _ = load_agents(out)
     assert type(agents[0]).__name__ == "SarsaAgent" and [type(a).__name__ for a in agents[1:]] == ["HandCodedAgent"] * 2
     ev = tmp_path / "eval"
     assert main(["eval", f"run={out}", "episodes=5", "progress=false", f"out={ev}"]) == 0
@@ -315,7 +316,7 @@ def test_init_from_a_3v2_source_trained_first(tmp_path):
     scratch = tmp_path / "scratch"
     assert main(["train", *TR, f"out={scratch}"]) == 0
     assert (out / "episodes.kwy").read_bytes() != (scratch / "episodes.kwy").read_bytes()
-    _, _, agents, _ = train_mod.load_agents(out)
+    _, _, agents, _ = load_agents(out)
     with np.load(out / "checkpoint" / "keeper_4.npz") as f:
         assert np.array_equal(agents[3].theta, f["theta"]) and f["widths"].tolist() == agents[3].widths.tolist()
     assert agents[3].widths.tolist() == [2, 2, 3, 3, 2, 3, 3, 2, 3, 3, 3, 3, 3, 4, 4, 4, 10, 10, 10]

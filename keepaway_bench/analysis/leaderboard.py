@@ -46,6 +46,7 @@ from typing import Any, Sequence
 import numpy as np
 import pandas as pd
 
+from ..atomic import write_atomic
 from ..task import ConfigError, env_version, parse_options
 from .curves import WINDOW, learning_curve, mean_ci
 
@@ -402,9 +403,7 @@ def to_markdown(df: pd.DataFrame) -> str:
 
 def _write_atomic(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
 def _options(args: list[str]) -> tuple[list[str], float | None, float, int, int, str, bool]:

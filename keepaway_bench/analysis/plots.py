@@ -25,7 +25,6 @@ A kind without runs to show is skipped with a warning. The written paths go to s
 from __future__ import annotations
 
 import math
-import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +33,7 @@ from typing import Any, Sequence
 import numpy as np
 import pandas as pd
 
+from ..atomic import write_atomic
 from ..task import ConfigError, parse_options
 from .curves import WINDOW, learning_curve, mean_ci
 from .leaderboard import FROZEN, Run, collect, leaderboard
@@ -310,14 +310,7 @@ def summary_figure(board: pd.DataFrame, last_hours: float = 5.0):
 def save_png(fig, path: Path) -> Path:
     """Write ``fig`` as a PNG at ``path`` atomically (a temporary file in the same folder, then rename)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        fig.savefig(tmp, format="png", dpi=120)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    return write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
 
 
 def _options(args: list[str]) -> tuple[list[str], Path, list[str], int, float]:

@@ -10,6 +10,7 @@ from typing import IO
 import numpy as np
 import pandas as pd
 
+from ..atomic import write_atomic
 from ..task import TaskSpec, _fmt_len
 
 KWY_FIELDS = (
@@ -51,9 +52,8 @@ class KwyWriter:
             n_header = header.count("\n")
             if "".join(lines[:n_header]) != header or len(lines) < n_header + keep_episodes:
                 raise ValueError(f"{path}: not the .kwy log of this task with {keep_episodes} episodes")
-            tmp = Path(str(path) + ".tmp")
-            tmp.write_text("".join(lines[:n_header + keep_episodes]), encoding="ascii")
-            os.replace(tmp, path)
+            kept = "".join(lines[:n_header + keep_episodes])
+            write_atomic(path, lambda tmp: tmp.write_text(kept, encoding="ascii"))
             self._f = open(path, "a", encoding="ascii", newline="\n")
         self._f.flush()
 
@@ -119,15 +119,15 @@ def episodes_frame(rows: list[tuple], with_fields: bool = False) -> pd.DataFrame
 
 def write_kwy_atomic(path: Path, task: TaskSpec, df: pd.DataFrame) -> None:
     """The .kwy log of a finished episodes table, written to a temporary file and renamed into place."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", encoding="ascii", newline="\n") as f:
-        f.write(kwy_header(task))
-        for r in df.itertuples(index=False):
-            f.write(f"{r.episode}\t{r.start}\t{r.end}\t{r.duration}\t{r.reason}\n")
-    os.replace(tmp, path)
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", encoding="ascii", newline="\n") as f:
+            f.write(kwy_header(task))
+            for r in df.itertuples(index=False):
+                f.write(f"{r.episode}\t{r.start}\t{r.end}\t{r.duration}\t{r.reason}\n")
+
+    write_atomic(path, write)
 
 
 def write_parquet_atomic(df: pd.DataFrame, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    df.to_parquet(tmp, index=False)
-    os.replace(tmp, path)
+    """The table as parquet, written whole (atomic.write_atomic)."""
+    write_atomic(path, lambda tmp: df.to_parquet(tmp, index=False))

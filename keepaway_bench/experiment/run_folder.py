@@ -18,17 +18,15 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from .. import __version__
+from ..atomic import write_atomic
 from ..task import ConfigError, TaskSpec, env_version
 
 LOCK = ".lock"  # in a run folder while a process writes it (FolderLock); gone when it is done
 
 
 def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
-        json.dump(data, f, indent=2, sort_keys=True)
-        f.write("\n")
-    os.replace(tmp, path)
+    """``data`` as indented JSON with sorted keys (run.json, state.json), written whole (atomic.write_atomic)."""
+    write_atomic(path, lambda tmp: tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8"))
 
 
 def _git_commit() -> str | None:

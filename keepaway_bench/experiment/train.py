@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import sys
 import tempfile
 import time
@@ -30,6 +29,7 @@ from ..algorithms import registry
 from ..algorithms.base import AlgorithmEntry, torch_threads
 from ..analysis.curves import CYCLES_PER_HOUR, WINDOW, learning_curve
 from ..sim.native_policy import POLICY_EXTERNAL
+from ..atomic import write_atomic
 from ..game import Episode, Game
 from ..task import STANDARD_TASKS, ConfigError, TaskSpec, env_version
 from .agents import PRETRAINED, fixed_teammates, load_agents, read_train_run, resolve_algorithm
@@ -555,10 +555,8 @@ def write_curve(df: Any, path: Path, title: str, evals: Any = None) -> None:
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp)
+    write_atomic(path, fig.savefig, suffix=".tmp.png")  # savefig reads the format from the extension
     plt.close(fig)
-    os.replace(tmp, path)
 
 
 def default_out(task: TaskSpec, name: str) -> Path:

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from pathlib import Path
 
+from ..atomic import write_atomic
 from ..task import ConfigError, parse_options
 from .rcg import RcgError, RcgLog, read_rcg, write_rcg
 from .replay import Decision, Replay, capture
@@ -63,15 +63,7 @@ def write(replay: Replay, out: str | os.PathLike, fps: float = 10.0) -> int:
                ".rcg.gz": lambda r, p, _fps: write_rcg(p, r, gz=True)}
     writer = writers[kind]
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        writer(replay, Path(tmp), fps)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, lambda tmp: writer(replay, tmp, fps))
     return path.stat().st_size
 
 
