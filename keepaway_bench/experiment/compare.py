@@ -33,7 +33,7 @@ import pandas as pd
 from ..analysis.curves import WINDOW, mean_ci
 from ..task import ConfigError, TaskSpec, parse_options
 from .config import compose_config
-from .run_folder import remove_run_folder
+from .run_folder import read_run_json, remove_run_folder
 
 DEFAULTS = {"learners": "sarsa,dqn,ppo,torchrl_dqn,torchrl_ppo", "policies": "random,always_hold,handcoded",
             "seeds": "3", "sim_hours": "10", "eval_episodes": "1000", "task": "3v2", "perception": "full",
@@ -67,11 +67,8 @@ def _task_name(overrides: tuple[str, ...]) -> str:
 
 def _complete(path: Path, opts: dict[str, str]) -> bool:
     """A kept run: run.json complete, on the options' configuration."""
-    try:
-        meta = json.loads((path / "run.json").read_text())
-        return meta["status"] == "complete" and meta["task"] == task_name(opts)
-    except (OSError, ValueError, KeyError):
-        return False
+    meta = read_run_json(path)
+    return meta is not None and meta.get("status") == "complete" and meta.get("task") == task_name(opts)
 
 
 def _learner_job(name: str, seed: int, opts: dict[str, str], out: Path) -> None:

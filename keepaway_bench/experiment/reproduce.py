@@ -32,7 +32,7 @@ import pandas as pd
 
 from ..analysis.curves import WINDOW, learning_curve, t95
 from ..task import ConfigError, TaskSpec, int_or_text, parse_options
-from .run_folder import remove_run_folder
+from .run_folder import read_run_json, remove_run_folder
 
 # spec §16 R3: keepaway-0.6 tools/example.kwy, 1000-episode window means at h simulated hours
 R3 = [(1, 7.1), (2, 8.3), (4, 8.8), (6, 9.5), (8, 10.2), (12, 11.1), (15, 11.1), (20, 12.0), (30, 12.0),
@@ -42,11 +42,8 @@ FIDELITY = {0: Path("results/fidelity"), 1: Path("results/v1/fidelity")}  # the 
 
 def _complete(run: Path, hours: float, task: TaskSpec) -> bool:
     """A kept trial: run.json complete, trained for ``hours`` on ``task``'s configuration, with its episodes table."""
-    try:
-        meta = json.loads((run / "run.json").read_text())
-    except (OSError, ValueError):
-        return False
-    return (meta.get("status") == "complete" and (run / "episodes.parquet").exists() and meta.get("task") == task.name
+    meta = read_run_json(run)
+    return (meta is not None and meta.get("status") == "complete" and (run / "episodes.parquet").exists() and meta.get("task") == task.name
             and meta.get("config", {}).get("budget", {}).get("sim_hours") == hours)
 
 

@@ -24,6 +24,22 @@ from ..task import ConfigError, TaskSpec, env_version
 LOCK = ".lock"  # in a run folder while a process writes it (FolderLock); gone when it is done
 
 
+def read_run_json(folder: str | Path) -> dict[str, Any] | None:
+    """``folder``/run.json as a dict, None where it is missing or not a JSON object: the one reader of a
+    run's status for the tools that skip or redo runs (sweeps, reproduce, compare, nested train runs)."""
+    try:
+        meta = json.loads((Path(folder) / "run.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+        return None
+    return meta if isinstance(meta, dict) else None
+
+
+def run_complete(folder: str | Path) -> bool:
+    """Whether ``folder`` holds a run that finished (run.json's status ``complete``)."""
+    meta = read_run_json(folder)
+    return meta is not None and meta.get("status") == "complete"
+
+
 def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
     """``data`` as indented JSON with sorted keys (run.json, state.json), written whole (atomic.write_atomic)."""
     write_atomic(path, lambda tmp: tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8"))

@@ -19,7 +19,6 @@ end, and the command's exit code is 2 if any job failed or did not write a compl
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import socket
@@ -29,6 +28,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..task import ConfigError
+from .run_folder import read_run_json
 
 MULTIRUN_FLAGS = ("-m", "--multirun")
 # Hydra writes no .hydra/ folder and no log file into a job's folder: the folder is the run folder,
@@ -62,11 +62,11 @@ def _job_outcomes(sweep_dir: Path) -> tuple[list[Path], list[tuple[Path, str]]]:
     """Complete job folders, and the others with their status."""
     done, bad = [], []
     for job in sorted((p for p in sweep_dir.iterdir() if p.is_dir()), key=lambda p: (len(p.name), p.name)):
-        try:
-            meta = json.loads((job / "run.json").read_text())
-            status = meta.get("status", "?") + (f": {meta['error']}" if meta.get("error") else "")
-        except (OSError, ValueError):
+        meta = read_run_json(job)
+        if meta is None:
             status = "no run.json"
+        else:
+            status = meta.get("status", "?") + (f": {meta['error']}" if meta.get("error") else "")
         if status == "complete":
             done.append(job)
         else:

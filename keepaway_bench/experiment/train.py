@@ -43,7 +43,15 @@ from .checkpoint import (
 )
 from .evaluate import EVAL_FIELD, Summary, check_fields, compile_notice, eval_fields, play_fields, restart_clock
 from .records import KwyWriter, episodes_frame, write_parquet_atomic
-from .run_folder import RunFolder, recorded_task, remove_run_folder, sigterm_interrupts, task_fields, write_json_atomic
+from .run_folder import (
+    RunFolder,
+    recorded_task,
+    remove_run_folder,
+    run_complete,
+    sigterm_interrupts,
+    task_fields,
+    write_json_atomic,
+)
 
 EVAL_COLUMNS = ["sim_hours", "evaluation", "field", "episode", "duration", "reason"]
 
@@ -211,11 +219,7 @@ def _source_config(cfg: dict[str, Any], hours: float, **changes: Any) -> dict[st
 def _nested_run(cfg: dict[str, Any], folder: Path) -> Path:
     """``folder`` holding the complete train run of ``cfg``: trained now unless it is there already (a
     resumed run); one that was cut off starts again."""
-    try:
-        status = json.loads((folder / "run.json").read_text()).get("status")
-    except (OSError, ValueError):
-        status = None
-    if status != "complete":
+    if not run_complete(folder):
         remove_run_folder(folder)
         run_train({**cfg, "out": str(folder)})
     return folder
