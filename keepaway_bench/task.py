@@ -16,6 +16,8 @@ PROFILES = ("classic", "modern")
 PERCEPTIONS = ("full", "unrestricted", "narrow")
 SEE_PHASES = ("random", "aligned")
 VERSIONS = (0, 1)  # the dynamics (TaskSpec.version)
+CYCLES_PER_SECOND = 10  # one server cycle is 100 ms (§2.3): an episode of d cycles lasts d / CYCLES_PER_SECOND s
+CYCLES_PER_HOUR = 36000  # one simulated hour (§3.2)
 # the pitch (spec §2.1: |x| <= 52.5, |y| <= 34): a larger region has play the skills cannot follow off the
 # pitch, and takers that need a run across the whole region for each episode (1e9 m: ~28 000 simulated hours)
 PITCH_LENGTH, PITCH_WIDTH = 105.0, 68.0

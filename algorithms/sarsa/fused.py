@@ -12,10 +12,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from keepaway_bench.sim.native_policy import POLICY_EXTERNAL
-from keepaway_bench.analysis.curves import CYCLES_PER_HOUR
 from keepaway_bench.game import Episode, Game
 from keepaway_bench.sim.engine import run_field
+from keepaway_bench.sim.native_policy import POLICY_EXTERNAL
 from keepaway_bench.sim.world import (
     CYCLE,
     EV_DECISION,
@@ -26,6 +25,7 @@ from keepaway_bench.sim.world import (
     LAST_START,
     REASON_CHARS,
 )
+from keepaway_bench.task import CYCLES_PER_HOUR
 
 from .agent import MemoryFullError, SarsaAgent, sarsa_end, sarsa_start, sarsa_step, select_inputs
 

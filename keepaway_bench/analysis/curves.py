@@ -1,7 +1,7 @@
 """Learning curves and window means of episode durations (spec §14.2, §16 R3, §17 Q12).
 
 All functions take episode durations in cycles in episode order; hours are simulated hours
-(cumulative cycles / 36 000) and means are in seconds (cycles / 10).
+(cumulative cycles / 36 000) and means are in seconds (cycles / CYCLES_PER_SECOND).
 """
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ from typing import Sequence
 
 import numpy as np
 
-CYCLES_PER_HOUR = 36000  # one simulated hour (§3.2)
+from ..task import CYCLES_PER_HOUR, CYCLES_PER_SECOND
+
 WINDOW = 1000  # episodes per window (keepaway-0.6 README: `winsum 1000 0.01`)
 
 
@@ -50,7 +51,7 @@ def learning_curve(durations: np.ndarray, window: int = WINDOW, alpha: float | N
     if w == 0:
         return hours, hours
     c = np.concatenate([[0.0], np.cumsum(d)])
-    y = (c[w:] - c[:-w]) / w / 10.0
+    y = (c[w:] - c[:-w]) / w / CYCLES_PER_SECOND
     x = hours[w - 1:]
     if winsum_compat:
         x = x - x[0]
@@ -72,7 +73,7 @@ def mean_at_hours(durations: np.ndarray, hours: list[float], window: int = WINDO
     for h in hours:
         i = min(int(np.searchsorted(cum, h)), len(d) - 1)
         lo, hi = max(0, i - window // 2), min(len(d), i + window // 2)
-        out.append(float(d[lo:hi].mean() / 10.0))
+        out.append(float(d[lo:hi].mean() / CYCLES_PER_SECOND))
     return out
 
 
@@ -89,10 +90,10 @@ def describe_kwy(path: str) -> str:
     hours = cumulative_hours(d)
     at = mean_at_hours(d, [h for h in R3_HOURS if h <= hours[-1]])
     return "\n".join([
-        f"{path}: {len(d)} episodes, {hours[-1]:.1f} simulated h, mean {d.mean() / 10:.2f} s, "
+        f"{path}: {len(d)} episodes, {hours[-1]:.1f} simulated h, mean {d.mean() / CYCLES_PER_SECOND:.2f} s, "
         f"{100 * (e['reason'] == 'o').mean():.0f}% 'o'",
-        f"first {min(WINDOW, len(d))} episodes (0-{hours[min(WINDOW, len(d)) - 1]:.2f} h): mean {d[:WINDOW].mean() / 10:.2f} s; "
-        f"last {min(WINDOW, len(d))}: mean {d[-WINDOW:].mean() / 10:.2f} s, median {np.median(d[-WINDOW:]) / 10:.2f} s",
+        f"first {min(WINDOW, len(d))} episodes (0-{hours[min(WINDOW, len(d)) - 1]:.2f} h): mean {d[:WINDOW].mean() / CYCLES_PER_SECOND:.2f} s; "
+        f"last {min(WINDOW, len(d))}: mean {d[-WINDOW:].mean() / CYCLES_PER_SECOND:.2f} s, median {np.median(d[-WINDOW:]) / CYCLES_PER_SECOND:.2f} s",
         "window means at h (R3 convention): " + ", ".join(f"{h} h {v:.2f}" for h, v in zip(R3_HOURS, at)),
     ])
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..task import ConfigError
+from ..task import CYCLES_PER_SECOND, ConfigError
 from .curves import mean_ci
 
 HEADER = ("| configuration | policy | mean (95% CI over fields) | fields | field means, min-max | between-field sd | "
@@ -36,11 +36,11 @@ def spread(run_dir: Path) -> dict[str, float | int | str]:
         raise ConfigError(f"field_spread: {str(run_dir)!r} has no episodes on two or more fields; allowed: an "
                           "evaluation's run folder")
     g = df.groupby("field")["duration"]
-    means = g.mean().to_numpy() / 10.0
+    means = g.mean().to_numpy() / CYCLES_PER_SECOND
     mean, half = mean_ci(means)
-    within = math.sqrt(float(np.mean((g.std(ddof=1) / 10.0) ** 2 / g.size())))
+    within = math.sqrt(float(np.mean((g.std(ddof=1) / CYCLES_PER_SECOND) ** 2 / g.size())))
     return {"task": str(meta.get("task")), "algorithm": str(meta.get("algorithm")), "fields": len(means),
-            "mean_s": float(df["duration"].mean()) / 10.0, "ci95_s": half, "min_s": float(means.min()),
+            "mean_s": float(df["duration"].mean()) / CYCLES_PER_SECOND, "ci95_s": half, "min_s": float(means.min()),
             "max_s": float(means.max()), "field_sd_s": float(means.std(ddof=1)), "expected_sd_s": within}
 
 

@@ -47,7 +47,7 @@ import numpy as np
 import pandas as pd
 
 from ..atomic import write_atomic
-from ..task import ConfigError, env_version, parse_options
+from ..task import CYCLES_PER_SECOND, ConfigError, env_version, parse_options
 from .curves import WINDOW, learning_curve, mean_ci
 
 DEFAULTS = {"threshold": "handcoded", "last_hours": "5", "bootstrap": "10000", "seed": "0", "out": "", "nested": "true"}
@@ -139,9 +139,9 @@ def field_t_interval(run: Run) -> tuple[float, float]:
     ``keepaway-bench eval`` prints (experiment/evaluate.py Summary); NaN for a run on one field."""
     if run.fields is None or len(np.unique(run.fields)) < 2:
         return float("nan"), float("nan")
-    means = np.array([run.durations[run.fields == f].mean() for f in np.unique(run.fields)]) / 10.0
+    means = np.array([run.durations[run.fields == f].mean() for f in np.unique(run.fields)]) / CYCLES_PER_SECOND
     mean, half = mean_ci(means)
-    centre = float(run.durations.mean()) / 10.0
+    centre = float(run.durations.mean()) / CYCLES_PER_SECOND
     return centre - half, centre + half
 
 
@@ -150,7 +150,7 @@ def run_score(run: Run, last_hours: float) -> float:
     d = run.durations
     if run.kind == "train":
         d = d[run.sim_hours > run.sim_hours[-1] - last_hours]
-    return float(d.mean()) / 10.0
+    return float(d.mean()) / CYCLES_PER_SECOND
 
 
 def hours_to(run: Run, threshold: float) -> float | None:
@@ -332,7 +332,7 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
             if kind == "train" and r.sim_hours[-1] < last_hours:
                 warnings.append(f"{r.path}: {r.sim_hours[-1]:.2f} simulated hours < last_hours={last_hours:g}; "
                                 "its score is the mean of all its episodes")
-        start = float(np.mean([r.durations[:WINDOW].mean() / 10.0 for r in rs])) if kind == "train" else float("nan")
+        start = float(np.mean([r.durations[:WINDOW].mean() / CYCLES_PER_SECOND for r in rs])) if kind == "train" else float("nan")
         n_fields = sum(1 if r.fields is None else len(np.unique(r.fields)) for r in rs)
         rows.append({"task": task, "algorithm": alg, "kind": kind, "budget": budget, "seeds": len(rs),
                      "fields": n_fields, "start": start,

@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 from ..atomic import write_atomic
-from ..task import ConfigError, parse_options
+from ..task import CYCLES_PER_SECOND, ConfigError, parse_options
 from .curves import WINDOW, learning_curve, mean_ci
 from .leaderboard import FROZEN, Run, collect, leaderboard
 
@@ -199,7 +199,7 @@ def histogram_data(runs: Sequence[Run], max_bins: int = MAX_BINS,
     for task, policies in sorted(by.items()):
         cycles = {p: np.concatenate([r.durations for r in rs]) for p, rs in policies.items()}
         pooled = np.concatenate(list(cycles.values()))
-        top = max(float(np.percentile(pooled, tail_quantile)) / 10.0, 0.1)
+        top = max(float(np.percentile(pooled, tail_quantile)) / CYCLES_PER_SECOND, 0.1)
         step = _nice_step(top, max_bins)
         step_c = int(round(step * 10))  # bin width in cycles (durations are whole cycles)
         nbins = max(1, math.ceil(top / step))
@@ -209,9 +209,9 @@ def histogram_data(runs: Sequence[Run], max_bins: int = MAX_BINS,
             d = cycles[p]
             counts, _ = np.histogram(np.minimum(d, edges_c[-1] - 0.5), bins=edges_c)
             shares[p] = counts / len(d)
-            stats[p] = {"episodes": len(d), "runs": len(policies[p]), "mean": float(d.mean()) / 10.0,
-                        "median": float(np.median(d)) / 10.0}
-        out[task] = TaskHistograms(task, (edges_c + 0.5) / 10.0, shares, stats)
+            stats[p] = {"episodes": len(d), "runs": len(policies[p]), "mean": float(d.mean()) / CYCLES_PER_SECOND,
+                        "median": float(np.median(d)) / CYCLES_PER_SECOND}
+        out[task] = TaskHistograms(task, (edges_c + 0.5) / CYCLES_PER_SECOND, shares, stats)
     return out
 
 

@@ -10,6 +10,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
+from ..task import CYCLES_PER_SECOND
 from .vector_env import KeepawayVectorEnv
 
 
@@ -63,7 +64,7 @@ class KeepawaySB3VecEnv(VecEnv):
                 item["TimeLimit.truncated"] = bool(truncated[b] and not terminated[b])
                 item["final_info"] = final
                 item["episode"] = {"r": float(self._returns[b]), "l": int(self._lengths[b]),
-                                   "t": final["duration"] / 10.0}
+                                   "t": final["duration"] / CYCLES_PER_SECOND}
                 self._returns[b] = 0.0
                 self._lengths[b] = 0
             infos.append(item)

@@ -14,10 +14,9 @@ import numpy as np
 
 from ..algorithms import registry
 from ..algorithms.base import AlgorithmConfig, AlgorithmEntry
-from ..analysis.curves import CYCLES_PER_HOUR
 from ..sim import params as prm_mod
 from ..sim.native_policy import POLICY_EXTERNAL
-from ..task import ConfigError, TaskSpec
+from ..task import CYCLES_PER_HOUR, ConfigError, TaskSpec
 from .checkpoint import CHECKPOINT, find_checkpoint, read_state
 from .run_folder import recorded_task
 

@@ -10,8 +10,7 @@ import shutil
 from pathlib import Path
 from typing import Any, Callable
 
-from ..analysis.curves import CYCLES_PER_HOUR
-from ..task import ConfigError
+from ..task import CYCLES_PER_HOUR, ConfigError
 from .run_folder import write_json_atomic
 
 EPS_HOURS = 1e-9  # below one cycle: a sum of checkpoint or evaluation intervals that float rounding put past the hour it names

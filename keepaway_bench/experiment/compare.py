@@ -31,7 +31,7 @@ from pathlib import Path
 import pandas as pd
 
 from ..analysis.curves import WINDOW, mean_ci
-from ..task import ConfigError, TaskSpec, parse_options
+from ..task import CYCLES_PER_SECOND, ConfigError, TaskSpec, parse_options
 from .config import compose_config
 from .run_folder import read_run_json, remove_run_folder
 
@@ -115,7 +115,7 @@ def summarize(out: Path, learners: list[str], policies: list[str], opts: dict[st
         for seed in range(seeds):
             run = out / name / f"seed{seed}"
             meta = json.loads((run / "run.json").read_text())
-            last.append(pd.read_parquet(run / "episodes.parquet")["duration"].iloc[-WINDOW:].mean() / 10.0)
+            last.append(pd.read_parquet(run / "episodes.parquet")["duration"].iloc[-WINDOW:].mean() / CYCLES_PER_SECOND)
             frozen.append(json.loads((run / "eval" / "run.json").read_text())["summary"]["mean_s"])
             wall.append(meta["wall_s"])
             dps.append(meta["decisions_per_s"])

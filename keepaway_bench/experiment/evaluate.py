@@ -14,10 +14,10 @@ from tqdm import tqdm
 
 from ..algorithms.base import AlgorithmEntry, torch_threads
 from ..sim.native_policy import POLICY_EXTERNAL
-from ..analysis.curves import CYCLES_PER_HOUR, t95
+from ..analysis.curves import t95
 from ..game import Episode, Game
 from ..sim.world import field_seeds
-from ..task import ConfigError, TaskSpec
+from ..task import CYCLES_PER_HOUR, CYCLES_PER_SECOND, ConfigError, TaskSpec
 from .agents import load_agents, native_setup, resolve_algorithm
 from .records import episodes_frame, write_kwy_atomic, write_parquet_atomic
 from .run_folder import RunFolder, sigterm_interrupts, task_fields
@@ -85,7 +85,7 @@ class Summary:
            fields: np.ndarray | None = None) -> "Summary":
         """The summary of episodes (durations in cycles, reasons 'o' / 't' / 'x'); ``fields``: each
         episode's field index (None: one field)."""
-        d = np.asarray(durations_cycles, dtype=np.float64) / 10.0
+        d = np.asarray(durations_cycles, dtype=np.float64) / CYCLES_PER_SECOND
         n = len(d)
         sd = float(d.std(ddof=1)) if n > 1 else 0.0
         f = np.zeros(n, dtype=np.int64) if fields is None else np.asarray(fields)
@@ -261,7 +261,7 @@ def evaluate_into(out: Path, task: TaskSpec, seed: int, episodes: int, fields: i
     s = Summary.of(task.name, df["duration"].to_numpy(), df["reason"].to_numpy(), df["field"].to_numpy())
     seeds = field_seeds(seed, fields, first=first_field)
     per = [{"field": first_field + f, "seed": int(seeds[f]), "episodes": len(eps),
-            "mean_s": float(np.mean([e.duration for e in eps]) / 10.0)} for f, eps in enumerate(per_field)]
+            "mean_s": float(np.mean([e.duration for e in eps]) / CYCLES_PER_SECOND)} for f, eps in enumerate(per_field)]
     return s, {"summary": dataclasses.asdict(s), "fields": per, "cycles": int(cycles), "sim_hours": s.sim_hours,
                "cycles_per_s": round(cycles / max(wall, 1e-9), 1)}
 

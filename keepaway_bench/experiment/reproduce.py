@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from ..analysis.curves import WINDOW, learning_curve, t95
-from ..task import ConfigError, TaskSpec, int_or_text, parse_options
+from ..task import CYCLES_PER_SECOND, ConfigError, TaskSpec, int_or_text, parse_options
 from .run_folder import read_run_json, remove_run_folder
 
 # spec §16 R3: keepaway-0.6 tools/example.kwy, 1000-episode window means at h simulated hours
@@ -92,7 +92,7 @@ def summarize(out: Path, modes: list[str], seeds: int, hours: float, base: TaskS
             df = pd.read_parquet(out / mode / f"seed{seed}" / "episodes.parquet")
             x, y = learning_curve(df["duration"].to_numpy())
             curves.append(np.interp(grid, x, y, left=np.nan))
-            finals.append(df["duration"].iloc[-WINDOW:].mean() / 10.0)
+            finals.append(df["duration"].iloc[-WINDOW:].mean() / CYCLES_PER_SECOND)
         c = np.array(curves)
         c[:, np.isnan(c).any(axis=0)] = np.nan  # the band starts once every trial has a full window
         known = ~np.isnan(c[0])

@@ -27,11 +27,11 @@ from tqdm import tqdm
 
 from ..algorithms import registry
 from ..algorithms.base import AlgorithmEntry, torch_threads
-from ..analysis.curves import CYCLES_PER_HOUR, WINDOW, learning_curve
+from ..analysis.curves import WINDOW, learning_curve
 from ..sim.native_policy import POLICY_EXTERNAL
 from ..atomic import write_atomic
 from ..game import Episode, Game
-from ..task import STANDARD_TASKS, ConfigError, TaskSpec, env_version
+from ..task import CYCLES_PER_HOUR, CYCLES_PER_SECOND, STANDARD_TASKS, ConfigError, TaskSpec, env_version
 from .agents import PRETRAINED, fixed_teammates, load_agents, read_train_run, resolve_algorithm
 from .checkpoint import (
     CHECKPOINT,
@@ -257,7 +257,7 @@ class Records:
         total = self.bar.total  # the budget's hours; the last episode ends past them
         self.bar.update((min(self.sim_hours, total) if total else self.sim_hours) - self.bar.n)
         if len(self.rows) % 50 == 0:
-            d = np.array([r[3] for r in self.rows[-WINDOW:]]) / 10.0
+            d = np.array([r[3] for r in self.rows[-WINDOW:]]) / CYCLES_PER_SECOND
             self.bar.set_postfix(episodes=len(self.rows), window_mean_s=f"{d.mean():.2f}",
                                  cyc_s=f"{self.cycles / max(self.wall_s, 1e-9):,.0f}")
 
@@ -552,7 +552,7 @@ def write_curve(df: Any, path: Path, title: str, evals: Any = None) -> None:
     ax.plot(x, y, label="training episodes")
     if evals is not None and len(evals):
         g = evals.groupby("evaluation").agg(h=("sim_hours", "first"), d=("duration", "mean"))
-        ax.plot(g["h"], g["d"] / 10.0, "o-", label=f"frozen evaluation ({evals.groupby('evaluation').size().iloc[0]} episodes)")
+        ax.plot(g["h"], g["d"] / CYCLES_PER_SECOND, "o-", label=f"frozen evaluation ({evals.groupby('evaluation').size().iloc[0]} episodes)")
         ax.legend(fontsize=8)
     ax.set_xlabel("simulated hours")
     ax.set_ylabel(f"mean episode duration (s), window {min(WINDOW, len(df))}")

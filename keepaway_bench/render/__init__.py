@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 
 from ..atomic import write_atomic
-from ..task import ConfigError, parse_options
+from ..task import CYCLES_PER_SECOND, ConfigError, parse_options
 from .rcg import RcgError, RcgLog, read_rcg, write_rcg
 from .replay import Decision, Replay, capture
 
@@ -92,7 +92,7 @@ def main(args: list[str]) -> int:
     fps = check_fps(opts["fps"])
     r = render(opts["run"], out, episode, fps)
     ep = r.episode
-    print(f"episode {ep.number} of {opts['run']}: cycles {ep.start}..{ep.end} ({ep.duration / 10:.1f} s, "
+    print(f"episode {ep.number} of {opts['run']}: cycles {ep.start}..{ep.end} ({ep.duration / CYCLES_PER_SECOND:.1f} s, "
           f"{ep.reason}), {r.frames} frames, {len(r.decisions)} decisions")
     print(f"wrote {out} ({out.stat().st_size / 1024:.1f} KiB)")
     return 0

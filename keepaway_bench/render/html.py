@@ -11,6 +11,7 @@ import html
 import json
 from pathlib import Path
 
+from ..task import CYCLES_PER_SECOND
 from . import scene
 from .replay import REASONS, Replay
 
@@ -37,6 +38,7 @@ def replay_data(replay: Replay, fps: float = 10.0) -> dict:
         "ball": [[round(float(b[0]), 2), round(float(b[1]), 2)] for b in replay.ball],
         "decisions": [[d.cycle - ep.start, d.keeper, d.action, d.receiver, d.text()] for d in replay.decisions],
         "recent": scene.RECENT,
+        "cycles_per_second": CYCLES_PER_SECOND,
         "colors": {k: "rgb(%d,%d,%d)" % v for k, v in scene.COLOURS.items()},
     }
 
@@ -106,14 +108,14 @@ _JS = r"""
     const b = R.ball[i];
     disc(X(b[0]), Y(b[1]), br, C.ball, C.outline);
     const c = R.cycles[i], ep = R.episode;
-    timeEl.textContent = "cycle " + c + "   t = " + ((c - ep.start) / 10).toFixed(1) + " s of " +
-      (ep.duration / 10).toFixed(1) + " s   frame " + (i + 1) + "/" + N;
+    timeEl.textContent = "cycle " + c + "   t = " + ((c - ep.start) / R.cycles_per_second).toFixed(1) + " s of " +
+      (ep.duration / R.cycles_per_second).toFixed(1) + " s   frame " + (i + 1) + "/" + N;
     let text, now = false;
     if (j < 0) text = "no decision yet";
     else {
       const t = byFrame[j].map((d) => "#" + (d[1] + 1) + " " + d[4]).join(", ");
       now = j === i;
-      text = now ? "decides: " + t : "last decision (" + ((i - j) / 10).toFixed(1) + " s ago): " + t;
+      text = now ? "decides: " + t : "last decision (" + ((i - j) / R.cycles_per_second).toFixed(1) + " s ago): " + t;
     }
     if (i === N - 1) text += "; ends at cycle " + ep.end + ": " + ep.reason_text;
     decEl.textContent = text; decEl.className = now ? "now" : "";
@@ -172,7 +174,7 @@ def page(replay: Replay, fps: float = 10.0) -> str:
 </head>
 <body>
 <h1>{title}</h1>
-<div>cycles {ep.start}..{ep.end} ({ep.duration / 10:.1f} s), {html.escape(REASONS.get(ep.reason, ep.reason))}
+<div>cycles {ep.start}..{ep.end} ({ep.duration / CYCLES_PER_SECOND:.1f} s), {html.escape(REASONS.get(ep.reason, ep.reason))}
 &nbsp;|&nbsp; {legend}</div>
 <div id="info"><span id="time"></span>
 <span id="dec"></span></div>

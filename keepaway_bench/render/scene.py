@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..sim.params import PITCH_HALF_LENGTH, PITCH_HALF_WIDTH
+from ..task import CYCLES_PER_SECOND
 from .replay import REASONS, Replay
 
 # RGB colours; the tests count pixels of FIELD, KEEPER and TAKER
@@ -55,7 +56,7 @@ def last_decision(replay: Replay) -> np.ndarray:
 
 def time_line(replay: Replay, i: int) -> str:
     c = int(replay.cycles[i])
-    return (f"cycle {c}   t = {(c - replay.episode.start) / 10:.1f} s of {replay.episode.duration / 10:.1f} s   "
+    return (f"cycle {c}   t = {(c - replay.episode.start) / CYCLES_PER_SECOND:.1f} s of {replay.episode.duration / CYCLES_PER_SECOND:.1f} s   "
             f"frame {i + 1}/{replay.frames}")
 
 
@@ -67,7 +68,7 @@ def decision_line(replay: Replay, i: int, at: dict, last: np.ndarray) -> tuple[s
     text = ", ".join(f"#{d.keeper + 1} {d.text()}" for d in at[j])
     if j == i:
         return f"decides: {text}", True
-    return f"last decision ({(i - j) / 10:.1f} s ago): {text}", False
+    return f"last decision ({(i - j) / CYCLES_PER_SECOND:.1f} s ago): {text}", False
 
 
 def end_line(replay: Replay) -> str:

@@ -25,7 +25,7 @@ from ..analysis.curves import mean_ci
 from ..experiment.evaluate import play_fields
 from ..experiment.records import read_kwy
 from ..sim import params as prm_mod
-from ..task import VERSIONS, ConfigError, parse_options
+from ..task import CYCLES_PER_SECOND, VERSIONS, ConfigError, parse_options
 from .validate import CELLS, POLICIES, cell_parts, cell_task, native_policy
 
 DEFAULTS = {"real": "", "cells": ",".join(CELLS), "fields": "20", "seed": "0", "version": "1", "episodes": "340"}
@@ -41,7 +41,7 @@ def real_lengths(folders: list[Path], cell: str, episodes: int) -> list[np.ndarr
                 log = read_kwy(game / "keepaway.kwy")
             except (OSError, ValueError) as e:
                 raise ConfigError(f"lengths: real: {game / 'keepaway.kwy'} cannot be read ({e})") from None
-            games.append(log.episodes["duration"].to_numpy()[1:episodes + 1] / 10.0)
+            games.append(log.episodes["duration"].to_numpy()[1:episodes + 1] / CYCLES_PER_SECOND)
     if not games:
         raise ConfigError(f"lengths: real: no {cell}-g<k>/keepaway.kwy in {', '.join(map(str, folders))}")
     return games
@@ -53,9 +53,9 @@ def compare_cell(cell: str, games: list[np.ndarray], fields: int, seed: int, ver
     policy, prm_kw = native_policy(POLICIES[cell_parts(cell)[0]])
     real = np.concatenate(games)
     played = play_fields(task, seed, len(real), fields, policy=policy, prm=prm_mod.build(task, **prm_kw))
-    sim = np.array([e.duration / 10.0 for f in played for e in f])
+    sim = np.array([e.duration / CYCLES_PER_SECOND for f in played for e in f])
     real_mean, real_h = mean_ci([g.mean() for g in games])
-    sim_mean, sim_h = mean_ci([np.mean([e.duration for e in f]) / 10.0 for f in played])
+    sim_mean, sim_h = mean_ci([np.mean([e.duration for e in f]) / CYCLES_PER_SECOND for f in played])
     q_real, q_sim = np.percentile(real, [10, 50, 90]), np.percentile(sim, [10, 50, 90])
     mean_ok = abs(sim_mean - real_mean) <= max(real_h, MEAN_TOLERANCE * real_mean)
     q_ok = bool(np.all(np.abs(q_sim - q_real) <= PERCENTILE_TOLERANCE * q_real + 1e-9))

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ..experiment.records import read_kwy
+from ..task import CYCLES_PER_SECOND
 
 POLICIES = ("hand", "hold", "rand")
 READY_LINE = "Hit CTRL-C to exit"  # rcssserver's main.cpp prints it once the server is up
@@ -125,7 +126,7 @@ def kept_durations(kwy: str | os.PathLike, episodes: int | None = None) -> np.nd
 
 def mean_ci(durations_cycles: np.ndarray) -> tuple[float, float]:
     """Mean episode length in seconds (cycles/10) and its normal-approximation 95% half-width."""
-    s = np.asarray(durations_cycles, dtype=float) / 10.0
+    s = np.asarray(durations_cycles, dtype=float) / CYCLES_PER_SECOND
     if len(s) < 2:
         return (float(s.mean()) if len(s) else math.nan, math.nan)
     return float(s.mean()), float(1.96 * s.std(ddof=1) / math.sqrt(len(s)))

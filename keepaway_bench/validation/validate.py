@@ -45,7 +45,7 @@ import pandas as pd
 
 from ..analysis.curves import mean_ci
 from ..experiment.evaluate import play_fields
-from ..task import VERSIONS, ConfigError, TaskSpec, parse_options
+from ..task import CYCLES_PER_SECOND, VERSIONS, ConfigError, TaskSpec, parse_options
 from ..render.rcg import open_log
 from ..sim import params as prm_mod
 from . import behaviour as bh
@@ -116,7 +116,7 @@ def quantities(st: bh.Stats, keepers: int = 3) -> list[Quantity]:
         return {g: np.asarray(fn(frames.get(g, empty)), dtype=float) for g in st.groups}
 
     rows = [
-        Quantity("episode length", "s", per(lambda d: d["duration"] / 10.0, g_ep)),
+        Quantity("episode length", "s", per(lambda d: d["duration"] / CYCLES_PER_SECOND, g_ep)),
         Quantity("ball out of the region", "% of episodes", per(lambda d: 100.0 * (d["reason"] == "o"), g_ep)),
         Quantity("first taker possession", "cycles from the start", per(lambda d: d["first_taker"].dropna(), g_ep)),
         Quantity("passes", "per episode", per(lambda d: d["passes"], g_ep)),
@@ -151,8 +151,8 @@ def compare(cell: str, real: bh.Stats, sim: bh.Stats) -> list[dict]:
 
 def length_summary(st: bh.Stats) -> dict:
     """Episode length in seconds: pooled p10/p50/p90, the group means and their sd."""
-    d = st.episodes["duration"].to_numpy() / 10.0
-    means = st.episodes.groupby("group", sort=False)["duration"].mean().to_numpy() / 10.0
+    d = st.episodes["duration"].to_numpy() / CYCLES_PER_SECOND
+    means = st.episodes.groupby("group", sort=False)["duration"].mean().to_numpy() / CYCLES_PER_SECOND
     p10, p50, p90 = np.percentile(d, [10, 50, 90]) if len(d) else (math.nan,) * 3
     return {"p10": float(p10), "p50": float(p50), "p90": float(p90), "group_means": [round(float(m), 3) for m in means],
             "group_sd": float(np.std(means, ddof=1)) if len(means) > 1 else math.nan}
