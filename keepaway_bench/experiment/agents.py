@@ -16,7 +16,7 @@ from ..algorithms import registry
 from ..algorithms.base import AlgorithmConfig, AlgorithmEntry
 from ..sim import params as prm_mod
 from ..sim.native_policy import POLICY_EXTERNAL
-from ..task import CYCLES_PER_HOUR, ConfigError, TaskSpec
+from ..task import CYCLES_PER_HOUR, STANDARD_TASKS, ConfigError, TaskSpec
 from .checkpoint import CHECKPOINT, find_checkpoint, read_state
 from .run_folder import recorded_task
 
@@ -86,6 +86,25 @@ def fixed_teammates(cfg: dict[str, Any], task: TaskSpec, run_dir: Path) -> tuple
     return frozen, f"frozen {source_entry.name} after {info['sim_hours']:.3g} h"
 
 
+def init_source(cfg: dict[str, Any], run_dir: Path) -> Path:
+    """The train run folder whose learners a run with ``init_from`` starts from (§15.2 S7): for
+    <task>:<hours>, run_dir/source/ (which the run trains first), else the folder named."""
+    name, _, hours = cfg["init_from"].partition(":")
+    return run_dir / "source" if hours and name in STANDARD_TASKS else Path(cfg["init_from"])
+
+
+def transfer_from_run(agents: list, task: TaskSpec, source_dir: Path) -> str:
+    """Initialise ``agents`` from the saved learners of ``source_dir`` (§15.2 S7): keeper k takes source
+    keeper min(k, n_source)'s weights through features.transfer_variable_map. Returns the source's label."""
+    from ..features import transfer_variable_map
+
+    source_task, source_entry, sources, info = load_agents(source_dir)
+    vmap = transfer_variable_map((source_task.keepers, source_task.takers), (task.keepers, task.takers))
+    for k, agent in enumerate(agents):
+        agent.transfer_from(sources[min(k, len(sources) - 1)], vmap)
+    return f"{source_task.task_id} {source_entry.name} after {info['sim_hours']:.3g} h"
+
+
 def load_agents(run_dir: Path) -> tuple[TaskSpec, AlgorithmEntry, list, dict[str, Any]]:
     """The saved agents of a train run folder (its checkpoint/), frozen: greedy, no learning. Returns the
     run's task, its algorithm, one agent per keeper, and what was loaded (folder, the run's status, the
@@ -102,6 +121,8 @@ def load_agents(run_dir: Path) -> tuple[TaskSpec, AlgorithmEntry, list, dict[str
     else:
         agents = entry.make_team(task, agent_cfg, int(cfg["seed"]), entry.sharing(cfg.get("agents")))
         n_learners = len(agents)
+        if cfg.get("init_from") is not None:  # the learners' tile widths are the source's (transfer_from)
+            transfer_from_run(agents, task, init_source(cfg, run_dir))
         if cfg.get("teammates") is not None:
             agents, n_learners = agents[:1] + fixed_teammates(cfg, task, run_dir)[0][1:], 1
         for k, a in enumerate(agents[:n_learners]):

@@ -19,7 +19,7 @@ import tempfile
 import time
 import zipfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import pandas as pd
@@ -32,7 +32,15 @@ from ..sim.native_policy import POLICY_EXTERNAL
 from ..atomic import write_atomic
 from ..game import Episode, Game
 from ..task import CYCLES_PER_HOUR, CYCLES_PER_SECOND, STANDARD_TASKS, ConfigError, TaskSpec, env_version
-from .agents import PRETRAINED, fixed_teammates, load_agents, read_train_run, resolve_algorithm
+from .agents import (
+    PRETRAINED,
+    fixed_teammates,
+    init_source,
+    load_agents,
+    read_train_run,
+    resolve_algorithm,
+    transfer_from_run,
+)
 from .checkpoint import (
     CHECKPOINT,
     EPS_HOURS,
@@ -186,18 +194,12 @@ def make_run_team(cfg: dict[str, Any], task: TaskSpec, entry: AlgorithmEntry, ag
 
 def transfer_into(agents: list, cfg: dict[str, Any], task: TaskSpec, out: Path) -> str:
     """Initialise ``agents`` from the learners of ``init_from`` (§15.2 S7; a <task>:<hours> source is trained
-    first into out/source/, unless that holds a complete run): keeper k takes source keeper min(k, n_source)'s
-    weights through features.transfer_variable_map. Returns the label of the source."""
-    from ..features import transfer_variable_map
-
+    first into out/source/, unless that holds a complete run; agents.transfer_from_run). Returns the label
+    of the source."""
     source_cfg, folder = transfer_source(cfg, task)
     if folder is None:
-        folder = _nested_run(source_cfg, out / "source")
-    source_task, source_entry, sources, info = load_agents(folder)
-    vmap = transfer_variable_map((source_task.keepers, source_task.takers), (task.keepers, task.takers))
-    for k, agent in enumerate(agents):
-        agent.transfer_from(sources[min(k, len(sources) - 1)], vmap)
-    return f"{source_task.task_id} {source_entry.name} after {info['sim_hours']:.3g} h"
+        _nested_run(source_cfg, out / "source")
+    return transfer_from_run(agents, task, init_source(cfg, out))
 
 
 def _positive_hours(text: str) -> float | None:
@@ -275,6 +277,32 @@ def budget_spent(cfg: dict[str, Any], records: Records) -> bool:
             or (b.get("episodes") is not None and len(records.rows) >= b["episodes"]))
 
 
+class Schedule:
+    """When a run evaluates and checkpoints, the same for every learner (Trainer.run, Session.step): at
+    episode ends, a frozen evaluation every ``eval_every_sim_hours`` (also at a budget's last episode) and
+    a checkpoint every ``checkpoint_every_sim_hours``, until the budget is spent."""
+
+    def __init__(self, cfg: dict[str, Any]) -> None:
+        self.cfg = cfg
+        self.next_checkpoint = float(cfg["checkpoint_every_sim_hours"])
+        ev = cfg.get("eval_every_sim_hours")
+        self.next_eval = float(ev) if ev is not None else np.inf
+
+    def after_episode(self, hours: float, records: Records, evaluate: Callable[[], None],
+                      checkpoint: Callable[[], None]) -> bool:
+        """Run what is due at ``hours`` (``checkpoint`` sees the next checkpoint hour already moved on:
+        the state a resume goes on from); False once the budget is spent (the run stops)."""
+        if due(hours, self.next_eval):
+            evaluate()
+            self.next_eval += float(self.cfg["eval_every_sim_hours"])
+        if budget_spent(self.cfg, records):
+            return False
+        if due(hours, self.next_checkpoint):
+            self.next_checkpoint += float(self.cfg["checkpoint_every_sim_hours"])
+            checkpoint()
+        return True
+
+
 def evaluate_agents(task: TaskSpec, seed: int, agents: list, episodes: int, fields: int) -> list[Episode]:
     """``episodes`` frozen episodes of per-keeper ``agents`` on ``fields`` evaluation fields of ``seed``
     (fields EVAL_FIELD.. : the same episodes' random streams at every call, apart from every training
@@ -297,9 +325,7 @@ class Trainer:
         self.rows: list[tuple] = []  # episodes_frame rows (restored from a checkpoint, then Records')
         self.cycles = 0
         self.wall_before = 0.0  # wall seconds of earlier sessions of a resumed run
-        self.next_checkpoint = float(cfg["checkpoint_every_sim_hours"])
-        ev = cfg.get("eval_every_sim_hours")
-        self.next_eval = float(ev) if ev is not None else np.inf
+        self.schedule = Schedule(cfg)
         self.eval_rows: list[tuple] = []  # EVAL_COLUMNS rows
 
     @property
@@ -320,16 +346,12 @@ class Trainer:
             episode ends; an evaluation due at the last one (a budget that ends on one) is run."""
             rec.add(ep)
             self.cycles = rec.cycles
-            if due(self.sim_hours, self.next_eval):
-                self.evaluate()
-                self.next_eval += float(self.cfg["eval_every_sim_hours"])
-            if budget_spent(self.cfg, rec):
-                return False
-            if due(self.sim_hours, self.next_checkpoint):
+
+            def checkpoint() -> None:
                 self.wall_before = rec.wall_s
-                self.next_checkpoint += float(self.cfg["checkpoint_every_sim_hours"])  # the state a resume goes on from
                 self.checkpoint()
-            return True
+
+            return self.schedule.after_episode(self.sim_hours, rec, self.evaluate, checkpoint)
 
         if not budget_spent(self.cfg, rec):
             if self.cfg.get("fused", True) and self._fusable():
@@ -353,7 +375,7 @@ class Trainer:
         stacked = share_storage(self.agents)
         budget = self.cfg["budget"]
         while True:
-            stop = min(self.next_checkpoint, self.next_eval,  # at or before the first episode on_episode stops at
+            stop = min(self.schedule.next_checkpoint, self.schedule.next_eval,  # at or before the first episode on_episode stops at
                        budget["sim_hours"] if budget.get("sim_hours") is not None else np.inf) - EPS_HOURS
             left = budget["episodes"] - len(self.rows) if budget.get("episodes") is not None else 4096
             for ep in train_fused(self.game, self.agents, stacked, self.cycles, stop, min(left, 4096)):
@@ -396,8 +418,9 @@ class Trainer:
         write_json_atomic(tmp / "state.json", {"task": self.task.name, "episodes": len(self.rows),
                                                "cycles": self.cycles, "decisions": self.game.decisions,
                                                "wall_s": self.wall_before,
-                                               "next_checkpoint": self.next_checkpoint,
-                                               "next_eval": self.next_eval if np.isfinite(self.next_eval) else None,
+                                               "next_checkpoint": self.schedule.next_checkpoint,
+                                               "next_eval": (self.schedule.next_eval
+                                                             if np.isfinite(self.schedule.next_eval) else None),
                                                "config": self.cfg})
 
     def restore(self) -> None:
@@ -436,8 +459,8 @@ class Trainer:
         self.cycles = state["cycles"]
         self.game.decisions = state["decisions"]
         self.wall_before = float(state["wall_s"])
-        self.next_checkpoint = float(state["next_checkpoint"])
-        self.next_eval = float(state["next_eval"]) if state["next_eval"] is not None else np.inf
+        self.schedule.next_checkpoint = float(state["next_checkpoint"])
+        self.schedule.next_eval = float(state["next_eval"]) if state["next_eval"] is not None else np.inf
 
 
 class FrameworkTrainer:
@@ -488,9 +511,7 @@ class Session:
     def __init__(self, cfg: dict[str, Any], task: TaskSpec, out: Path, records: Records) -> None:
         self.cfg, self.task, self.out, self.records = cfg, task, out, records
         self.seed = int(cfg["seed"])
-        self.next_checkpoint = float(cfg["checkpoint_every_sim_hours"])
-        ev = cfg.get("eval_every_sim_hours")
-        self.next_eval = float(ev) if ev is not None else np.inf
+        self.schedule = Schedule(cfg)
         self.eval_rows: list[tuple] = []
         self.decisions = 0
 
@@ -505,17 +526,13 @@ class Session:
 
     def step(self, learner: Any, decisions: int = 1) -> bool:
         self.decisions += decisions
-        if due(self.sim_hours, self.next_eval):  # also at the end of a budget that ends on an evaluation
+
+        def evaluate() -> None:
             n_eps = int(self.cfg.get("eval_episodes", 100))
             eps = evaluate_agents(self.task, self.seed, learner.agents(), n_eps, eval_fields(self.cfg))
             add_evaluation(self.eval_rows, self.sim_hours, eps)
-            self.next_eval += float(self.cfg["eval_every_sim_hours"])
-        if budget_spent(self.cfg, self.records):
-            return False
-        if due(self.sim_hours, self.next_checkpoint):
-            self.save(learner)
-            self.next_checkpoint += float(self.cfg["checkpoint_every_sim_hours"])
-        return True
+
+        return self.schedule.after_episode(self.sim_hours, self.records, evaluate, lambda: self.save(learner))
 
     def save(self, learner: Any) -> None:
         """checkpoint/: the learner's own files (``learner.save(folder)``) and state.json."""
