@@ -128,7 +128,7 @@ class Game:
         if _book_advance(mask, w.fi, w.decide, self.pending, self.ended, self.t_dec, self.t_team,
                          self.final_keeper, self.final_team, self.keeper_decided):
             for b in np.flatnonzero(self.ended):
-                self.episodes[b] = _ended_episode(w, int(b))
+                self.episodes[b] = ended_episode(w, int(b))
                 if self.on_episode_end is not None:
                     self.on_episode_end(self.episodes[b])
 
@@ -200,7 +200,7 @@ class Game:
             if policy != POLICY_EXTERNAL:
                 engine.advance(w, policy, parallel=self.parallel, fields=active)
                 for b in np.flatnonzero(active):
-                    ep = _ended_episode(w, int(b))
+                    ep = ended_episode(w, int(b))
                     if self.on_episode_end is not None:
                         self.on_episode_end(ep)
                     active[b] = on_episode(ep)
@@ -216,11 +216,11 @@ class Game:
                 for i, (b, k) in enumerate(zip(d.fields, d.keeper)):
                     agent = agents[b][k]
                     a = agent.start_episode(d.obs[i]) if d.first[i] else agent.step(float(d.keeper_reward[i]), d.obs[i])
-                    acts[i] = _as_action(a, n, int(k))
+                    acts[i] = as_action(a, n, int(k))
                 self.act(d.fields, d.keeper, acts)
 
 
-def _ended_episode(world: World, b: int) -> Episode:
+def ended_episode(world: World, b: int) -> Episode:
     """The episode field b ended in its last advance (the engine's LAST_* record, §6.1)."""
     fi = world.fi[b]
     return Episode(b, int(fi[LAST_NUMBER]), int(fi[LAST_START]), int(fi[LAST_END]), REASON_CHARS[int(fi[LAST_REASON])])
@@ -301,7 +301,8 @@ def _book_act(fields, keepers, actions, n, pending, world_actions):
     return -1, _ACT_OK
 
 
-def _as_action(a: object, n: int, k: int) -> int:
+def as_action(a: object, n: int, k: int) -> int:
+    """Agent k's (0-based) answer as an action 0..n-1 (§9.2); anything else is a one-line ValueError."""
     if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, np.integer)):
         raise ValueError(f"action: {a!r} from the agent of keeper {k + 1} is not an integer; allowed: 0..{n - 1}")
     if not 0 <= int(a) < n:

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..algorithms.base import AlgorithmEntry, torch_threads
 from ..sim.native_policy import POLICY_EXTERNAL
-from ..game import Episode, Game, _as_action, _ended_episode
+from ..game import Episode, Game, as_action, ended_episode
 from ..sim import engine
 from ..sim.world import CYCLE, EP_NUMBER, EP_START, EV_END, EVENT, PASS_TARGET
 from ..task import ConfigError, TaskSpec
@@ -176,7 +176,7 @@ def _decide(game: Game, agents: list, t: int, decisions: list[Decision]) -> None
         for i, k in enumerate(d.keeper):
             agent = agents[int(k)]
             a = agent.start_episode(d.obs[i]) if d.first[i] else agent.step(float(d.keeper_reward[i]), d.obs[i])
-            acts[i] = _as_action(a, n, int(k))
+            acts[i] = as_action(a, n, int(k))
             decisions.append(Decision(t, int(k), int(acts[i])))
         game.act(d.fields, d.keeper, acts)
 
@@ -221,7 +221,7 @@ def _play(game: Game, agents: list, policy: int, episode: int):
             if d.cycle == t and d.action > 0 and d.receiver < 0 and not ended:
                 decisions[i] = Decision(d.cycle, d.keeper, d.action, int(w.kbook[0, d.keeper, PASS_TARGET]))
         if ended:
-            return _ended_episode(w, 0), np.array(cycles, dtype=np.int64), np.array(players), np.array(ball), decisions
+            return ended_episode(w, 0), np.array(cycles, dtype=np.int64), np.array(players), np.array(ball), decisions
 
 
 def capture(run_dir: str | Path, episode: int = 1) -> Replay:

@@ -46,7 +46,7 @@ import numpy as np
 import pandas as pd
 
 from ..experiment.records import read_kwy, write_kwy_atomic
-from ..game import _ended_episode
+from ..game import ended_episode
 from ..render.rcg import read_rcg, write_trace_rcg
 from ..sim import engine
 from ..sim import params as prm_mod
@@ -265,7 +265,7 @@ def simulate(task: TaskSpec, policy: int, episodes: int, fields: int, seed: int,
                 frames[b].append((int(cyc[b]), w.ball[b].copy(), w.players[b].copy()))
         engine.advance(w, policy, until=int(cyc[step].min()) + 1, fields=step)
         for b in np.flatnonzero(step & (w.fi[:, EVENT] == EV_END)):
-            ep = _ended_episode(w, int(b))
+            ep = ended_episode(w, int(b))
             ended[b].append((ep.number, ep.start, ep.end, ep.reason))
             active[b] = len(ended[b]) < quotas[b]
     seconds = time.perf_counter() - t0
