@@ -96,7 +96,7 @@ class KeepawayEnv(gym.Env):
     * v0: the pre-validation dynamics: the spec's rules (``version=0``) with ``profile="classic"``
       (rcssserver 9.4.5-era parameters). Every result made before version 0.2.0 of the package has version
       0's dynamics (most with the classic profile; the comparisons of docs/fidelity.md use
-      ``profile="modern"``), and ``tests/test_v0_dynamics.py`` keeps version 0 playing the episodes
+      ``profile="modern"``), and ``tests/sim/test_v0_dynamics.py`` keeps version 0 playing the episodes
       recorded then.
     """
 

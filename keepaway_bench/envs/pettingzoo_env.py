@@ -19,7 +19,7 @@ Info keys are fixed and numeric (for TorchRL): ``cycle``, ``episode_number``, ``
 The AEC env is not ``is_parallelizable``: PettingZoo's ``aec_to_parallel`` steps every live agent once per
 parallel step, each while it is ``agent_selection``, which here is only ever a deciding keeper (the
 others are not selected, yet stay in ``agents`` until the episode ends). :class:`KeepawayParallelEnv` is
-the parallel view of the same game: the same seed and actions give the same play (tests/test_envs.py).
+the parallel view of the same game: the same seed and actions give the same play (tests/envs/test_envs.py).
 """
 
 from __future__ import annotations

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import stat
 import time
 from pathlib import Path
 
@@ -121,21 +120,14 @@ def test_kwy_statistics_drop_episode_one(tmp_path):
     assert m == pytest.approx(15.0) and ci == pytest.approx(1.96 * 7.0710678 / 2 ** 0.5, rel=1e-6)
 
 
-def _fake_prefix(tmp_path: Path, server_body: str, player_body: str = "exec sleep 600") -> Path:
-    b = tmp_path / "prefix" / "bin"
-    b.mkdir(parents=True)
-    for name, body in (("rcssserver", server_body), ("keepaway_player", player_body)):
-        f = b / name
-        f.write_text("#!/bin/sh\n" + body + "\n")
-        f.chmod(f.stat().st_mode | stat.S_IXUSR)
-    return tmp_path / "prefix"
-
-
 def test_missing_binary(tmp_path):
     (tmp_path / "prefix" / "bin").mkdir(parents=True)
     with pytest.raises(GameError, match=r"missing binary: .*rcssserver, .*keepaway_player; build with"):
         play_real(tmp_path / "prefix", out=tmp_path / "out", episodes=1)
     assert not (tmp_path / "out").exists()
+
+
+PLAYER = "exec sleep 600"  # a keepaway player that connects to nothing and waits
 
 
 def _no_leftovers(tmp_path: Path, e: GameError) -> None:
@@ -148,8 +140,8 @@ def _no_leftovers(tmp_path: Path, e: GameError) -> None:
 
 
 @pytest.mark.parametrize("netns", [pytest.param(True, marks=needs_unshare), False])
-def test_stall_stops_every_process(tmp_path, netns):
-    prefix = _fake_prefix(tmp_path, 'echo "Hit CTRL-C to exit"; exec sleep 600')  # up, but never logs an episode
+def test_stall_stops_every_process(tmp_path, fake_rcss, netns):
+    prefix = fake_rcss('echo "Hit CTRL-C to exit"; exec sleep 600', PLAYER)  # up, but never logs an episode
     t0 = time.monotonic()
     with pytest.raises(GameError, match=r"game stalled: no new episode within 13 s after episode 0") as ei:
         play_real(prefix, out=tmp_path / "out", episodes=2, stall_s=1, netns=netns)
@@ -158,8 +150,8 @@ def test_stall_stops_every_process(tmp_path, netns):
     _no_leftovers(tmp_path, ei.value)
 
 
-def test_server_that_exits_at_once(tmp_path):
-    prefix = _fake_prefix(tmp_path, 'echo "bad option" >&2; exit 1')
+def test_server_that_exits_at_once(tmp_path, fake_rcss):
+    prefix = fake_rcss('echo "bad option" >&2; exit 1', PLAYER)
     t0 = time.monotonic()
     with pytest.raises(GameError, match=r"rcssserver exited at start-up: bad option") as ei:
         play_real(prefix, out=tmp_path / "out", episodes=1, netns=False)
@@ -167,8 +159,8 @@ def test_server_that_exits_at_once(tmp_path):
     _no_leftovers(tmp_path, ei.value)
 
 
-def test_server_that_never_comes_up(tmp_path):
-    prefix = _fake_prefix(tmp_path, "exec sleep 600")
+def test_server_that_never_comes_up(tmp_path, fake_rcss):
+    prefix = fake_rcss("exec sleep 600", PLAYER)
     with pytest.raises(GameError, match=r"rcssserver not up within 1 s") as ei:
         play_real(prefix, out=tmp_path / "out", episodes=1, startup_s=1, netns=False)
     assert len(ei.value.pids) == 1
@@ -185,8 +177,8 @@ while true; do sleep 0.2; printf '%d\t%d\t%d\t%d\to\n' $i $s $((s + 10 * i)) $((
 """
 
 
-def test_fake_game_success_path(tmp_path):
-    prefix = _fake_prefix(tmp_path, FAKE_GAME)
+def test_fake_game_success_path(tmp_path, fake_rcss):
+    prefix = fake_rcss(FAKE_GAME, PLAYER)
     g = play_real(prefix, out=tmp_path / "out", episodes=3, netns=False, rcg=False)
     assert g.durations().tolist() == [20, 30, 40]  # episode 1 dropped
     assert (g.illegal_commands, g.missed_cycles, g.server_seed, g.rcg) == (1, 0, 7, None)
@@ -198,8 +190,8 @@ def test_fake_game_success_path(tmp_path):
     assert not (g.out / "pids").exists()
 
 
-def test_timeout_with_min_episodes_keeps_what_it_has(tmp_path):
-    prefix = _fake_prefix(tmp_path, FAKE_GAME)
+def test_timeout_with_min_episodes_keeps_what_it_has(tmp_path, fake_rcss):
+    prefix = fake_rcss(FAKE_GAME, PLAYER)
     g = play_real(prefix, out=tmp_path / "out", episodes=1000, netns=False, rcg=False, timeout_s=6, min_episodes=2)
     assert 2 <= g.episodes < 1000 and len(g.durations()) == g.episodes
     assert json.loads((g.out / "game.json").read_text())["stopped_at_timeout"] is True

@@ -128,7 +128,7 @@ def test_the_installed_table_is_the_committed_tuning_results():
     results/v1/study/handcoded_tuning/ (the default, modern and version 1), and no other line."""
     from pathlib import Path
 
-    results = Path(__file__).parent.parent / "results"
+    results = Path(__file__).parents[2] / "results"
     classic = sorted((results / "study" / "handcoded_tuning").glob("*/run.json"))
     assert len(classic) == 3  # full, unrestricted, narrow
     folders = classic + sorted((results / "v1" / "study" / "handcoded_tuning").glob("*/run.json"))

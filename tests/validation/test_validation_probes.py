@@ -223,13 +223,10 @@ def test_main_bad_arguments(capsys, tmp_path):
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
-def _fake_prefix(tmp_path: Path, body: str) -> tuple[Path, Path]:
+def _fake_prefix(tmp_path: Path, fake_rcss, body: str) -> tuple[Path, Path]:
+    """A fake rcssserver that writes its pid to tmp_path/fake.pid, then runs ``body``."""
     pidfile = tmp_path / "fake.pid"
-    (tmp_path / "prefix" / "bin").mkdir(parents=True)
-    exe = tmp_path / "prefix" / "bin" / "rcssserver"
-    exe.write_text(f"#!/bin/sh\necho $$ > {pidfile}\n{body}\n")
-    exe.chmod(0o755)
-    return tmp_path / "prefix", pidfile
+    return fake_rcss(f"echo $$ > {pidfile}\n{body}"), pidfile
 
 
 @pytest.mark.parametrize("body, msg", [
@@ -237,8 +234,8 @@ def _fake_prefix(tmp_path: Path, body: str) -> tuple[Path, Path]:
     ("echo 'Hit CTRL-C to exit'; sleep 60", "trainer: no (init ok) from rcssserver within 2 s"),
     ("echo bad option >&2; exit 3", "rcssserver exited at start-up (3): bad option"),
 ])
-def test_fake_servers_fail_in_bounded_time(tmp_path, body, msg):
-    prefix, pidfile = _fake_prefix(tmp_path, body)
+def test_fake_servers_fail_in_bounded_time(tmp_path, fake_rcss, body, msg):
+    prefix, pidfile = _fake_prefix(tmp_path, fake_rcss, body)
     out = tmp_path / "out"
     t0 = time.monotonic()
     with pytest.raises(P.ProbeError) as e:
@@ -253,8 +250,8 @@ def test_fake_servers_fail_in_bounded_time(tmp_path, body, msg):
     assert not _alive(pid)
 
 
-def test_run_probes_timeout_stops_everything(tmp_path):
-    prefix, pidfile = _fake_prefix(tmp_path, "sleep 60")
+def test_run_probes_timeout_stops_everything(tmp_path, fake_rcss):
+    prefix, pidfile = _fake_prefix(tmp_path, fake_rcss, "sleep 60")
     t0 = time.monotonic()
     with pytest.raises(P.ProbeError, match="exceeded timeout_s=8"):
         P.run_probes(prefix, tmp_path / "out", reps=4, probes=["turn"], startup_s=60, timeout_s=8, netns=False,

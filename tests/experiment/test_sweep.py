@@ -13,7 +13,7 @@ from keepaway_bench.cli import main
 from keepaway_bench.experiment import sweep as sweep_module
 from keepaway_bench.experiment.sweep import run_multirun
 
-STUDIES = sorted(p.stem for p in (Path(__file__).parent.parent / "configs" / "study").glob("*.yaml"))
+STUDIES = sorted(p.stem for p in (Path(__file__).parents[2] / "configs" / "study").glob("*.yaml"))
 TINY = {  # one seed and a few minutes of simulated time per job (benchmarks is an eval study, handcoded_tuning tune)
     "benchmarks": ["episodes=5"],
     "handcoded_tuning": ["grid.hold_distance=[4,5]", "grid.dist_weight=[4]", "grid.hold_score=[90]",

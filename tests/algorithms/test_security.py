@@ -24,11 +24,6 @@ from keepaway_bench.experiment.agents import load_agents  # noqa: E402
 from keepaway_bench.task import ConfigError, TaskSpec  # noqa: E402
 
 FULL = ["task.perception=full", "progress=false"]
-TINY = {  # a few hundred decisions with learning updates inside the budget (as tests/test_registry.py)
-    "dqn": ["algorithm.learning_starts=50", "algorithm.exploration_decisions=200", "algorithm.train_freq=2"],
-    "ppo": ["algorithm.n_envs=2", "algorithm.n_steps=32", "algorithm.batch_size=32", "algorithm.n_epochs=2"],
-    "torchrl_dqn": ["algorithm.learning_starts=32", "algorithm.frames_per_batch=16", "algorithm.optim_steps=2"],
-}
 TASK = TaskSpec(perception="full")
 LEARNERS = {"dqn": (SB3DQN, DQNConfig(learning_starts=50, exploration_decisions=200, train_freq=2)),
             "ppo": (SB3PPO, PPOConfig(n_envs=2, n_steps=32, batch_size=32, n_epochs=2))}
@@ -56,17 +51,11 @@ def plant_old_zip(folder: pathlib.Path, marker: pathlib.Path) -> None:
         z.writestr("_stable_baselines3_version", "2.9.2")
 
 
-def _train(out: pathlib.Path, name: str) -> pathlib.Path:
-    assert main(["train", f"algorithm={name}", *FULL, "budget.sim_hours=0.01", "seed=3", *TINY[name],
-                 f"out={out}"]) == 0
-    return out
-
-
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(tmp_path_factory, train_tiny):
     """A tiny DQN and PPO run trained through the CLI."""
     root = tmp_path_factory.mktemp("security")
-    return {name: _train(root / name, name) for name in ("dqn", "ppo")}
+    return {name: train_tiny(root / name, name, seed=3) for name in ("dqn", "ppo")}
 
 
 def _load_paths(run: pathlib.Path, tmp: pathlib.Path, capsys, tag: str) -> list[tuple[int, str]]:
@@ -117,10 +106,10 @@ def test_a_pickle_payload_in_a_saved_sb3_agent_never_runs(runs, tmp_path, capsys
     assert not marker.exists()
 
 
-def test_a_pickle_payload_in_a_saved_torchrl_agent_never_runs(tmp_path, capsys):
+def test_a_pickle_payload_in_a_saved_torchrl_agent_never_runs(tmp_path, capsys, train_tiny):
     pytest.importorskip("torchrl")
     marker = tmp_path / "pwned"
-    run = _train(tmp_path / "run", "torchrl_dqn")
+    run = train_tiny(tmp_path / "run", "torchrl_dqn", seed=3)
     ck = run / "checkpoint"
     (ck / "policy.pt").write_bytes(pickle.dumps(Payload(marker)))
     _assert_refused(_load_paths(run, tmp_path, capsys, "raw"), tmp_path, "raw",

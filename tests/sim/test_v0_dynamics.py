@@ -18,7 +18,7 @@ from keepaway_bench.experiment.evaluate import play_fields
 from keepaway_bench.sim import params as prm_mod
 from keepaway_bench.task import TaskSpec
 
-LOG = Path(__file__).parent / "data" / "v0_episodes.json"
+LOG = Path(__file__).parents[1] / "data" / "v0_episodes.json"
 POLICIES = {"random": POLICY_RANDOM, "always_hold": POLICY_ALWAYS_HOLD, "handcoded": POLICY_HANDCODED}
 CASES = [(profile, perception, policy) for profile in ("classic", "modern")
          for perception in ("full", "unrestricted", "narrow") for policy in POLICIES]

@@ -340,7 +340,7 @@ def test_reproduce_keeps_complete_trials_and_rewrites_the_summary(tmp_path, monk
     nothing (run.json unchanged) and rewrites summary.md with the committed benchmark numbers."""
     from keepaway_bench.experiment import reproduce
 
-    monkeypatch.chdir(Path(__file__).resolve().parents[1])  # results/fidelity is read from the repository
+    monkeypatch.chdir(Path(__file__).resolve().parents[2])  # results/fidelity is read from the repository
     args = ["seeds=1", "sim_hours=0.005", "perception=full", f"out={tmp_path}"]
     assert reproduce.main(args) == 0
     run = tmp_path / "full" / "seed0" / "run.json"

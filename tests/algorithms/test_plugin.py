@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TRAIN = ["algorithm=linear_q", "budget.sim_hours=0.02", "task.perception=full", "progress=false"]
 
 

@@ -9,7 +9,7 @@ import pytest
 from keepaway_bench.experiment.records import read_kwy
 from keepaway_bench.validation import lengths
 
-REAL = Path(__file__).parent.parent / "results" / "validation" / "v1" / "policies" / "real"
+REAL = Path(__file__).parents[2] / "results" / "validation" / "v1" / "policies" / "real"
 
 
 def test_real_lengths_are_each_games_kept_episodes_in_seconds():

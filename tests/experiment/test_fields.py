@@ -251,7 +251,7 @@ def test_field_spread_table_of_committed_benchmarks(capsys):
 
     from keepaway_bench.analysis.field_spread import main as spread_main, spread
 
-    root = Path(__file__).resolve().parents[1] / "results" / "study" / "benchmarks"
+    root = Path(__file__).resolve().parents[2] / "results" / "study" / "benchmarks"
     rows = [spread(root / str(k)) for k in (6, 7, 8)]
     assert [r["task"].split("/")[-1] for r in rows] == ["full", "unrestricted", "narrow"]
     for k, r in zip((6, 7, 8), rows):

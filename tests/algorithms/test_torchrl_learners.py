@@ -140,7 +140,7 @@ def test_yaml_lists_exactly_the_config_fields(name):
 
     import yaml
 
-    path = Path(__file__).parents[1] / "configs" / "algorithm" / f"{name}.yaml"
+    path = Path(__file__).parents[2] / "configs" / "algorithm" / f"{name}.yaml"
     data = yaml.safe_load(path.read_text())
     assert data.pop("name") == name
     defaults = asdict(LEARNERS[name][1]())

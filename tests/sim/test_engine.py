@@ -1,31 +1,20 @@
-"""Engine determinism, batch vs single field, the Python agent path, .kwy output and the CLI (spec §14.1, §18.17-18)."""
+"""The engine: determinism, a field alone or in any batch, serial and parallel batches, the Python agent
+path against the native one, the committed fidelity episodes replayed, truncation (spec §14.1, §18.18)."""
 
-import json
-import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from keepaway_bench.algorithms.baselines import AlwaysHoldAgent, HandCodedAgent
-from keepaway_bench.sim.native_policy import POLICY_ALWAYS_HOLD, POLICY_EXTERNAL, POLICY_HANDCODED
 from keepaway_bench.cli import main
-from keepaway_bench.experiment.records import read_kwy
 from keepaway_bench.game import Game
 from keepaway_bench.sim import engine
+from keepaway_bench.sim.native_policy import POLICY_ALWAYS_HOLD, POLICY_EXTERNAL, POLICY_HANDCODED
 from keepaway_bench.sim.world import EV_DECISION, EVENT, PENDING, World, field_seeds
 from keepaway_bench.task import TaskSpec
 
-KWY_HEADER = (
-    "# Keepers: 3\n# Takers:  2\n# Region:  20 x 20\n#\n# Description of Fields:\n# 1) Episode number\n"
-    "# 2) Start time in simulator steps (100ms)\n# 3) End time in simulator steps (100ms)\n"
-    "# 4) Duration in simulator steps (100ms)\n# 5) (o)ut of bounds / (t)aken away\n#\n"
-)
-
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def episodes(task, seed, n_eps, policy=POLICY_HANDCODED, agents=None, batch=1, first_field=0):
@@ -110,46 +99,6 @@ def test_full_perception_reproduces_the_committed_fidelity_episodes(policy, fold
     assert (out / "episodes.kwy").read_text().splitlines() == committed[:header + 300]
 
 
-class Recorder:
-    """Agent that records its calls and holds."""
-
-    def __init__(self, log, k):
-        self.log, self.k = log, k
-
-    def start_episode(self, obs):
-        self.log.append(("start", self.k, None, obs.shape))
-        return 0
-
-    def step(self, reward, obs):
-        self.log.append(("step", self.k, reward, obs.shape))
-        return 0
-
-    def end_episode(self, reward):
-        self.log.append(("end", self.k, reward, None))
-
-
-def test_agent_protocol_rewards_are_cycles_since_own_decision():
-    task = TaskSpec()
-    log = []
-    agents = [[Recorder(log, k) for k in range(3)]]
-    game = Game(task, 2)
-    eps = []
-    game.run(agents, POLICY_EXTERNAL, lambda ep: (eps.append(ep), len(eps) < 3)[1])
-    assert all(e[3] == (13,) for e in log if e[0] != "end")
-    # every keeper that started an episode ends it exactly once per episode; rewards are positive cycles
-    for k in range(3):
-        seq = [e[0] for e in log if e[1] == k]
-        starts, ends = seq.count("start"), seq.count("end")
-        assert starts == ends
-        assert all(e[2] >= 1 for e in log if e[1] == k and e[0] in ("step", "end"))
-    # the sum of one keeper's rewards in an episode = end cycle - its first decision cycle <= duration
-    total = {}
-    for e in log:
-        if e[0] in ("step", "end"):
-            total[e[1]] = total.get(e[1], 0) + e[2]
-    assert sum(ep.duration for ep in eps) >= max(total.values())
-
-
 def test_set_actions_rejects_bad_actions_and_changes_nothing():
     task = TaskSpec()
     w = World(task, field_seeds(0, 2))
@@ -167,69 +116,6 @@ def test_set_actions_rejects_bad_actions_and_changes_nothing():
     with pytest.raises(ValueError, match="dtype"):
         engine.set_actions(w, np.zeros((2, 3)))
     np.testing.assert_array_equal(w.actions, before)
-
-
-def test_cli_eval_writes_run_folder_and_is_deterministic(tmp_path, capsys):
-    out1, out2 = tmp_path / "a", tmp_path / "b"
-    for out in (out1, out2):
-        rc = main(["eval", "task=3v2", "task.profile=classic", "task.version=0", "algorithm=handcoded", "episodes=40",
-                   "seed=4", f"out={out}", "progress=false"])
-        assert rc == 0
-    assert (out1 / "episodes.kwy").read_bytes() == (out2 / "episodes.kwy").read_bytes()
-    text = (out1 / "episodes.kwy").read_text()
-    assert text.startswith(KWY_HEADER)
-    log = read_kwy(out1 / "episodes.kwy")
-    assert len(log.episodes) == 40 and (log.keepers, log.takers, log.region) == (3, 2, (20.0, 20.0))
-    assert log.episodes["duration"].sum() == log.episodes["end"].iloc[-1]
-    assert (log.episodes["start"].iloc[1:].to_numpy() == log.episodes["end"].iloc[:-1].to_numpy()).all()
-    df = pd.read_parquet(out1 / "episodes.parquet")
-    assert df["duration"].tolist() == log.episodes["duration"].tolist()
-    run = json.loads((out1 / "run.json").read_text())
-    assert run["status"] == "complete" and run["task"] == "3v2-20x20/classic/unrestricted"
-    assert run["env_version"] == "v0"  # the dynamics' gymnasium id suffix (task.version 0)
-    assert run["summary"]["episodes"] == 40
-    mean = df["duration"].mean() / 10
-    assert abs(run["summary"]["mean_s"] - mean) < 1e-9
-    assert f"mean {mean:.2f} s" in capsys.readouterr().out
-
-
-def test_cli_eval_records_the_env_version_of_its_dynamics(tmp_path):
-    """run.json's env_version is the gymnasium id suffix of the task's dynamics: v1 for task.version=1, with
-    the task name's /v1; the package version beside it."""
-    import keepaway_bench
-
-    out = tmp_path / "v1"
-    assert main(["eval", "task.profile=modern", "task.version=1", "algorithm=always_hold", "episodes=6", "fields=2",
-                 f"out={out}", "progress=false"]) == 0
-    run = json.loads((out / "run.json").read_text())
-    assert run["status"] == "complete" and run["env_version"] == "v1"
-    assert run["task"] == "3v2-20x20/modern/unrestricted/v1" and run["config"]["task"]["version"] == 1
-    assert run["versions"]["keepaway_bench"] == keepaway_bench.__version__ == "0.2.0"
-
-
-@pytest.mark.parametrize(
-    "override,message",
-    [
-        ("task.keepers=2", "task.keepers: 2 is out of range"),
-        ("task.length=-5", "task.length: -5.0 is not allowed"),
-        ("task.profile=ancient", "task.profile: 'ancient' is unknown; allowed: classic, modern"),
-        ("algorithm=nosuch", "Could not find 'algorithm/nosuch'; allowed: always_hold, dqn, handcoded, handcoded_tuned, ppo, random"),
-        ("task=9v9", "allowed: 3v2, 4v3, 5v4"),
-        ("algorithm.hold_margin=3", "Key 'hold_margin' is not in struct"),
-        ("episodes=0", "episodes: 0 is not allowed"),
-        ("task.keepers=abc", "'abc' of type 'str' could not be converted to Integer"),
-        ("nosuchkey=1", "Key 'nosuchkey' not in 'EvalConfig'"),
-    ],
-)
-def test_cli_bad_input_one_line_error_no_run_folder(tmp_path, override, message):
-    out = tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "keepaway_bench.cli", "eval", override, f"out={out}",
-                           "episodes=5" if not override.startswith("episodes") else "seed=0"],
-                          capture_output=True, text=True)
-    assert proc.returncode == 2
-    err = proc.stderr.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("error: ") and message in err[0], proc.stderr
-    assert not out.exists()
 
 
 def test_until_steps_cycle_by_cycle_to_the_same_episode_end():
@@ -288,11 +174,6 @@ def test_truncation_reason_x():
     assert any(e[3] == "x" and e[2] - e[1] == 30 for e in eps)
 
 
-def test_bench_rejects_unknown_option(capsys):
-    assert main(["bench", "speed=fast"]) == 2
-    assert "bench: 'speed=fast' is not allowed" in capsys.readouterr().err
-
-
 def test_controlled_ball_stops_switch_changes_the_takers_and_is_validated():
     # classic, version 0: the configuration these numbers were measured on (the rule on by default there)
     on = episodes(TaskSpec(profile="classic", version=0, perception="full"), 0, 10, POLICY_ALWAYS_HOLD)[0]
@@ -305,17 +186,6 @@ def test_controlled_ball_stops_switch_changes_the_takers_and_is_validated():
 
     with pytest.raises(ConfigError, match="task.controlled_ball_stops: 'yes' is not allowed; allowed: true, false, null"):
         TaskSpec(controlled_ball_stops="yes")
-
-
-def test_custom_handcoded_parameters_reach_the_native_path(tmp_path):
-    base = ["eval", "episodes=30", "seed=2", "progress=false"]
-    custom = ["algorithm.hold_distance=7", "algorithm.hold_score=60"]
-    assert main(base + custom + [f"out={tmp_path / 'native'}"]) == 0
-    assert main(base + custom + ["native=false", f"out={tmp_path / 'python'}"]) == 0
-    assert main(base + [f"out={tmp_path / 'default'}"]) == 0
-    kwy = {k: (tmp_path / k / "episodes.kwy").read_bytes() for k in ("native", "python", "default")}
-    assert kwy["native"] == kwy["python"]
-    assert kwy["native"] != kwy["default"]
 
 
 def test_elapsed_cycles_per_call_add_up_to_the_clock():
@@ -331,41 +201,3 @@ def test_elapsed_cycles_per_call_add_up_to_the_clock():
         engine.set_actions(w, acts)
     np.testing.assert_array_equal(total, w.fi[:, CYCLE])
     assert (total > 0).all()
-
-
-def test_game_refuses_missing_or_wrong_number_of_agents():
-    game = Game(TaskSpec(), 0)
-    with pytest.raises(ValueError, match="agents: expected 1 sequence"):
-        game.run(None, POLICY_EXTERNAL, lambda ep: False)
-    with pytest.raises(ValueError, match="of 3 agents"):
-        game.run([[HandCodedAgent(3, 2)] * 2], POLICY_EXTERNAL, lambda ep: False)
-
-
-def test_agent_returning_a_bad_action_is_named():
-    class Bad(HandCodedAgent):
-        def start_episode(self, obs):
-            return 7
-
-    with pytest.raises(ValueError, match="action: 7 from the agent of keeper"):
-        Game(TaskSpec(), 0).run([[Bad(3, 2) for _ in range(3)]], POLICY_EXTERNAL, lambda ep: True)
-
-
-def test_bench_prints_single_and_batch_figures_per_perception_mode(capsys):
-    assert main(["bench", "cycles=3000", "batch=4", "compile=false"]) == 0
-    out = capsys.readouterr().out
-    lines = [line for line in out.splitlines() if "cycles/s" in line]
-    assert [line.split(":")[0] for line in lines] == [f"3v2-20x20/modern/{m}/v1" for m in ("full", "unrestricted", "narrow")]
-    for line in lines:
-        figures = re.findall(r"([\d,]+) cycles/s", line)
-        assert len(figures) == 2 and all(float(f.replace(",", "")) > 0 for f in figures)
-    assert "the cost of a full-perception cycle" in lines[1] and "the cost" in lines[2]
-    assert main(["bench", "perception=blurry"]) == 2
-    assert "perception='blurry' is unknown" in capsys.readouterr().err
-
-
-def test_pass_times_are_counted_per_receiver_rank():
-    from keepaway_bench.experiment.fidelity import pass_times
-
-    near, n_near, far, n_far = pass_times(TaskSpec(), 30, 0)
-    assert n_near > 0 and n_far > 0
-    assert 1 <= near < 40 and 1 <= far < 40

@@ -20,7 +20,7 @@ from keepaway_bench.task import ConfigError
 from keepaway_bench.validation import behaviour as bh
 from keepaway_bench.validation.validate import cell_task, validate
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 PREFIX = os.environ.get("KEEPAWAY_RCSS_PREFIX")
 
 

@@ -17,22 +17,17 @@ from keepaway_bench.experiment.evaluate import EVAL_FIELD
 from keepaway_bench.task import ConfigError, TaskSpec
 
 FULL = ["task.perception=full", "progress=false"]
-SB3_TINY = {  # a few hundred decisions, with learning updates inside the budget
-    "dqn": ["algorithm.learning_starts=50", "algorithm.exploration_decisions=200", "algorithm.train_freq=2"],
-    "ppo": ["algorithm.n_envs=2", "algorithm.n_steps=32", "algorithm.batch_size=32", "algorithm.n_epochs=2"],
-}
 
 
-def _train(out, name, *extra):
-    assert main(["train", f"algorithm={name}", *FULL, "budget.sim_hours=0.03", "seed=5", *SB3_TINY.get(name, []),
-                 *extra, f"out={out}"]) == 0
+def _train(train_tiny, out, name, *extra):
+    train_tiny(out, name, *extra, hours=0.03, seed=5)
     return json.loads((out / "run.json").read_text())
 
 
 @pytest.fixture(scope="module")
-def sb3_runs(tmp_path_factory):
+def sb3_runs(tmp_path_factory, train_tiny):
     root = tmp_path_factory.mktemp("sb3")
-    return {name: (root / name, _train(root / name, name)) for name in ("dqn", "ppo")}
+    return {name: (root / name, _train(train_tiny, root / name, name)) for name in ("dqn", "ppo")}
 
 
 def test_the_registry_lists_every_learner_with_its_flags():
@@ -104,16 +99,16 @@ def test_sb3_learner_leaves_a_complete_run_folder(sb3_runs, name):
     assert (out / "curve.png").read_bytes()[:4] == b"\x89PNG"
 
 
-def test_dqn_with_the_same_seed_plays_the_same_episodes(sb3_runs, tmp_path):
+def test_dqn_with_the_same_seed_plays_the_same_episodes(sb3_runs, tmp_path, train_tiny):
     out, _ = sb3_runs["dqn"]
-    _train(tmp_path / "again", "dqn")
+    _train(train_tiny, tmp_path / "again", "dqn")
     cols = ["duration", "reason"]
     assert pd.read_parquet(out / "episodes.parquet")[cols].equals(pd.read_parquet(tmp_path / "again" / "episodes.parquet")[cols])
 
 
-def test_an_episode_budget_is_met_exactly_with_many_fields(tmp_path):
+def test_an_episode_budget_is_met_exactly_with_many_fields(tmp_path, tiny_learner_settings):
     out = tmp_path / "run"
-    assert main(["train", "algorithm=ppo", *FULL, "budget.sim_hours=null", "budget.episodes=25", *SB3_TINY["ppo"],
+    assert main(["train", "algorithm=ppo", *FULL, "budget.sim_hours=null", "budget.episodes=25", *tiny_learner_settings["ppo"],
                  "algorithm.n_envs=8", f"out={out}"]) == 0
     assert len(pd.read_parquet(out / "episodes.parquet")) == 25
 
@@ -178,25 +173,19 @@ def test_resume_of_a_framework_learner_is_refused(sb3_runs, capsys):
     assert (run / "episodes.kwy").read_bytes() == before
 
 
-def test_frozen_evaluations_of_a_framework_learner(tmp_path):
+def test_frozen_evaluations_of_a_framework_learner(tmp_path, train_tiny):
     out = tmp_path / "run"
-    _train(out, "dqn", "eval_every_sim_hours=0.01", "eval_episodes=3")
+    _train(train_tiny, out, "dqn", "eval_every_sim_hours=0.01", "eval_episodes=3")
     ev = pd.read_parquet(out / "evaluations.parquet")
     assert ev.groupby("evaluation").size().tolist() == [3, 3, 3]  # at 0.01, 0.02 h and at the end (0.03 h)
     assert TaskSpec(perception="full").name == json.loads((out / "run.json").read_text())["task"]
 
 
-TINY_SETTINGS = {**SB3_TINY,  # every registered learner, with settings that make a tiny budget train a little
-                 "torchrl_dqn": ["algorithm.learning_starts=32", "algorithm.frames_per_batch=16", "algorithm.optim_steps=2"],
-                 "torchrl_ppo": ["algorithm.n_envs=2", "algorithm.n_steps=16", "algorithm.batch_size=16"]}
-
-
 @pytest.mark.parametrize("name", sorted(n for n, e in registry.load_all().items() if e.learner))
-def test_every_registered_learner_trains_and_its_saved_agent_evaluates(tmp_path, name):
+def test_every_registered_learner_trains_and_its_saved_agent_evaluates(tmp_path, train_tiny, name):
     """Smoke test over the whole registry (a learner registered later is covered without a new test)."""
     run = tmp_path / "run"
-    assert main(["train", f"algorithm={name}", *FULL, "budget.sim_hours=0.01", *TINY_SETTINGS.get(name, []),
-                 f"out={run}"]) == 0
+    train_tiny(run, name)
     meta = json.loads((run / "run.json").read_text())
     assert meta["status"] == "complete" and meta["decisions"] > 0 and (run / "checkpoint" / "state.json").exists()
     assert pd.read_parquet(run / "episodes.parquet")["duration"].sum() == meta["cycles"] >= 360

@@ -16,7 +16,7 @@ from keepaway_bench.render.rcg import DPREC, PREC, RcgError, rcg_lines, server_p
 from keepaway_bench.sim.params import PROFILE_VALUES
 from keepaway_bench.task import TaskSpec
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 
 
 @pytest.fixture(scope="module")
