@@ -2,7 +2,8 @@
 # learners (beyond AB05): every built-in learner on one task for the same budget.
 #   keepaway-bench train -m +study=learners
 # 3v2 20x20 (the default task), full perception, 5 seeds x 40 simulated hours (§15.1); the framework learners
-# with their default settings (configs/algorithm/*.yaml). results/study/learners: task.profile=classic task.version=0.
+# with their default settings (configs/algorithm/*.yaml). results/v1/study/learners: the defaults (modern, version 1);
+# results/study/learners: task.profile=classic task.version=0.
 defaults:
   - override /hydra/launcher: local
 
