@@ -34,7 +34,7 @@ def test_known_keys_and_studies_still_compose() -> None:
 
 
 def test_readme_sb3_ppo_snippet_collects_what_it_says() -> None:
-    """The README's SB3 line: PPO collects whole rollouts of n_envs x n_steps, so learn(10_000) with the
+    """docs/python.md's SB3 line: PPO collects whole rollouts of n_envs x n_steps, so learn(10_000) with the
     default n_steps=2048 on 64 fields collected 131 072 steps; the line now states 10 240 and does so."""
     import re
     from pathlib import Path
@@ -44,7 +44,7 @@ def test_readme_sb3_ppo_snippet_collects_what_it_says() -> None:
     from keepaway_bench.envs.sb3_vec_env import KeepawaySB3VecEnv
     from keepaway_bench.envs.vector_env import KeepawayVectorEnv
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (Path(__file__).resolve().parents[1] / "docs" / "python.md").read_text()
     line = next(x for x in readme.splitlines() if x.startswith('PPO("MlpPolicy", KeepawaySB3VecEnv('))
     found = re.search(r"KeepawayVectorEnv\((\d+)\)\), n_steps=(\d+)\)\.learn\(([\d_]+)\).* = ([\d ]+) steps", line)
     n_envs, n_steps, total, claimed = (int(g.replace(" ", "")) for g in found.groups())
@@ -61,7 +61,7 @@ def test_readme_sb3_ppo_snippet_collects_what_it_says() -> None:
     (dict(perception="full", see_phase="aligned"), r"^task.see_phase: 'aligned' acts only in the noisy"),
 ])
 def test_options_a_perception_mode_cannot_honour_are_refused(kwargs: dict, message: str) -> None:
-    """The README's controlled_ball_stops example printed its number only with task.perception=full and
+    """The README's former controlled_ball_stops example printed its number only with task.perception=full and
     silently ignored the switch under the default perception (issue 14)."""
     from keepaway_bench.task import TaskSpec
 

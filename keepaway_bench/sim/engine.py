@@ -53,7 +53,7 @@ from .world import (
 def ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl):
     """Which ball player q acts on in `full` perception: 0 the true ball, 1 the ball stopped.
 
-    Project rule (departure, see README "Fidelity"; TaskSpec.controlled_ball_stops, by default on in version 0 and
+    Project rule (departure, docs/fidelity.md 5.11; TaskSpec.controlled_ball_stops, by default on in version 0 and
     off in version 1, docs/fidelity.md 5.11):
     a player that does not have the ball kickable itself predicts a ball that an opponent has within
     kickable distance as stopping, as the world model of §7.5 does between sees. Without it, exact

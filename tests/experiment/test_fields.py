@@ -246,7 +246,7 @@ def test_leaderboard_eval_row_of_one_run_has_the_field_interval(tmp_path):
 
 
 def test_field_spread_table_of_committed_benchmarks(capsys):
-    """The README's spread table: from results/study/benchmarks (handcoded, 20 fields x 500 episodes)."""
+    """docs/evaluation.md's spread table: from results/study/benchmarks (handcoded, 20 fields x 500 episodes)."""
     from pathlib import Path
 
     from keepaway_bench.analysis.field_spread import main as spread_main, spread
