@@ -7,7 +7,7 @@ defaults:
 
 episodes: 1000
 fields: null     # the episodes are split evenly over this many fields (see-phase draws, spec §7.2); null: 20,
-                 # or the episodes if fewer. The interval is a t interval over the field means (README)
+                 # or the episodes if fewer. The interval is a t interval over the field means (docs/evaluation.md)
 seed: 0
 out: null        # run folder; default outputs/eval/<task id>/<algorithm>/<date>_<time>
 run: null        # a train run folder: evaluate its saved agents frozen (its task and algorithm; evaluation fields)

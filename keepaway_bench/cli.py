@@ -57,7 +57,7 @@ ABOUT: dict[str, tuple[str, list[str]]] = {
                "self-contained HTML player or an rcssserver game log (.rcg)",
                ["keepaway-bench render run=outputs/eval/3v2-20x20/handcoded/<time> episode=2 out=ep2.html"]),
     "validate": ("the simulator beside the real rcssserver with the keepaway-0.6 players (a built prefix, see "
-                 "README: Fidelity): physics probes from identical initial states, and the benchmark policies' "
+                 "docs/validation.md): physics probes from identical initial states, and the benchmark policies' "
                  "behaviour statistics (3v2 20x20; 360-degree, 90-degree and full-state vision); writes tables, "
                  "histograms and the logs' excerpts into out=<folder>",
                  ["keepaway-bench validate rcss=/work/rcss suite=all out=results/validation/run"]),

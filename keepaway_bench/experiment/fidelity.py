@@ -1,4 +1,4 @@
-"""The README fidelity tables: benchmark policies beside the reference numbers of spec §16.
+"""The fidelity tables of docs/validation.md: benchmark policies beside the reference numbers of spec §16.
 
     python -m keepaway_bench.experiment.fidelity [episodes=2000] [fields=20] [seed=0] [out=results/fidelity]
                                                  [profile=modern] [version=1]
