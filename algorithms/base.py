@@ -59,6 +59,28 @@ class Agent(Protocol):
     # it is evaluated one field after another, the same objects on each.
 
 
+class StatelessPolicy:
+    """Base of a policy that keeps no state between decisions: every decision is ``act(obs)``, and one
+    object serves every evaluation field (``for_field`` returns itself)."""
+
+    def act(self, obs: np.ndarray) -> int:
+        """The action for state vector ``obs`` (0 holds, a passes to the a-th closest teammate)."""
+        raise NotImplementedError
+
+    def start_episode(self, obs: np.ndarray) -> int:
+        return self.act(obs)
+
+    def step(self, reward: float, obs: np.ndarray) -> int:
+        return self.act(obs)
+
+    def end_episode(self, reward: float) -> None:
+        return None
+
+    def for_field(self, field: int) -> "StatelessPolicy":
+        """Itself: nothing to copy (Agent.for_field above)."""
+        return self
+
+
 class AlgorithmConfig:
     """Base of every algorithm's config dataclass (the fields of configs/algorithm/<name>.yaml)."""
 

@@ -16,7 +16,7 @@ from omegaconf import OmegaConf
 
 from ..sim.native_policy import handcoded_action
 from ..task import ConfigError, TaskSpec
-from .base import AlgorithmConfig
+from .base import AlgorithmConfig, StatelessPolicy
 
 @dataclass
 class HandCodedConfig(AlgorithmConfig):
@@ -37,7 +37,7 @@ class HandCodedConfig(AlgorithmConfig):
                                   + (" > 0" if positive else ""))
 
 
-class HandCodedAgent:
+class HandCodedAgent(StatelessPolicy):
     """keepaway-0.6's hand-coded keeper policy, labelled upstream as the policy of AB05."""
 
     def __init__(self, n_keepers: int, n_takers: int, config: HandCodedConfig | None = None, seed: int = 0) -> None:
@@ -54,18 +54,6 @@ class HandCodedAgent:
         return int(handcoded_action(np.asarray(obs, dtype=np.float64), self.n, self.m,
                                     float(c.hold_distance), float(c.dist_weight), float(c.hold_score)))
 
-    def start_episode(self, obs: np.ndarray) -> int:
-        return self.act(obs)
-
-    def step(self, reward: float, obs: np.ndarray) -> int:
-        return self.act(obs)
-
-    def end_episode(self, reward: float) -> None:
-        return None
-
-    def for_field(self, field: int) -> "HandCodedAgent":
-        """Itself: the policy keeps no state between decisions (base.py, Agent.for_field)."""
-        return self
 
 
 def tuned_table() -> dict[str, dict[str, float]]:
@@ -102,7 +90,7 @@ class NoConfig(AlgorithmConfig):
     """A policy without parameters."""
 
 
-class AlwaysHoldAgent:
+class AlwaysHoldAgent(StatelessPolicy):
     """Always hold the ball (HandCodedAgent::alwaysHold)."""
 
     def __init__(self, n_keepers: int, n_takers: int, config: NoConfig | None = None, seed: int = 0) -> None:
@@ -112,18 +100,8 @@ class AlwaysHoldAgent:
         """None: the native runner's always-hold policy has no parameters (keepaway_bench.sim.native_policy)."""
         return {}
 
-    def start_episode(self, obs: np.ndarray) -> int:
+    def act(self, obs: np.ndarray) -> int:
         return 0
-
-    def step(self, reward: float, obs: np.ndarray) -> int:
-        return 0
-
-    def end_episode(self, reward: float) -> None:
-        return None
-
-    def for_field(self, field: int) -> "AlwaysHoldAgent":
-        """Itself: the policy keeps no state between decisions (base.py, Agent.for_field)."""
-        return self
 
 
 class RandomAgent:

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..task import ConfigError, TaskSpec
+from .base import StatelessPolicy
 
 WEIGHTS = "policy.pt"  # a saved agent's weights-only torch state dict
 META = "policy.json"  # what rebuilds its network: algorithm, n_features, n_actions, net_arch
@@ -31,7 +32,7 @@ def feature_scale(task: TaskSpec) -> np.ndarray:
     return s
 
 
-class ScaledPolicy:
+class ScaledPolicy(StatelessPolicy):
     """The Agent protocol (base.Agent) over a trained network: greedy action of the scaled state vector.
     One object serves every keeper (the policy is shared and keeps no per-keeper state)."""
 
@@ -41,18 +42,6 @@ class ScaledPolicy:
     def act(self, obs: np.ndarray) -> int:
         return int(self._predict(np.asarray(obs, dtype=np.float32) / self._scale))
 
-    def for_field(self, field: int) -> "ScaledPolicy":
-        """Itself: the greedy network keeps no state between decisions (base.py, Agent.for_field)."""
-        return self
-
-    def start_episode(self, obs: np.ndarray) -> int:
-        return self.act(obs)
-
-    def step(self, reward: float, obs: np.ndarray) -> int:
-        return self.act(obs)
-
-    def end_episode(self, reward: float) -> None:
-        return None
 
 
 def _check_positive(name: str, value: Any, integer: bool = False, zero: bool = False) -> None:

@@ -9,6 +9,24 @@ from keepaway_bench.sim.native_policy import POLICY_EXTERNAL
 from keepaway_bench.task import TaskSpec
 
 
+class Recorder:
+    """Agent that records its calls and holds."""
+
+    def __init__(self, log, k):
+        self.log, self.k = log, k
+
+    def start_episode(self, obs):
+        self.log.append(("start", self.k, None, obs.shape))
+        return 0
+
+    def step(self, reward, obs):
+        self.log.append(("step", self.k, reward, obs.shape))
+        return 0
+
+    def end_episode(self, reward):
+        self.log.append(("end", self.k, reward, None))
+
+
 def test_agent_protocol_rewards_are_cycles_since_own_decision():
     task = TaskSpec()
     log = []
