@@ -474,6 +474,7 @@ class FrameworkTrainer:
         self.out = out
         self.session: Session | None = None
         self.learner: Any = None
+        self.labels: dict[str, str] = {}  # run.json's teammates / init labels: a framework learner has neither
         self.rows: list[tuple] = []
         self.eval_rows: list[tuple] = []
         self.cycles = 0
@@ -659,7 +660,7 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
             last_eval = {**dataclasses.asdict(es), "sim_hours": float(e["sim_hours"].iloc[0]),
                          "eval_sim_hours": es.sim_hours}  # (the summary's own sim_hours had hidden the first)
         run.finish("complete", summary_last_window=dataclasses.asdict(s), episodes=len(df), cycles=trainer.cycles,
-                   last_evaluation=last_eval, **getattr(trainer, "labels", {}),
+                   last_evaluation=last_eval, **trainer.labels,
                    sim_hours=trainer.sim_hours, cycles_per_s=round(trainer.cycles / max(trainer.wall_before, 1e-9), 1),
                    decisions=trainer.decisions,
                    decisions_per_s=round(trainer.decisions / max(trainer.wall_before, 1e-9), 1))
