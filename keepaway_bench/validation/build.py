@@ -159,9 +159,9 @@ def build(server_src: Path, player_src: Path, prefix: Path, jobs: int = 2, optim
 
     With `server=False` only the players are (re)built; `<prefix>/bin/rcssserver` must already exist.
     """
-    check_tools()
-    ssrc = server_dir(server_src.resolve())
+    ssrc = server_dir(server_src.resolve())  # the arguments first: a wrong folder is named before missing tools
     psrc = player_dir(player_src.resolve())
+    check_tools()
     prefix = prefix.resolve()
     logs, bdir, bin_dir = prefix / "logs", prefix / "build", prefix / "bin"
     for d in (logs, bdir, bin_dir):
