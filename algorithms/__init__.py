@@ -1,1 +1,1 @@
-"""Learners and benchmark policies, installed as ``keepaway_bench.algorithms`` (DESIGN.md §2)."""
+"""Learners and benchmark policies, installed as ``keepaway_bench.algorithms`` (docs/layout.md)."""

@@ -1,4 +1,4 @@
-"""The agent protocol of DESIGN.md §4 (the paper's interface, spec §9.2, §12.2), the algorithms' config
+"""The agent protocol (the paper's interface, spec §9.2, §12.2), the algorithms' config
 base class and the capability flags of a registered algorithm (the registry itself: ``registry.py``).
 
 A registered algorithm is an agent class, a config dataclass and ``configs/algorithm/<name>.yaml``, with
@@ -55,7 +55,7 @@ class Agent(Protocol):
     # Optional, per agent (a team can mix agents of several algorithms): ``for_field(field) -> Agent``, a
     # frozen agent for evaluation field ``field`` that shares this one's weights and has its own
     # per-episode state and random stream, drawn from its own and ``field`` (the stateless policies return
-    # themselves). Evaluations play many fields in one batch (DESIGN.md §5); a team with an agent without
+    # themselves). Evaluations play many fields in one batch (docs/evaluation.md); a team with an agent without
     # it is evaluated one field after another, the same objects on each.
 
 

@@ -1,4 +1,4 @@
-"""The algorithm registry (DESIGN.md §4): one table of the built-in algorithms, imported only when used,
+"""The algorithm registry (algorithms/base.py): one table of the built-in algorithms, imported only when used,
 and the algorithms of installed plugins.
 
 A built-in is a row of :data:`BUILTINS`: its agent class and config class as ``module:Class`` strings

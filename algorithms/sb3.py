@@ -1,4 +1,4 @@
-"""DQN and PPO from Stable-Baselines3, trained on keepaway's own envs (DESIGN.md §4, spec §13).
+"""DQN and PPO from Stable-Baselines3, trained on keepaway's own envs (the Agent protocol of algorithms/base.py, spec §13).
 
 - ``dqn``: SB3's DQN on the `shared`-mode gymnasium env (one Q-network decides for whichever keeper has
   the ball, reward = seconds since the previous decision point of any keeper).

@@ -1,4 +1,4 @@
-"""Wall time of an evaluation on one field and on many (DESIGN.md §5): `python benchmarks/bench_eval_fields.py
+"""Wall time of an evaluation on one field and on many (docs/evaluation.md): `python benchmarks/bench_eval_fields.py
 [episodes=4000] [fields=1,20] [perception=unrestricted] [sarsa_hours=2]`.
 
 For each field count: `keepaway-bench eval` of the hand-coded keepers (the compiled loop), then of a Sarsa

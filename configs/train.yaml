@@ -1,4 +1,4 @@
-# keepaway-bench train: train one learner per keeper for a budget of simulated hours (DESIGN.md §1, §5).
+# keepaway-bench train: train one learner per keeper for a budget of simulated hours (docs/training.md).
 defaults:
   - train_schema
   - task: 3v2

@@ -66,7 +66,7 @@ else:
 
 
 def __getattr__(name: str):
-    """``keepaway_bench.aec_env(...)`` / ``keepaway_bench.parallel_env(...)`` (DESIGN.md §1), imported on
+    """``keepaway_bench.aec_env(...)`` / ``keepaway_bench.parallel_env(...)`` (docs/python.md), imported on
     first use so that the simulator alone does not load the env modules and PettingZoo."""
     if name in ("aec_env", "parallel_env"):
         from . import envs

@@ -1,4 +1,4 @@
-"""Speed report: simulated cycles per second (spec §14.2 throughput; DESIGN.md §6).
+"""Speed report: simulated cycles per second (spec §14.2 throughput; docs/speed.md).
 
 3v2 20x20, the default task (TaskSpec(): modern physics, version 1), hand-coded keepers (native policy path), for each perception mode (§7.1):
   * B = 1 field on one core;

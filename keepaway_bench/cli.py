@@ -1,4 +1,4 @@
-"""keepaway-bench command line: a small dispatcher, one function per subcommand (DESIGN.md §1, §7).
+"""keepaway-bench command line: a small dispatcher, one function per subcommand (docs/layout.md).
 
     keepaway-bench eval task=3v2 algorithm=handcoded episodes=1000 [fields=20] seed=0
     keepaway-bench eval run=<train run folder> episodes=1000

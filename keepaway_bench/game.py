@@ -1,4 +1,4 @@
-"""SMDP bookkeeping shared by every interface (spec §9.2, §13; DESIGN.md §3).
+"""SMDP bookkeeping shared by every interface (spec §9.2, §13; docs/python.md).
 
 :class:`Game` holds B fields of one task and the decision interface of §13 over them, as numpy
 arrays so that one call serves one field or a batch:
@@ -78,7 +78,7 @@ class Decisions:
 class Game:
     """B fields of one task with the §13 decision bookkeeping. ``parallel`` spreads fields over cores.
     ``on_episode_end`` (optional) is called with every episode that ends, in field order per advance
-    (a train run's records of a learner that drives an env, DESIGN.md §5)."""
+    (a train run's records of a learner that drives an env, docs/training.md)."""
 
     def __init__(self, task: TaskSpec, seed: int, batch: int = 1, first_field: int = 0,
                  prm: np.ndarray | None = None, parallel: bool = False,

@@ -1,4 +1,4 @@
-"""The package's layers (DESIGN.md §2): the simulator imports nothing outside sim/, no module imports
+"""The package's layers (docs/layout.md): the simulator imports nothing outside sim/, no module imports
 itself back through others, and importing the simulator loads none of the frameworks above it."""
 
 import ast

@@ -47,3 +47,12 @@ def test_the_section_reader_and_the_citation_reader():
     text = "## 8. Skills\n### 8.9 Intercept\n## 18. Checklist\n1. **Dash**\n16. **Sarsa**\n## Appendix A. Parameters\n### A.4 x\n"
     assert spec_sections(text) == {"8", "8.9", "18", "18.1", "18.16", "A", "A.4"}
     assert citations("(§8.9, §17 Q7; DESIGN.md §4; fidelity.md §2.5; §18.16.)") == ["8.9", "17", "18.16"]
+
+
+def test_no_citation_points_outside_the_repository():
+    """The design document and the spec's original lie outside a clone: nothing cites them by path."""
+    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    outside = re.compile(r"DESIGN\.md|\.\./shared|spec/keepaway\.md")
+    found = [name for name in files if name != "tests/test_spec_refs.py" and (ROOT / name).suffix in (".py", ".md", ".yaml")
+             and not name.startswith("results/") and outside.search((ROOT / name).read_text(encoding="utf-8"))]
+    assert found == []

@@ -280,7 +280,7 @@ class SarsaAgent:
                 a.table, a.theta, a.used, a.hash_seed = first.table, first.theta, first.used, first.hash_seed
         return agents
 
-    # -- the agent protocol (DESIGN.md §4) --------------------------------------------------
+    # -- the agent protocol (algorithms/base.py) --------------------------------------------------
     def _inputs(self, obs: np.ndarray) -> np.ndarray:
         select_inputs(np.asarray(obs, dtype=np.float64), self.inputs, self.span, self.rng, self.x)
         return self.x

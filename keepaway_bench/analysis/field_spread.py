@@ -1,4 +1,4 @@
-"""How much an evaluation's fields differ (DESIGN.md §5, spec §7.2): one table row per eval run folder.
+"""How much an evaluation's fields differ (docs/evaluation.md, spec §7.2): one table row per eval run folder.
 
     python -m keepaway_bench.analysis.field_spread <eval run folder> [<eval run folder> ...]
 

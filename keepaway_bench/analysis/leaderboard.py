@@ -316,7 +316,7 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
     rows = []
     for (task, env, alg, kind, budget), rs in groups.items():
         scores = [run_score(r, last_hours) for r in rs]
-        # runs are the clusters; an eval row of one run: its fields are (DESIGN.md §5, spec §7.2)
+        # runs are the clusters; an eval row of one run: its fields are (docs/evaluation.md, spec §7.2)
         lo, hi = field_t_interval(rs[0]) if kind == "eval" and len(rs) == 1 else bootstrap_ci(scores, bootstrap, seed)
         keys = [r.version for r in rs]
         version = _version_label(keys)

@@ -1,4 +1,4 @@
-"""Environments over the one keepaway game (DESIGN.md §3): gymnasium, PettingZoo, vector, SB3.
+"""Environments over the one keepaway game (docs/python.md): gymnasium, PettingZoo, vector, SB3.
 
 ``import keepaway_bench`` registers the gymnasium ids of the standard tasks (spec §3.1; the list is in
 its docstring); any TaskSpec field can be overridden through ``gymnasium.make(id, **kwargs)`` and

@@ -1,1 +1,1 @@
-"""Running agents on the simulator and writing run folders (DESIGN.md §5)."""
+"""Running agents on the simulator and writing run folders (docs/training.md)."""

@@ -1,4 +1,4 @@
-"""The keepers of a run (DESIGN.md §2): the algorithm a config names, its config, the native-policy
+"""The keepers of a run (docs/layout.md): the algorithm a config names, its config, the native-policy
 set-up, and the saved agents of a train run folder. Used by eval, train and render.
 """
 

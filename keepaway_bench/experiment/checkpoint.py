@@ -1,5 +1,5 @@
 """A train run's checkpoint/ folder: written so that a kill at any point leaves a complete one, found
-and settled after a kill, and its state.json read with every field checked (DESIGN.md §5)."""
+and settled after a kill, and its state.json read with every field checked (docs/training.md)."""
 
 from __future__ import annotations
 

@@ -49,7 +49,7 @@ class BudgetConfig:
 
 @dataclass
 class TrainConfig:
-    """`keepaway-bench train`: train one learner per keeper (DESIGN.md §1, §5)."""
+    """`keepaway-bench train`: train one learner per keeper (docs/training.md)."""
 
     task: TaskConfig = field(default_factory=TaskConfig)
     algorithm: Any = None

@@ -1,4 +1,4 @@
-"""`keepaway-bench eval`: run a frozen policy for N episodes and write a run folder (DESIGN.md §5)."""
+"""`keepaway-bench eval`: run a frozen policy for N episodes and write a run folder (docs/evaluation.md)."""
 
 from __future__ import annotations
 
@@ -149,7 +149,7 @@ def play_fields(task: TaskSpec, seed: int, episodes: int, fields: int, *, first_
                 policy: int = POLICY_EXTERNAL, team: Sequence[Any] | None = None, prm: np.ndarray | None = None,
                 batch: int | None = None, parallel: bool = True,
                 on_episode: Callable[[int, Episode], None] | None = None) -> list[list[Episode]]:
-    """The episodes of an evaluation (DESIGN.md §5): field f (0-based) is field ``first_field + f`` of
+    """The episodes of an evaluation (docs/evaluation.md): field f (0-based) is field ``first_field + f`` of
     ``seed`` (``world.field_seeds``) and plays ``field_quotas(episodes, fields)[f]`` episodes, exactly
     as it would alone. ``policy``: a native code, or POLICY_EXTERNAL with ``team``, one agent per keeper,
     whose ``for_field`` copies play each field (agents without it play the fields one after another).

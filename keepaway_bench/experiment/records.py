@@ -1,4 +1,4 @@
-"""Episode records: the keepaway-0.6 `.kwy` log (spec §14.1) and the episodes table (DESIGN.md §5)."""
+"""Episode records: the keepaway-0.6 `.kwy` log (spec §14.1) and the episodes table (docs/training.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""A self-describing run folder (DESIGN.md §5): run.json with config, versions and status."""
+"""A self-describing run folder (docs/training.md): run.json with config, versions and status."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""`keepaway-bench train`: train one learner per keeper for a budget of simulated hours (DESIGN.md §5).
+"""`keepaway-bench train`: train one learner per keeper for a budget of simulated hours (docs/training.md).
 
     keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
     keepaway-bench train resume=outputs/train/3v2-20x20/sarsa/<time>

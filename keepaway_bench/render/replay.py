@@ -3,7 +3,7 @@
 An **eval** run folder is replayed with what its run.json recorded: the task, seed, first field, and the
 policy (a benchmark policy on the native or the Python path, or a train run's saved agents); episode K
 is row K of its episodes.parquet, which names its field and its number on that field, and that field is
-re-simulated alone (it plays the same episodes alone as in the evaluation's batch, DESIGN.md §5). A
+re-simulated alone (it plays the same episodes alone as in the evaluation's batch, docs/evaluation.md). A
 **train** run folder is replayed as its saved agents, frozen, on its evaluation fields (``EVAL_FIELD``..,
 ``eval_fields`` of them): the episodes of ``keepaway-bench eval run=<train folder> seed=<the train run's
 seed> episodes=<eval_episodes> fields=<its eval_fields>``.

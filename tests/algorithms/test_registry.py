@@ -1,4 +1,4 @@
-"""The learner registry (DESIGN.md §4): capability flags, framework learners (SB3 DQN / PPO) trained by
+"""The learner registry (algorithms/base.py): capability flags, framework learners (SB3 DQN / PPO) trained by
 the same runner into the same run folder, and `keepaway-bench eval run=<folder>` of saved agents."""
 
 import json

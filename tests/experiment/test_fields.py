@@ -1,4 +1,4 @@
-"""Evaluations over many fields (DESIGN.md §5, spec §7.2): every evaluation is an estimate over many
+"""Evaluations over many fields (docs/evaluation.md, spec §7.2): every evaluation is an estimate over many
 see-phase draws, each field playing exactly the episodes it plays alone, with a t interval over the
 field means."""
 

@@ -1,4 +1,4 @@
-"""keepaway-bench train: run folder, budgets, checkpoints and resume, bad input (DESIGN.md §5)."""
+"""keepaway-bench train: run folder, budgets, checkpoints and resume, bad input (docs/training.md)."""
 
 import json
 from pathlib import Path
