@@ -6,29 +6,12 @@ All functions take episode durations in cycles in episode order; hours are simul
 
 from __future__ import annotations
 
-import math
-from typing import Sequence
 
 import numpy as np
 
 from ..task import CYCLES_PER_HOUR, CYCLES_PER_SECOND
 
 WINDOW = 1000  # episodes per window (keepaway-0.6 README: `winsum 1000 0.01`)
-
-
-def t95(k: int) -> float:
-    """Two-sided 95% Student t quantile for k degrees of freedom (k <= 10 tabulated, beyond that an
-    approximation within 1% of the exact value)."""
-    table = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228]
-    return table[k - 1] if 1 <= k <= len(table) else 1.96 + 2.5 / max(k, 1)
-
-
-def mean_ci(values: Sequence[float]) -> tuple[float, float]:
-    """Mean across trials and the half-width of its 95% t interval (nan for one trial)."""
-    v = np.asarray(values, dtype=np.float64)
-    if len(v) < 2:
-        return float(v.mean()), float("nan")
-    return float(v.mean()), t95(len(v) - 1) * float(v.std(ddof=1)) / math.sqrt(len(v))
 
 
 def cumulative_hours(durations: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from ..task import CYCLES_PER_SECOND, ConfigError
-from .curves import mean_ci
+from ..stats import mean_ci
 
 HEADER = ("| configuration | policy | mean (95% CI over fields) | fields | field means, min-max | between-field sd | "
           "sd expected without a field effect |\n|---|---|---|---|---|---|---|")

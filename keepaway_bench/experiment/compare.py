@@ -30,7 +30,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..analysis.curves import WINDOW, mean_ci
+from ..analysis.curves import WINDOW
+from ..stats import mean_ci
 from ..task import CYCLES_PER_SECOND, ConfigError, TaskSpec, parse_options
 from .config import compose_config
 from .run_folder import read_run_json, remove_run_folder

@@ -26,7 +26,8 @@ from ..sim.skills import BALL_USABLE_AGE, PLAYER_USABLE_AGE
 from ..sim.world import CYCLE, World, field_seeds
 from ..task import PERCEPTIONS, ConfigError, TaskSpec, parse_options
 from .config import compose_config, to_container
-from .evaluate import Summary, check_counts, field_quotas, run_eval
+from .evaluate import check_counts, field_quotas, run_eval
+from .records import Summary
 from .run_folder import remove_run_folder
 
 # spec §16, R8: aabayomi/keepaway FS logs (different fork, newer server; not comparable)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,7 +12,8 @@ import numpy as np
 import pandas as pd
 
 from ..atomic import write_atomic
-from ..task import TaskSpec, _fmt_len
+from ..stats import t95
+from ..task import CYCLES_PER_HOUR, CYCLES_PER_SECOND, TaskSpec, _fmt_len
 
 KWY_FIELDS = (
     "#\n"
@@ -131,3 +133,60 @@ def write_kwy_atomic(path: Path, task: TaskSpec, df: pd.DataFrame) -> None:
 def write_parquet_atomic(df: pd.DataFrame, path: Path) -> None:
     """The table as parquet, written whole (atomic.write_atomic)."""
     write_atomic(path, lambda tmp: df.to_parquet(tmp, index=False))
+
+
+@dataclass
+class Summary:
+    """Episode-duration statistics in seconds (§14.2) with a 95% interval for the mean.
+
+    Over several fields the interval is a Student t interval over the per-field means: the fields are
+    clusters (each keeps its see phases, §7.2), so the spread between fields counts. On one field
+    (a training trial) it is the per-episode normal interval, which does not count the phase draw."""
+
+    task: str  # configuration name (§3.1)
+    episodes: int
+    mean_s: float
+    ci95_s: float
+    median_s: float
+    sd_s: float
+    frac_out: float
+    frac_taken: float
+    frac_truncated: float
+    sim_hours: float
+    fields: int = 1
+    field_sd_s: float = math.nan  # sd of the per-field means (nan on one field)
+    interval: str = "episodes"  # "fields": t over the field means; "episodes": normal over the episodes
+
+    @classmethod
+    def of(cls, task: str, durations_cycles: np.ndarray, reasons: np.ndarray,
+           fields: np.ndarray | None = None) -> "Summary":
+        """The summary of episodes (durations in cycles, reasons 'o' / 't' / 'x'); ``fields``: each
+        episode's field index (None: one field)."""
+        d = np.asarray(durations_cycles, dtype=np.float64) / CYCLES_PER_SECOND
+        n = len(d)
+        sd = float(d.std(ddof=1)) if n > 1 else 0.0
+        f = np.zeros(n, dtype=np.int64) if fields is None else np.asarray(fields)
+        means = np.array([d[f == k].mean() for k in np.unique(f)])
+        if len(means) > 1:
+            field_sd = float(means.std(ddof=1))
+            ci, interval = t95(len(means) - 1) * field_sd / math.sqrt(len(means)), "fields"
+        else:
+            field_sd, interval = math.nan, "episodes"
+            ci = 1.96 * sd / math.sqrt(n) if n > 1 else math.nan
+        return cls(task, n, float(d.mean()), ci, float(np.median(d)), sd,
+                   float(np.mean(reasons == "o")), float(np.mean(reasons == "t")), float(np.mean(reasons == "x")),
+                   float(np.sum(durations_cycles)) / CYCLES_PER_HOUR, len(means), field_sd, interval)
+
+    def interval_text(self) -> str:
+        """What the interval counts, in words."""
+        if self.interval == "fields":
+            return f"t over {self.fields} field means, between-field sd {self.field_sd_s:.2f} s"
+        return "over episodes of one field: the see-phase draw is not counted"
+
+    def line(self) -> str:
+        return (f"{self.episodes} episodes on {self.fields} field{'s' if self.fields > 1 else ''}: "
+                f"mean {self.mean_s:.2f} s (95% CI ±{self.ci95_s:.2f}, {self.interval_text()}), "
+                f"median {self.median_s:.2f} s, sd {self.sd_s:.2f} s, "
+                f"out {100 * self.frac_out:.1f}% / taken {100 * self.frac_taken:.1f}%"
+                + (f" / truncated {100 * self.frac_truncated:.1f}%" if self.frac_truncated > 0 else "")
+                + f", {self.sim_hours:.2f} simulated h")

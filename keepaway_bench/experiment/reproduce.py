@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..analysis.curves import WINDOW, learning_curve, t95
+from ..analysis.curves import WINDOW, learning_curve
+from ..stats import t95
 from ..task import CYCLES_PER_SECOND, ConfigError, TaskSpec, int_or_text, parse_options
 from .run_folder import read_run_json, remove_run_folder
 

@@ -49,8 +49,8 @@ from .checkpoint import (
     settle_checkpoint,
     write_checkpoint,
 )
-from .evaluate import EVAL_FIELD, Summary, check_fields, compile_notice, eval_fields, play_fields, restart_clock
-from .records import KwyWriter, episodes_frame, write_parquet_atomic
+from .evaluate import EVAL_FIELD, check_fields, compile_notice, eval_fields, play_fields, restart_clock
+from .records import KwyWriter, Summary, episodes_frame, write_parquet_atomic
 from .run_folder import (
     RunFolder,
     recorded_task,

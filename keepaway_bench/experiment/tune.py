@@ -34,7 +34,8 @@ from tqdm import tqdm
 from ..sim.native_policy import POLICY_HANDCODED
 from ..sim import params as prm_mod
 from ..task import ConfigError, TaskSpec
-from .evaluate import Summary, check_fields, compile_notice, evaluate_into, play_fields
+from .evaluate import check_fields, compile_notice, evaluate_into, play_fields
+from .records import Summary
 from .run_folder import RunFolder, sigterm_interrupts, task_fields
 
 LABEL = "hand-coded, tuned by keepaway-bench sweep"  # spec §11, step 4

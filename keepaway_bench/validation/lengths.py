@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.curves import mean_ci
+from ..stats import mean_ci
 from ..experiment.evaluate import play_fields
 from ..experiment.records import read_kwy
 from ..sim import params as prm_mod

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ..experiment.records import read_kwy
+from ..stats import normal_mean_ci
 from ..task import CYCLES_PER_SECOND
 
 POLICIES = ("hand", "hold", "rand")
@@ -122,14 +123,6 @@ def kept_durations(kwy: str | os.PathLike, episodes: int | None = None) -> np.nd
     df = read_kwy(kwy).episodes
     d = df["duration"].to_numpy()[1:]
     return d if episodes is None else d[:episodes]
-
-
-def mean_ci(durations_cycles: np.ndarray) -> tuple[float, float]:
-    """Mean episode length in seconds (cycles/10) and its normal-approximation 95% half-width."""
-    s = np.asarray(durations_cycles, dtype=float) / CYCLES_PER_SECOND
-    if len(s) < 2:
-        return (float(s.mean()) if len(s) else math.nan, math.nan)
-    return float(s.mean()), float(1.96 * s.std(ddof=1) / math.sqrt(len(s)))
 
 
 def _script(cmds: list[tuple[str, list[str]]], work: Path, netns: bool, ready_s: float) -> str:
@@ -335,7 +328,7 @@ def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: flo
     cps = (end_cycle - mark[1]) / (t_end - mark[0]) if mark and t_end > mark[0] else math.nan
     has_rcg = (work / f"{LOG_NAME}.rcg").is_file()
     d = kept_durations(kwy, episodes)
-    mean_s, ci_s = mean_ci(d)
+    mean_s, ci_s = normal_mean_ci(np.asarray(d, dtype=float) / CYCLES_PER_SECOND)
     info = {
         "keepers": keepers, "takers": takers, "length": length, "width": width, "keeper_policy": keeper_policy,
         "taker_policy": "hand", "vision": vision, "fullstate": fullstate, "player": player, "episodes": episodes,
@@ -374,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
     except (GameError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
-    m, ci = mean_ci(g.durations())
+    m, ci = normal_mean_ci(np.asarray(g.durations(), dtype=float) / CYCLES_PER_SECOND)
     print(f"{g.out}: {g.episodes} episodes (episode 1 dropped), mean {m:.2f} s +- {ci:.2f} (95% CI), "
           f"{g.cycles_per_s:.0f} cycles/s, {g.illegal_commands} illegal commands, {g.missed_cycles} missed cycles")
     return 0

@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..analysis.curves import mean_ci
+from ..stats import mean_ci
 from ..experiment.evaluate import play_fields
 from ..task import CYCLES_PER_SECOND, VERSIONS, ConfigError, TaskSpec, parse_options
 from ..render.rcg import open_log

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from keepaway_bench import cli
-from keepaway_bench.analysis.curves import t95
+from keepaway_bench.stats import t95
 from keepaway_bench.analysis.leaderboard import collect, leaderboard
 from keepaway_bench.analysis.plots import (curve_groups, curves_figure, histogram_data, histograms_figure, main,
                                            summary_figure)

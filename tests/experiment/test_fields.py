@@ -12,10 +12,11 @@ import pytest
 from keepaway_bench.algorithms.baselines import RandomAgent
 from keepaway_bench.sim.native_policy import POLICY_ALWAYS_HOLD, POLICY_EXTERNAL, POLICY_HANDCODED
 from keepaway_bench.algorithms.sarsa.agent import SarsaAgent, SarsaConfig
-from keepaway_bench.analysis.curves import t95
+from keepaway_bench.stats import t95
 from keepaway_bench.analysis.leaderboard import collect, leaderboard
 from keepaway_bench.cli import main
-from keepaway_bench.experiment.evaluate import Summary, field_quotas, play_fields
+from keepaway_bench.experiment.evaluate import field_quotas, play_fields
+from keepaway_bench.experiment.records import Summary
 from keepaway_bench.experiment.records import read_kwy
 from keepaway_bench.game import Game
 from keepaway_bench.sim.world import field_seeds

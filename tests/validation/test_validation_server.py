@@ -13,8 +13,9 @@ import pytest
 from keepaway_bench.experiment.records import read_kwy
 from keepaway_bench.validation import build as vbuild
 from keepaway_bench.validation.server import (
-    GameError, _alive, kept_durations, mean_ci, play_real, player_command, server_command,
+    GameError, _alive, kept_durations, play_real, player_command, server_command,
 )
+from keepaway_bench.stats import normal_mean_ci
 
 PREFIX = os.environ.get("KEEPAWAY_RCSS_PREFIX")
 needs_server = pytest.mark.skipif(not PREFIX, reason="KEEPAWAY_RCSS_PREFIX not set (the real server is not built in CI)")
@@ -116,7 +117,7 @@ def test_kwy_statistics_drop_episode_one(tmp_path):
     p.write_text("# Keepers: 3\n# Takers:  2\n# Region:  20 x 20\n1\t0\t2\t2\to\n2\t2\t102\t100\tt\n"
                  "3\t102\t302\t200\to\n4\t302\t312\t10\tt\n")
     assert kept_durations(p, 2).tolist() == [100, 200]
-    m, ci = mean_ci(kept_durations(p, 2))
+    m, ci = normal_mean_ci(kept_durations(p, 2) / 10)
     assert m == pytest.approx(15.0) and ci == pytest.approx(1.96 * 7.0710678 / 2 ** 0.5, rel=1e-6)
 
 
