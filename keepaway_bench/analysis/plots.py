@@ -10,7 +10,7 @@ atomically into ``out``:
 - ``curves.png`` (train runs): per task a subplot; per (algorithm, budget) the mean across runs of the
   §14.2 learning curves (``curves.learning_curve`` with ``window`` episodes), each run's curve linearly
   interpolated on a common grid of simulated hours from the first hour at which every run has a full
-  window to the last hour every run reaches, with the 95% t band across runs (``curves.mean_ci``);
+  window to the last hour every run reaches, with the 95% t band across runs (``stats.mean_ci``);
   benchmark policies' eval rows of the task (``final`` of the leaderboard) as horizontal lines (handcoded
   dashed, random dotted, always_hold dash-dot).
 - ``histograms.png`` (eval runs: benchmark policies and frozen evaluations): per task a subplot; per
