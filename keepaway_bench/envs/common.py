@@ -118,7 +118,7 @@ def check_teammates(spec: Any, task: TaskSpec, learner: int) -> None:
 
     * a benchmark policy by name (``algorithms.registry.benchmark_policies``), one agent per keeper;
     * or a sequence of n agent objects (``start_episode``, ``step``, ``end_episode``: algorithms/base.py),
-      e.g. the frozen agents of a train run folder (``keepaway_bench.experiment.train.load_agents``).
+      e.g. the frozen agents of a train run folder (``keepaway_bench.experiment.agents.load_agents``).
 
     A learner's name is refused: it would give untrained teammates that learn, not fixed ones (the
     train runner refuses it too, ``teammates=``; it trains ``pretrained:<hours>`` teammates first).
