@@ -19,6 +19,7 @@ of learners:
 
 from __future__ import annotations
 
+import abc
 import contextlib
 import importlib.util
 from dataclasses import dataclass
@@ -59,13 +60,13 @@ class Agent(Protocol):
     # it is evaluated one field after another, the same objects on each.
 
 
-class StatelessPolicy:
+class StatelessPolicy(abc.ABC):
     """Base of a policy that keeps no state between decisions: every decision is ``act(obs)``, and one
     object serves every evaluation field (``for_field`` returns itself)."""
 
+    @abc.abstractmethod
     def act(self, obs: np.ndarray) -> int:
         """The action for state vector ``obs`` (0 holds, a passes to the a-th closest teammate)."""
-        raise NotImplementedError
 
     def start_episode(self, obs: np.ndarray) -> int:
         return self.act(obs)

@@ -18,6 +18,7 @@ from ..sim.native_policy import handcoded_action
 from ..task import ConfigError, TaskSpec
 from .base import AlgorithmConfig, StatelessPolicy
 
+
 @dataclass
 class HandCodedConfig(AlgorithmConfig):
     """Parameters of the hand-coded policy (§11, A.4)."""
@@ -53,7 +54,6 @@ class HandCodedAgent(StatelessPolicy):
         c = self.config
         return int(handcoded_action(np.asarray(obs, dtype=np.float64), self.n, self.m,
                                     float(c.hold_distance), float(c.dist_weight), float(c.hold_score)))
-
 
 
 def tuned_table() -> dict[str, dict[str, float]]:

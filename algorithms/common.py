@@ -43,7 +43,6 @@ class ScaledPolicy(StatelessPolicy):
         return int(self._predict(np.asarray(obs, dtype=np.float32) / self._scale))
 
 
-
 def _check_positive(name: str, value: Any, integer: bool = False, zero: bool = False) -> None:
     ok = not isinstance(value, bool) and isinstance(value, int if integer else (int, float)) and math.isfinite(value)
     if not ok or value < 0 or (value == 0 and not zero):

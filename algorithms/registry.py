@@ -1,5 +1,5 @@
-"""The algorithm registry (algorithms/base.py): one table of the built-in algorithms, imported only when used,
-and the algorithms of installed plugins.
+"""The algorithm registry: one table of the built-in algorithms, imported only when used, and the
+algorithms of installed plugins (their capability flags: ``base.AlgorithmEntry``).
 
 A built-in is a row of :data:`BUILTINS`: its agent class and config class as ``module:Class`` strings
 (modules of ``keepaway_bench.algorithms``) and its capability flags (:class:`base.AlgorithmEntry`).

@@ -1,4 +1,4 @@
-"""DQN and PPO from Stable-Baselines3, trained on keepaway's own envs (the Agent protocol of algorithms/base.py, spec §13).
+"""DQN and PPO from Stable-Baselines3, trained on keepaway's own envs (algorithms/base.py, spec §13).
 
 - ``dqn``: SB3's DQN on the `shared`-mode gymnasium env (one Q-network decides for whichever keeper has
   the ball, reward = seconds since the previous decision point of any keeper).
@@ -15,8 +15,8 @@ reward already carries the elapsed time, so with gamma = 1 the two agree.
 
 Saved agents: ``policy.pt`` (a weights-only torch state dict of the SB3 policy) and ``policy.json``
 (algorithm, n_features, n_actions, net_arch) in the run's checkpoint/, as the TorchRL learners save
-theirs (``common.save_policy``, ``common.read_policy_meta``, ``common.load_weights``). Loading rebuilds the policy from the
-run's config and the task's spaces. SB3's own ``model.zip`` is never written or read: its JSON holds
+theirs (``common.save_policy``, ``common.read_policy_meta``, ``common.load_weights``). Loading rebuilds
+the policy from the run's config and the task's spaces. SB3's own ``model.zip`` is never written or read: its JSON holds
 cloudpickled objects that SB3 unpickles on load, so a received run folder could run code; a checkpoint
 that holds only a ``model.zip`` (the format before) is refused.
 """

@@ -1,4 +1,4 @@
-"""DQN and PPO built from TorchRL's own components, trained on keepaway's own envs (the Agent protocol of algorithms/base.py, spec §13).
+"""DQN and PPO built from TorchRL's own components, trained on keepaway's own envs (algorithms/base.py, spec §13).
 
 - ``torchrl_dqn``: ``GymWrapper`` over the `shared`-mode gymnasium env (one Q-network decides for whichever
   keeper has the ball), TorchRL's single-process ``Collector`` (TorchRL 0.14's name for

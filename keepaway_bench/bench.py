@@ -19,8 +19,8 @@ import time
 import numba
 import numpy as np
 
-from .sim.native_policy import POLICY_HANDCODED
 from .sim import engine
+from .sim.native_policy import POLICY_HANDCODED
 from .sim.world import CYCLE, World, field_seeds
 from .task import PERCEPTIONS, ConfigError, TaskSpec, parse_options
 

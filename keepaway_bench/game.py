@@ -26,8 +26,8 @@ from typing import Callable, Sequence
 import numpy as np
 from numba import njit
 
-from .sim.native_policy import POLICY_EXTERNAL
 from .sim import engine
+from .sim.native_policy import POLICY_EXTERNAL
 from .sim.world import (
     CYCLE,
     DECIDE_POLICY,

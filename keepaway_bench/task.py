@@ -47,7 +47,7 @@ class TaskSpec:
     turnover_cycles, possession_radius: the keepaway referee (§6.1, §6.4).
     max_episode_cycles: optional truncation, 0 = off (§3.2).
     soccer_artifacts: reproduce the UvA soccer heuristics (§17, Q13).
-    controlled_ball_stops: project rule for `full` perception (docs/validation.md, docs/fidelity.md 5.11): a player without
+    controlled_ball_stops: project rule for `full` perception (docs/fidelity.md 5.11): a player without
         the ball acts on a ball that an opponent has within kickable distance as stopped. The noisy
         modes have the same rule in their world model (§7.5), so the switch only acts in `full`; false
         with another mode is refused, as are communication=false and see_phase=aligned with `full`.

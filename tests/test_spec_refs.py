@@ -53,6 +53,7 @@ def test_no_citation_points_outside_the_repository():
     """The design document and the spec's original lie outside a clone: nothing cites them by path."""
     files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
     outside = re.compile(r"DESIGN\.md|\.\./shared|spec/keepaway\.md")
-    found = [name for name in files if name != "tests/test_spec_refs.py" and (ROOT / name).suffix in (".py", ".md", ".yaml")
-             and not name.startswith("results/") and outside.search((ROOT / name).read_text(encoding="utf-8"))]
+    checked = [name for name in files if name != "tests/test_spec_refs.py" and not name.startswith("results/")
+               and (ROOT / name).suffix in (".py", ".md", ".yaml")]
+    found = [name for name in checked if outside.search((ROOT / name).read_text(encoding="utf-8"))]
     assert found == []

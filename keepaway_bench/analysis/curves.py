@@ -6,7 +6,6 @@ All functions take episode durations in cycles in episode order; hours are simul
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from ..task import CYCLES_PER_HOUR, CYCLES_PER_SECOND
@@ -72,11 +71,14 @@ def describe_kwy(path: str) -> str:
     d = e["duration"].to_numpy()
     hours = cumulative_hours(d)
     at = mean_at_hours(d, [h for h in R3_HOURS if h <= hours[-1]])
+    w = min(WINDOW, len(d))
+    first, last = d[:WINDOW].mean() / CYCLES_PER_SECOND, d[-WINDOW:].mean() / CYCLES_PER_SECOND
+    median = np.median(d[-WINDOW:]) / CYCLES_PER_SECOND
     return "\n".join([
         f"{path}: {len(d)} episodes, {hours[-1]:.1f} simulated h, mean {d.mean() / CYCLES_PER_SECOND:.2f} s, "
         f"{100 * (e['reason'] == 'o').mean():.0f}% 'o'",
-        f"first {min(WINDOW, len(d))} episodes (0-{hours[min(WINDOW, len(d)) - 1]:.2f} h): mean {d[:WINDOW].mean() / CYCLES_PER_SECOND:.2f} s; "
-        f"last {min(WINDOW, len(d))}: mean {d[-WINDOW:].mean() / CYCLES_PER_SECOND:.2f} s, median {np.median(d[-WINDOW:]) / CYCLES_PER_SECOND:.2f} s",
+        f"first {w} episodes (0-{hours[w - 1]:.2f} h): mean {first:.2f} s; "
+        f"last {w}: mean {last:.2f} s, median {median:.2f} s",
         "window means at h (R3 convention): " + ", ".join(f"{h} h {v:.2f}" for h, v in zip(R3_HOURS, at)),
     ])
 

@@ -333,7 +333,8 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
             if kind == "train" and r.sim_hours[-1] < last_hours:
                 warnings.append(f"{r.path}: {r.sim_hours[-1]:.2f} simulated hours < last_hours={last_hours:g}; "
                                 "its score is the mean of all its episodes")
-        start = float(np.mean([r.durations[:WINDOW].mean() / CYCLES_PER_SECOND for r in rs])) if kind == "train" else float("nan")
+        start = (float(np.mean([r.durations[:WINDOW].mean() / CYCLES_PER_SECOND for r in rs])) if kind == "train"
+                 else float("nan"))
         n_fields = sum(1 if r.fields is None else len(np.unique(r.fields)) for r in rs)
         rows.append({"task": task, "algorithm": alg, "kind": kind, "budget": budget, "seeds": len(rs),
                      "fields": n_fields, "start": start,

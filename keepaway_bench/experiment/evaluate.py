@@ -13,15 +13,13 @@ import numpy as np
 from tqdm import tqdm
 
 from ..algorithms.base import AlgorithmEntry, torch_threads
-from ..sim.native_policy import POLICY_EXTERNAL
 from ..game import Episode, Game
+from ..sim.native_policy import POLICY_EXTERNAL
 from ..sim.world import field_seeds
 from ..task import CYCLES_PER_HOUR, CYCLES_PER_SECOND, ConfigError, TaskSpec
 from .agents import load_agents, native_setup, resolve_algorithm
 from .records import Summary, episodes_frame, write_kwy_atomic, write_parquet_atomic
 from .run_folder import RunFolder, sigterm_interrupts, task_fields
-
-
 
 EVAL_FIELD = 2**30  # field index of train's frozen evaluation episodes (seeded apart from the training field, §2.3)
 DEFAULT_FIELDS = 20  # fields of an evaluation (eval, train's frozen evaluations, tune, fidelity): see-phase draws

@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from ..algorithms.baselines import HandCodedAgent
-from ..sim.native_policy import POLICY_EXTERNAL, POLICY_HANDCODED
 from ..game import Game
 from ..sim import engine
+from ..sim.native_policy import POLICY_EXTERNAL, POLICY_HANDCODED
 from ..sim.params import KICKABLE_R
 from ..sim.skills import BALL_USABLE_AGE, PLAYER_USABLE_AGE
 from ..sim.world import CYCLE, World, field_seeds

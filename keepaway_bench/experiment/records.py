@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from ..atomic import write_atomic
-from ..stats import t95
+from ..stats import mean_ci, normal_mean_ci
 from ..task import CYCLES_PER_HOUR, CYCLES_PER_SECOND, TaskSpec, _fmt_len
 
 KWY_FIELDS = (
@@ -168,11 +168,9 @@ class Summary:
         f = np.zeros(n, dtype=np.int64) if fields is None else np.asarray(fields)
         means = np.array([d[f == k].mean() for k in np.unique(f)])
         if len(means) > 1:
-            field_sd = float(means.std(ddof=1))
-            ci, interval = t95(len(means) - 1) * field_sd / math.sqrt(len(means)), "fields"
+            field_sd, (_, ci), interval = float(means.std(ddof=1)), mean_ci(means), "fields"
         else:
-            field_sd, interval = math.nan, "episodes"
-            ci = 1.96 * sd / math.sqrt(n) if n > 1 else math.nan
+            field_sd, (_, ci), interval = math.nan, normal_mean_ci(d), "episodes"
         return cls(task, n, float(d.mean()), ci, float(np.median(d)), sd,
                    float(np.mean(reasons == "o")), float(np.mean(reasons == "t")), float(np.mean(reasons == "x")),
                    float(np.sum(durations_cycles)) / CYCLES_PER_HOUR, len(means), field_sd, interval)

@@ -28,9 +28,9 @@ from tqdm import tqdm
 from ..algorithms import registry
 from ..algorithms.base import AlgorithmEntry, torch_threads
 from ..analysis.curves import WINDOW, learning_curve
-from ..sim.native_policy import POLICY_EXTERNAL
 from ..atomic import write_atomic
 from ..game import Episode, Game
+from ..sim.native_policy import POLICY_EXTERNAL
 from ..task import CYCLES_PER_HOUR, CYCLES_PER_SECOND, STANDARD_TASKS, ConfigError, TaskSpec, env_version
 from .agents import (
     PRETRAINED,
@@ -288,10 +288,11 @@ class Schedule:
         ev = cfg.get("eval_every_sim_hours")
         self.next_eval = float(ev) if ev is not None else np.inf
 
-    def after_episode(self, hours: float, records: Records, evaluate: Callable[[], None],
-                      checkpoint: Callable[[], None]) -> bool:
-        """Run what is due at ``hours`` (``checkpoint`` sees the next checkpoint hour already moved on:
-        the state a resume goes on from); False once the budget is spent (the run stops)."""
+    def run_due(self, hours: float, records: Records, evaluate: Callable[[], None],
+                checkpoint: Callable[[], None]) -> bool:
+        """At an episode end (Trainer) or an env step (Session), run what is due at ``hours``
+        (``checkpoint`` sees the next checkpoint hour already moved on: the state a resume goes on from);
+        False once the budget is spent (the run stops)."""
         if due(hours, self.next_eval):
             evaluate()
             self.next_eval += float(self.cfg["eval_every_sim_hours"])
@@ -341,17 +342,16 @@ class Trainer:
         ``fused`` is on (same episodes and weights, no Python call per decision)."""
         rec = Records(kwy, bar, self.rows, self.cycles, self.wall_before)
 
+        def checkpoint() -> None:
+            self.wall_before = rec.wall_s
+            self.checkpoint()
+
         def on_episode(ep: Episode) -> bool:
             """Record one ended episode; False when the run stops. Checkpoints and evaluations fall on
             episode ends; an evaluation due at the last one (a budget that ends on one) is run."""
             rec.add(ep)
             self.cycles = rec.cycles
-
-            def checkpoint() -> None:
-                self.wall_before = rec.wall_s
-                self.checkpoint()
-
-            return self.schedule.after_episode(self.sim_hours, rec, self.evaluate, checkpoint)
+            return self.schedule.run_due(self.sim_hours, rec, self.evaluate, checkpoint)
 
         if not budget_spent(self.cfg, rec):
             if self.cfg.get("fused", True) and self._fusable():
@@ -515,6 +515,7 @@ class Session:
         self.schedule = Schedule(cfg)
         self.eval_rows: list[tuple] = []
         self.decisions = 0
+        self.learner: Any = None  # the learner of the last step, which evaluations and checkpoints take
 
     @property
     def sim_hours(self) -> float:
@@ -527,13 +528,16 @@ class Session:
 
     def step(self, learner: Any, decisions: int = 1) -> bool:
         self.decisions += decisions
+        self.learner = learner
+        return self.schedule.run_due(self.sim_hours, self.records, self._evaluate, self._checkpoint)
 
-        def evaluate() -> None:
-            n_eps = int(self.cfg.get("eval_episodes", 100))
-            eps = evaluate_agents(self.task, self.seed, learner.agents(), n_eps, eval_fields(self.cfg))
-            add_evaluation(self.eval_rows, self.sim_hours, eps)
+    def _evaluate(self) -> None:
+        n_eps = int(self.cfg.get("eval_episodes", 100))
+        eps = evaluate_agents(self.task, self.seed, self.learner.agents(), n_eps, eval_fields(self.cfg))
+        add_evaluation(self.eval_rows, self.sim_hours, eps)
 
-        return self.schedule.after_episode(self.sim_hours, self.records, evaluate, lambda: self.save(learner))
+    def _checkpoint(self) -> None:
+        self.save(self.learner)
 
     def save(self, learner: Any) -> None:
         """checkpoint/: the learner's own files (``learner.save(folder)``) and state.json."""
@@ -570,7 +574,8 @@ def write_curve(df: Any, path: Path, title: str, evals: Any = None) -> None:
     ax.plot(x, y, label="training episodes")
     if evals is not None and len(evals):
         g = evals.groupby("evaluation").agg(h=("sim_hours", "first"), d=("duration", "mean"))
-        ax.plot(g["h"], g["d"] / CYCLES_PER_SECOND, "o-", label=f"frozen evaluation ({evals.groupby('evaluation').size().iloc[0]} episodes)")
+        n = evals.groupby("evaluation").size().iloc[0]
+        ax.plot(g["h"], g["d"] / CYCLES_PER_SECOND, "o-", label=f"frozen evaluation ({n} episodes)")
         ax.legend(fontsize=8)
     ax.set_xlabel("simulated hours")
     ax.set_ylabel(f"mean episode duration (s), window {min(WINDOW, len(df))}")

@@ -31,8 +31,8 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from ..sim.native_policy import POLICY_HANDCODED
 from ..sim import params as prm_mod
+from ..sim.native_policy import POLICY_HANDCODED
 from ..task import ConfigError, TaskSpec
 from .evaluate import check_fields, compile_notice, evaluate_into, play_fields
 from .records import Summary

@@ -92,7 +92,7 @@ def main(args: list[str]) -> int:
     fps = check_fps(opts["fps"])
     r = render(opts["run"], out, episode, fps)
     ep = r.episode
-    print(f"episode {ep.number} of {opts['run']}: cycles {ep.start}..{ep.end} ({ep.duration / CYCLES_PER_SECOND:.1f} s, "
-          f"{ep.reason}), {r.frames} frames, {len(r.decisions)} decisions")
+    print(f"episode {ep.number} of {opts['run']}: cycles {ep.start}..{ep.end} "
+          f"({ep.duration / CYCLES_PER_SECOND:.1f} s, {ep.reason}), {r.frames} frames, {len(r.decisions)} decisions")
     print(f"wrote {out} ({out.stat().st_size / 1024:.1f} KiB)")
     return 0

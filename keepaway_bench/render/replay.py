@@ -27,9 +27,9 @@ from typing import Any
 import numpy as np
 
 from ..algorithms.base import AlgorithmEntry, torch_threads
-from ..sim.native_policy import POLICY_EXTERNAL
 from ..game import Episode, Game, as_action, ended_episode
 from ..sim import engine
+from ..sim.native_policy import POLICY_EXTERNAL
 from ..sim.world import CYCLE, EP_NUMBER, EP_START, EV_END, EVENT, PASS_TARGET
 from ..task import ConfigError, TaskSpec
 

@@ -55,8 +55,8 @@ def last_decision(replay: Replay) -> np.ndarray:
 
 
 def time_line(replay: Replay, i: int) -> str:
-    c = int(replay.cycles[i])
-    return (f"cycle {c}   t = {(c - replay.episode.start) / CYCLES_PER_SECOND:.1f} s of {replay.episode.duration / CYCLES_PER_SECOND:.1f} s   "
+    c, ep = int(replay.cycles[i]), replay.episode
+    return (f"cycle {c}   t = {(c - ep.start) / CYCLES_PER_SECOND:.1f} s of {ep.duration / CYCLES_PER_SECOND:.1f} s   "
             f"frame {i + 1}/{replay.frames}")
 
 

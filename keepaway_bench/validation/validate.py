@@ -43,11 +43,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..stats import mean_ci
 from ..experiment.evaluate import play_fields
-from ..task import CYCLES_PER_SECOND, VERSIONS, ConfigError, TaskSpec, parse_options
 from ..render.rcg import open_log
 from ..sim import params as prm_mod
+from ..stats import mean_ci
+from ..task import CYCLES_PER_SECOND, VERSIONS, ConfigError, TaskSpec, parse_options
 from . import behaviour as bh
 
 SUITES = ("physics", "policies", "all")

@@ -142,7 +142,7 @@ def test_until_steps_cycle_by_cycle_to_the_same_episode_end():
 
 
 def test_ball_view_rule_full_perception():
-    """Project rule (docs/validation.md, docs/fidelity.md 5.11): a non-holder sees a ball an opponent controls as stopped."""
+    """Project rule (docs/fidelity.md 5.11): a non-holder sees a ball an opponent controls as stopped."""
     from keepaway_bench.sim.engine import ball_view
 
     pl = np.zeros((5, 6))
