@@ -11,14 +11,20 @@ folder: ``<sweep dir>/<job number>`` (``hydra.sweep.dir``, default
 ``outputs/multirun/<command>/<date>_<time>``, or ``outputs/study/<name>/<date>_<time>`` with
 ``+study=<name>``; it also holds Hydra's ``multirun.yaml``). Studies (``configs/study/``) choose the
 ``local`` launcher (``configs/hydra/launcher/local.yaml``: joblib, all cores). Before anything is
-launched, the overrides are checked (each sweep replaced by its first value), the sweep folder must not
-exist or be empty, and the Ray launcher's cluster must answer: each is one line and no folder. A job that
-fails (any exception) is reported with its folder and the sweep goes on; the failed jobs are listed at the
-end, and the command's exit code is 2 if any job failed or did not write a complete run folder.
+launched, the overrides are checked (each sweep replaced by its first value), the sweep folder must be
+new, empty, or the folder of the same sweep, and the Ray launcher's cluster must answer: each is one line
+and no folder. A job that fails (any exception) is reported with its folder and the sweep goes on; the
+failed jobs are listed at the end, and the command's exit code is 2 if any job failed or did not write a
+complete run folder.
+
+A sweep resumes: the same command into the same ``hydra.sweep.dir`` (its ``multirun.yaml`` names the same
+config and the same overrides; the launcher may differ) keeps every job whose run folder is complete on the
+job's own config and runs the others from the start (a stopped or failed job's folder is deleted first).
 """
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import socket
@@ -28,7 +34,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..task import ConfigError
-from .run_folder import read_run_json
+from .run_folder import read_run_json, remove_run_folder
 
 MULTIRUN_FLAGS = ("-m", "--multirun")
 # Hydra writes no .hydra/ folder and no log file into a job's folder: the folder is the run folder,
@@ -72,6 +78,24 @@ def _job_outcomes(sweep_dir: Path) -> tuple[list[Path], list[tuple[Path, str]]]:
         else:
             bad.append((job, status))
     return done, bad
+
+
+def _same_sweep(root: Path, config_name: str, args: list[str]) -> bool:
+    """``root`` holds this sweep: its multirun.yaml has the same config and the same (non-Hydra) overrides."""
+    from omegaconf import OmegaConf
+
+    try:
+        saved = OmegaConf.load(root / "multirun.yaml")
+        return bool(saved.hydra.job.config_name == config_name
+                    and list(saved.hydra.overrides.task) == [a for a in args if not a.startswith(("hydra.", "hydra/"))])
+    except Exception:  # no multirun.yaml, or not one Hydra wrote
+        return False
+
+
+def _kept(out: Path, cfg: dict[str, Any]) -> bool:
+    """The job's folder already holds its run: run.json complete, on exactly this config."""
+    meta = read_run_json(out)
+    return meta is not None and meta.get("status") == "complete" and meta.get("config") == cfg
 
 
 def _ray_init(config_name: str, args: list[str]) -> dict[str, Any] | None:
@@ -142,8 +166,10 @@ def run_multirun(command: str, config_name: str, args: list[str], runner: Callab
         folder = f"outputs/{where}/{time.strftime('%Y-%m-%d_%H-%M-%S')}"
         args = [*args, f"hydra.sweep.dir={folder}"]
     root = Path(folder)
-    if root.exists() and (not root.is_dir() or any(root.iterdir())):
-        raise ConfigError(f"hydra.sweep.dir: {folder!r} already exists and is not empty; choose another folder")
+    resume = root.exists() and (not root.is_dir() or any(root.iterdir()))
+    if resume and not _same_sweep(root, config_name, args):
+        raise ConfigError(f"hydra.sweep.dir: {folder!r} already exists and is not empty; choose another folder "
+                          "(the same command resumes the sweep that made it)")
     created = not root.exists()
     ray_init = _ray_init(config_name, args)
 
@@ -152,8 +178,14 @@ def run_multirun(command: str, config_name: str, args: list[str], runner: Callab
         hc = HydraConfig.get()
         out = Path(hc.runtime.output_dir)
         what = f"job {hc.job.num} ({' '.join(hc.overrides.task)})"
+        job_cfg = {**to_container(cfg), "out": str(out), "progress": False}
         try:
-            runner({**to_container(cfg), "out": str(out), "progress": False})
+            if resume and _kept(out, json.loads(json.dumps(job_cfg))):
+                print(f"{what}: {out} (kept: complete)", flush=True)
+                return
+            if resume:
+                remove_run_folder(out)
+            runner(job_cfg)
             print(f"{what}: {out}", flush=True)
         except ConfigError as e:
             print(f"error: {what}: {e}", file=sys.stderr, flush=True)

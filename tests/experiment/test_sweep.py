@@ -100,8 +100,38 @@ def test_a_sweep_into_a_folder_that_is_not_empty_is_refused_before_anything_runs
                  f"hydra.sweep.dir={sweep}"]) == 2
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == (
-        f"error: hydra.sweep.dir: {str(sweep)!r} already exists and is not empty; choose another folder\n")
+        f"error: hydra.sweep.dir: {str(sweep)!r} already exists and is not empty; choose another folder "
+        "(the same command resumes the sweep that made it)\n")
     assert {p: (p.stat().st_mtime_ns, p.is_file() and p.read_bytes()) for p in sweep.rglob("*")} == before
+
+
+def test_the_same_sweep_again_keeps_its_complete_jobs_and_reruns_the_others(tmp_path, capsys):
+    """A stopped sweep goes on where it was: the same command keeps the complete jobs (same config) and
+    runs the failed, stopped and missing ones again from the start; the episodes equal an uninterrupted sweep."""
+    sweep, whole = tmp_path / "sweep", tmp_path / "whole"
+    args = ["train", "-m", "seed=0,1,2", "task.perception=full", "budget.sim_hours=0.005", "hydra/launcher=basic"]
+    assert main([*args, f"hydra.sweep.dir={whole}"]) == 0
+    assert main([*args, f"hydra.sweep.dir={sweep}"]) == 0
+    kept = (sweep / "0" / "run.json").stat().st_mtime_ns
+    meta = json.loads((sweep / "1" / "run.json").read_text())
+    (sweep / "1" / "run.json").write_text(json.dumps({**meta, "status": "interrupted"}))  # stopped mid-run
+    for f in (sweep / "2").iterdir():  # never started
+        f.unlink() if f.is_file() else None
+    capsys.readouterr()
+    assert main([*args, f"hydra.sweep.dir={sweep}"]) == 0
+    out = capsys.readouterr().out
+    assert f"job 0 (seed=0 task.perception=full budget.sim_hours=0.005): {sweep / '0'} (kept: complete)" in out
+    assert "(3 complete)" in out and out.count("(kept: complete)") == 1
+    assert (sweep / "0" / "run.json").stat().st_mtime_ns == kept
+    for k in ("0", "1", "2"):
+        assert (sweep / k / "episodes.kwy").read_bytes() == (whole / k / "episodes.kwy").read_bytes()
+        assert json.loads((sweep / k / "run.json").read_text())["status"] == "complete"
+    before = {p: p.stat().st_mtime_ns for p in sweep.rglob("*") if p.name != "multirun.yaml"}
+    assert main([*args[:-1], "hydra/launcher=local", f"hydra.sweep.dir={sweep}"]) == 0  # another launcher: same sweep
+    assert "(3 complete)" in capsys.readouterr().out  # (the local launcher's jobs print in their own processes)
+    assert {p: p.stat().st_mtime_ns for p in sweep.rglob("*") if p.name != "multirun.yaml"} == before
+    assert main([*args[:3], "budget.sim_hours=0.004", f"hydra.sweep.dir={sweep}"]) == 2  # another sweep: refused
+    assert "already exists and is not empty" in capsys.readouterr().err
 
 
 def test_the_ray_launcher_without_a_cluster_is_one_line_and_leaves_no_folder(tmp_path, capsys, monkeypatch):
