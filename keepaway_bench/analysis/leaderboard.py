@@ -8,7 +8,10 @@ directory with a run.json; one with episodes.parquet, episodes.kwy or checkpoint
 listed as excluded; ``checkpoint/`` directories are skipped; ``nested=false`` also skips the run folders inside a run folder,
 e.g. the ``teammates/`` and ``source/`` runs of §15.2 S6 / S7 jobs, where they repeat other folders' runs), e.g. ``results/`` or
 ``results/compare_3v2_full`` (whose ``<learner>/seed<k>/eval/`` evaluations of saved agents are rows of
-their own, algorithm ``<algorithm> (frozen eval)``). Arguments with '=' are options, the others folders.
+their own, algorithm ``<algorithm> (frozen eval)``). A train run with frozen evaluations
+(``eval_every_sim_hours``, evaluations.parquet) adds a row of the same name for its last evaluation, with
+the run's budget (so not merged with evaluations of saved agents). Arguments with '=' are options, the
+others folders.
 
 Rows: (task configuration name, algorithm, kind); kind ``train`` (learning runs) or ``eval`` (benchmark
 policies, frozen evaluations of saved agents, and the final evaluation of a ``keepaway-bench tune``
@@ -67,12 +70,13 @@ class Run:
     durations: np.ndarray
     sim_hours: np.ndarray
     fields: np.ndarray | None = None  # each episode's field (an evaluation's episodes.parquet); None: one field
+    final_eval: bool = False  # the last frozen evaluation of a train run (its evaluations.parquet), an eval row
     kind: str = field(init=False)
     algorithm: str = field(init=False)
 
     def __post_init__(self) -> None:
-        self.kind = "train" if self.meta["command"] == "train" else "eval"
-        frozen = self.kind == "eval" and isinstance(self.meta.get("trained"), dict)
+        self.kind = "train" if self.meta["command"] == "train" and not self.final_eval else "eval"
+        frozen = self.final_eval or (self.kind == "eval" and isinstance(self.meta.get("trained"), dict))
         self.algorithm = str(self.meta["algorithm"]) + (FROZEN if frozen else "")
         if self.meta["command"] == "tune":  # the final evaluation of a tuning sweep (spec §11, step 4)
             chosen = self.meta.get("selected") or {}
@@ -83,8 +87,9 @@ class Run:
     @property
     def budget(self) -> str:
         """A train run's budget as configured ('40 h' or '5000 episodes'); '' for eval runs. Runs of
-        different budgets are different rows (sweeps of 40 and 200 hours are not averaged together)."""
-        if self.kind != "train":
+        different budgets are different rows (sweeps of 40 and 200 hours are not averaged together). A train
+        run's final evaluation has its run's budget: it is not the same row as a saved agent's evaluation."""
+        if self.kind != "train" and not self.final_eval:
             return ""
         b = (self.meta.get("config") or {}).get("budget") or {}
         if b.get("sim_hours") is not None:
@@ -224,6 +229,27 @@ def _read_run(path: Path, excluded: list[tuple[str, str]], warnings: list[str]) 
     return Run(path, meta, durations, hours, fields)
 
 
+def _final_eval(run: Run, warnings: list[str]) -> Run | None:
+    """The last frozen evaluation of a complete train run (``eval_every_sim_hours``: evaluations.parquet, on
+    the evaluation fields, greedy, no learning) as an eval run of its own; None without one."""
+    pq = run.path / "evaluations.parquet"
+    if run.kind != "train" or not pq.exists():
+        return None
+    try:
+        df = pd.read_parquet(pq)
+        last = df[df["evaluation"] == df["evaluation"].max()]
+        if len(last) == 0:
+            raise ValueError("no episodes")
+    except Exception as e:  # pyarrow raises several types for a corrupt file
+        warnings.append(f"{pq}: unreadable evaluations table ({str(e).splitlines()[0] if str(e) else type(e).__name__}); "
+                        "its final evaluation skipped")
+        return None
+    meta = {k: v for k, v in run.meta.items() if k not in ("wall_s", "cycles_per_s")}  # the training's, not its
+    meta["trained"] = {"run": str(run.path)}
+    return Run(run.path, meta, last["duration"].to_numpy(dtype=np.float64), last["sim_hours"].to_numpy(dtype=np.float64),
+               last["field"].to_numpy(dtype=np.int64), final_eval=True)
+
+
 def collect(paths: Sequence[str | os.PathLike], nested: bool = True) -> tuple[list[Run], list[tuple[str, str]], list[str]]:
     """The complete runs under ``paths``, the excluded ones as (folder, why) and warnings (one line each,
     without the ``warning: `` prefix). A path that is not a run folder and contains none is a
@@ -244,7 +270,7 @@ def collect(paths: Sequence[str | os.PathLike], nested: bool = True) -> tuple[li
             seen.add(key)
             run = _read_run(folder, excluded, warnings)
             if run is not None:
-                runs.append(run)
+                runs += [r for r in (run, _final_eval(run, warnings)) if r is not None]
     _label_variants(runs)
     return runs, excluded, warnings
 

@@ -26,7 +26,7 @@ LOCK = ".lock"  # in a run folder while a process writes it (FolderLock); gone w
 
 def read_run_json(folder: str | Path) -> dict[str, Any] | None:
     """``folder``/run.json as a dict, None where it is missing or not a JSON object: the one reader of a
-    run's status for the tools that skip or redo runs (sweeps, reproduce, compare, nested train runs)."""
+    run's status for the tools that skip or redo runs (resumed sweeps, fidelity, nested train runs)."""
     try:
         meta = json.loads((Path(folder) / "run.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):  # JSONDecodeError and UnicodeDecodeError are ValueErrors

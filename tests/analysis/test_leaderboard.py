@@ -150,6 +150,33 @@ def test_frozen_evaluations_nested_in_train_runs_are_their_own_rows(tmp_path):
     assert df3["seeds"].tolist() == [2, 2] and not df3.attrs["warnings"]
 
 
+def _evaluations(folder, evaluations):
+    """evaluations.parquet of a train run: ``evaluations`` is a list of (sim_hours, durations, fields)."""
+    rows = [(h, k, f, e, d, "t") for k, (h, ds, fs) in enumerate(evaluations) for e, (d, f) in enumerate(zip(ds, fs))]
+    pd.DataFrame(rows, columns=["sim_hours", "evaluation", "field", "episode", "duration", "reason"]).to_parquet(
+        folder / "evaluations.parquet", index=False)
+
+
+def test_the_last_frozen_evaluation_of_a_train_run_is_a_row_of_its_own(tmp_path, capsys):
+    """A train run with evaluations.parquet (eval_every_sim_hours): its last evaluation is a frozen eval row
+    with the run's budget, its fields' t interval, and no wall time; the earlier evaluations do not count."""
+    budget = {"config": {"budget": {"sim_hours": 0.03, "episodes": None}}}
+    for seed, last in ((0, [120, 140, 160, 180]), (1, [200, 200, 220, 220])):
+        run = make_run(tmp_path / f"s{seed}", [100] * 10, seed=seed, **budget)
+        _evaluations(run, [(0.01, [50] * 4, [0, 0, 1, 1]), (0.03, last, [0, 0, 1, 1])])
+    make_run(tmp_path / "e" / "eval", [90] * 4, command="eval", trained={"run": "x"})  # a saved agent's: own row
+    df, _, _ = board(tmp_path, threshold=5.0, last_hours=0.01)
+    rows = {(a, b): r for a, b, r in zip(df["algorithm"], df["budget"], df.to_dict("records"))}
+    assert sorted(rows) == [("sarsa", "0.03 h"), ("sarsa (frozen eval)", ""), ("sarsa (frozen eval)", "0.03 h")]
+    final = rows["sarsa (frozen eval)", "0.03 h"]
+    assert final["kind"] == "eval" and final["seeds"] == 2 and final["fields"] == 4
+    assert final["final"] == pytest.approx((15.0 + 21.0) / 2) and np.isnan(final["wall_s"])
+    _evaluations(tmp_path / "s1", [])  # an empty table: the run's train row stays, its final eval is skipped
+    df, _, warnings = board(tmp_path, threshold=5.0, last_hours=0.01)
+    assert sorted(zip(df["algorithm"], df["seeds"])) == [("sarsa", 2), ("sarsa (frozen eval)", 1), ("sarsa (frozen eval)", 1)]
+    assert any("evaluations.parquet: unreadable evaluations table (no episodes)" in w for w in warnings)
+
+
 def test_missing_folder_and_bad_options_exit_2(tmp_path, capsys):
     missing = tmp_path / "nope"
     assert main([str(missing)]) == 2

@@ -582,7 +582,7 @@ def test_leaderboard_lists_a_run_folder_without_run_json_as_excluded(runs, tmp_p
 
 
 def test_a_rerun_does_not_delete_a_folder_another_process_writes(tmp_path, holder):
-    """reproduce, compare, fidelity and train's nested runs delete an incomplete folder to start it
+    """Resumed sweeps, fidelity and train's nested runs delete an incomplete folder to start it
     again; remove_run_folder refuses while the folder's lock is held, and deletes it once free."""
     from keepaway_bench.experiment.run_folder import remove_run_folder
     from keepaway_bench.task import ConfigError

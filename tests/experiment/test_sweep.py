@@ -20,6 +20,7 @@ TINY = {  # one seed and a few minutes of simulated time per job (benchmarks is 
                          "screen_episodes=5", "top=1", "select_episodes=5", "final_episodes=6"],
 }
 TINY["transfer"] = ["budget.sim_hours=0.003", "seed=0", "init_from=null,3v2:0.003"]  # the study's source: 40 h
+TINY["compare"] = ["budget.sim_hours=0.003", "seed=0", "eval_every_sim_hours=0.003", "eval_episodes=4"]
 COMMAND = {"benchmarks": "eval", "handcoded_tuning": "tune"}
 
 
@@ -166,14 +167,15 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
     assert main([command, "-m", f"+study={study}", *extra, f"hydra.sweep.dir={sweep}"]) == 0
     jobs = _jobs(sweep)
     assert jobs and all(j["status"] == "complete" and j["command"] == command for j in jobs)
-    expected = {"vision": 3, "field_size": 3, "scaling": 6, "learners": 5, "benchmarks": 9, "state_vars": 11,
+    expected = {"vision": 3, "field_size": 3, "scaling": 6, "learners": 5, "compare": 5, "benchmarks": 9, "state_vars": 11,
                 "handcoded_tuning": 3, "pretrained_teammates": 2, "transfer": 2}[study]
     assert len(jobs) == expected
     capsys.readouterr()
     assert main(["leaderboard", str(sweep), f"out={tmp_path / 'lb'}"]) == 0
     board = pd.read_csv(tmp_path / "lb.csv")
     nested = 1 if study in ("pretrained_teammates", "transfer") else 0  # a job's teammates/ or source/ run
-    assert board["seeds"].sum() == expected + nested
+    final_evals = expected if study == "compare" else 0  # each trial's last frozen evaluation: a row of its own
+    assert board["seeds"].sum() == expected + nested + final_evals
     assert main(["plot", str(sweep), f"out={tmp_path / 'fig'}"]) == 0  # the figures build from it too
     assert (tmp_path / "fig" / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     if study == "vision":  # a study runs the default task: modern, version 1
@@ -183,6 +185,10 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
         assert sorted(board["task"].str.split("/").str[0]) == ["3v2-15x15", "3v2-20x20", "3v2-25x25"]
     if study == "learners":
         assert sorted(board["algorithm"]) == ["dqn", "ppo", "sarsa", "torchrl_dqn", "torchrl_ppo"]
+    if study == "compare":
+        learners = ["dqn", "ppo", "sarsa", "torchrl_dqn", "torchrl_ppo"]
+        assert sorted(board["algorithm"]) == sorted(learners + [f"{x} (frozen eval)" for x in learners])
+        assert (board.loc[board["kind"] == "eval", "fields"] == 4).all()
     if study == "state_vars":  # one row per input set, named by it
         assert len(board) == 11 and "sarsa (state_vars=drop:lane_angle)" in set(board["algorithm"])
     if study == "pretrained_teammates":

@@ -333,26 +333,3 @@ def test_init_from_a_3v2_source_trained_first(tmp_path):
 ])
 def test_bad_init_from_is_one_line_and_no_folder(tmp_path, capsys, extra, message):
     _assert_refused(tmp_path, capsys, TR, extra, message)
-
-
-def test_reproduce_keeps_complete_trials_and_rewrites_the_summary(tmp_path, monkeypatch):
-    """`python -m keepaway_bench.experiment.reproduce`: a second call with the trials there trains
-    nothing (run.json unchanged) and rewrites summary.md with the committed benchmark numbers."""
-    from keepaway_bench.experiment import reproduce
-
-    monkeypatch.chdir(Path(__file__).resolve().parents[2])  # results/fidelity is read from the repository
-    args = ["seeds=1", "sim_hours=0.005", "perception=full", f"out={tmp_path}"]
-    assert reproduce.main(args) == 0
-    run = tmp_path / "full" / "seed0" / "run.json"
-    before = run.read_text()
-    (tmp_path / "summary.md").unlink()
-    assert reproduce.main(args) == 0
-    assert run.read_text() == before and "| full | " in (tmp_path / "summary.md").read_text()
-    assert reproduce.main([*args, "rerun=maybe"]) == 2
-    # the default task's committed benchmark policies (results/v1/fidelity) stand beside its trials
-    summary = (tmp_path / "summary.md").read_text()
-    hand = json.loads(Path("results/v1/fidelity/full/handcoded/run.json").read_text())["summary"]
-    assert f"| {hand['mean_s']:.2f} ± {hand['ci95_s']:.2f} |" in summary and "benchmarks=" not in summary
-    assert reproduce.main([*args, "benchmarks=results/fidelity"]) == 0  # classic / version 0's: not comparable
-    assert "— (results/fidelity has 3v2-20x20/classic/full)" in (tmp_path / "summary.md").read_text()
-    assert reproduce.main([*args, f"benchmarks={tmp_path}"]) == 2  # no fidelity runs there
