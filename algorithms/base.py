@@ -23,7 +23,7 @@ import abc
 import contextlib
 import importlib.util
 from dataclasses import dataclass
-from typing import Iterator, Protocol, runtime_checkable
+from typing import Any, Iterator, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
@@ -57,7 +57,19 @@ class Agent(Protocol):
     # frozen agent for evaluation field ``field`` that shares this one's weights and has its own
     # per-episode state and random stream, drawn from its own and ``field`` (the stateless policies return
     # themselves). Evaluations play many fields in one batch (docs/evaluation.md); a team with an agent without
-    # it is evaluated one field after another, the same objects on each.
+    # it is evaluated one field after another, the same objects on each. has_field_copies and field_team
+    # below are the one place that asks for it.
+
+
+def has_field_copies(agent: Any) -> bool:
+    """Whether ``agent`` makes its own copy per evaluation field (the optional ``Agent.for_field``)."""
+    return callable(getattr(agent, "for_field", None))
+
+
+def field_team(team: Sequence[Any], field: int) -> list[Any]:
+    """The agents that play evaluation field ``field``: each one's ``for_field`` copy where it has one, else
+    the agent itself."""
+    return [a.for_field(field) if has_field_copies(a) else a for a in team]
 
 
 class StatelessPolicy(abc.ABC):

@@ -19,7 +19,8 @@ import numpy as np
 
 from keepaway_bench.envs import KeepawayEnv, KeepawayVectorEnv, aec_env, parallel_env
 from keepaway_bench.envs.sb3_vec_env import KeepawaySB3VecEnv
-from keepaway_bench.task import ConfigError, TaskSpec, parse_options
+from keepaway_bench.options import parse_options
+from keepaway_bench.task import ConfigError, TaskSpec
 
 
 def _timed(run: Callable[[], tuple[int, int]]) -> tuple[float, float]:

@@ -16,7 +16,8 @@ import tempfile
 import time
 
 from keepaway_bench.cli import main as cli
-from keepaway_bench.task import ConfigError, TaskSpec, parse_options
+from keepaway_bench.options import parse_options
+from keepaway_bench.task import ConfigError, TaskSpec
 
 
 def timed(args: list[str], out: str) -> str:

@@ -17,7 +17,8 @@ import time
 import numba
 
 from keepaway_bench.cli import main as cli
-from keepaway_bench.task import ConfigError, TaskSpec, parse_options
+from keepaway_bench.options import parse_options
+from keepaway_bench.task import ConfigError, TaskSpec
 
 
 def main(args: list[str]) -> int:

@@ -19,10 +19,11 @@ import time
 import numba
 import numpy as np
 
+from .options import parse_options
 from .sim import engine
 from .sim.native_policy import POLICY_HANDCODED
 from .sim.world import CYCLE, World, field_seeds
-from .task import PERCEPTIONS, ConfigError, TaskSpec, parse_options
+from .task import PERCEPTIONS, ConfigError, TaskSpec
 
 _COMPILE_SNIPPET = (
     "import time; t0 = time.time();"

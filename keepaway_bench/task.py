@@ -197,27 +197,6 @@ def env_version(task: TaskSpec | int) -> str:
     return f"v{version}"
 
 
-def int_or_text(value: str) -> int | str:
-    """A tool's option as an int where it is one, else the text as given, so that TaskSpec's own check
-    names the field and its allowed values (e.g. ``version=two``)."""
-    try:
-        return int(value)
-    except ValueError:
-        return value
-
-
-def parse_options(args: list[str], defaults: dict[str, str], tool: str) -> dict[str, str]:
-    """``key=value`` arguments of the small tools (bench, fidelity, reproduce, benchmarks/): the defaults
-    updated; an unknown key is a ConfigError naming the allowed ones."""
-    out = dict(defaults)
-    for a in args:
-        k, sep, v = a.partition("=")
-        if not sep or k not in defaults:
-            raise ConfigError(f"{tool}: {a!r} is not allowed; allowed: {', '.join(k + '=' for k in defaults)}")
-        out[k] = v
-    return out
-
-
 def _check_int(name: str, v: Any, lo: int, hi: int) -> None:
     if isinstance(v, bool) or not isinstance(v, int) or not (lo <= v <= hi):
         raise ConfigError(f"{name}: {v!r} is out of range; allowed: integers {lo}..{hi}")

@@ -50,8 +50,9 @@ import numpy as np
 import pandas as pd
 
 from ..atomic import write_atomic
+from ..options import parse_options
 from ..stats import mean_ci
-from ..task import CYCLES_PER_SECOND, ConfigError, env_version, parse_options
+from ..task import CYCLES_PER_SECOND, ConfigError, env_version
 from .curves import WINDOW, learning_curve
 
 DEFAULTS = {"threshold": "handcoded", "last_hours": "5", "bootstrap": "10000", "seed": "0", "out": "", "nested": "true"}

@@ -34,8 +34,9 @@ import numpy as np
 import pandas as pd
 
 from ..atomic import write_atomic
+from ..options import parse_options
 from ..stats import mean_ci
-from ..task import CYCLES_PER_SECOND, ConfigError, parse_options
+from ..task import CYCLES_PER_SECOND, ConfigError
 from .curves import WINDOW, learning_curve
 from .leaderboard import FROZEN, Run, collect, leaderboard
 

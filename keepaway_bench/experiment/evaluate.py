@@ -12,7 +12,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from tqdm import tqdm
 
-from ..algorithms.base import AlgorithmEntry, torch_threads
+from ..algorithms.base import AlgorithmEntry, field_team, has_field_copies, torch_threads
 from ..game import Episode, Game
 from ..sim.native_policy import POLICY_EXTERNAL
 from ..sim.world import field_seeds
@@ -82,7 +82,7 @@ def field_quotas(episodes: int, fields: int) -> list[int]:
 def fields_apart(policy: int, team: Sequence[Any] | None) -> bool:
     """Whether each field gets its own players (a native policy, or agents with ``for_field``), so the
     fields of an evaluation can run in one batch; else one set of agents plays them one after another."""
-    return policy != POLICY_EXTERNAL or all(hasattr(a, "for_field") for a in team or ())
+    return policy != POLICY_EXTERNAL or all(has_field_copies(a) for a in team or ())
 
 
 def play_fields(task: TaskSpec, seed: int, episodes: int, fields: int, *, first_field: int = 0,
@@ -109,7 +109,7 @@ def play_fields(task: TaskSpec, seed: int, episodes: int, fields: int, *, first_
                     parallel=parallel and len(group) > 1)
         teams = None
         if policy == POLICY_EXTERNAL:
-            teams = [[a.for_field(first_field + f) for a in team] if per_field else list(team) for f in group]
+            teams = [field_team(team, first_field + f) if per_field else list(team) for f in group]
 
         def record(ep: Episode) -> bool:
             f = g0 + ep.field

@@ -19,12 +19,13 @@ import numpy as np
 
 from ..algorithms.baselines import HandCodedAgent
 from ..game import Game
+from ..options import int_or_text, parse_options
 from ..sim import engine
 from ..sim.native_policy import POLICY_EXTERNAL, POLICY_HANDCODED
 from ..sim.params import KICKABLE_R
 from ..sim.skills import BALL_USABLE_AGE, PLAYER_USABLE_AGE
 from ..sim.world import CYCLE, World, field_seeds
-from ..task import PERCEPTIONS, ConfigError, TaskSpec, parse_options
+from ..task import PERCEPTIONS, ConfigError, TaskSpec
 from .config import compose_config, to_container
 from .evaluate import check_counts, field_quotas, run_eval
 from .records import Summary

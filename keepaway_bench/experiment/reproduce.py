@@ -28,8 +28,9 @@ import numpy as np
 
 from ..analysis.curves import WINDOW, learning_curve
 from ..analysis.leaderboard import Run, collect
+from ..options import parse_options
 from ..stats import t95
-from ..task import CYCLES_PER_SECOND, ConfigError, TaskSpec, parse_options
+from ..task import CYCLES_PER_SECOND, ConfigError, TaskSpec
 from .run_folder import recorded_task
 
 # spec §16 R3: keepaway-0.6 tools/example.kwy, 1000-episode window means at h simulated hours

@@ -12,7 +12,6 @@ continues exactly as the uninterrupted run would have: same seed, same episodes.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import sys
 import tempfile

@@ -14,7 +14,8 @@ import os
 from pathlib import Path
 
 from ..atomic import write_atomic
-from ..task import CYCLES_PER_SECOND, ConfigError, parse_options
+from ..options import parse_options
+from ..task import CYCLES_PER_SECOND, ConfigError
 from .rcg import RcgError, RcgLog, read_rcg, write_rcg
 from .replay import Decision, Replay, capture
 

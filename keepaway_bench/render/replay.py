@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ..algorithms.base import AlgorithmEntry, torch_threads
+from ..algorithms.base import AlgorithmEntry, field_team, torch_threads
 from ..game import Episode, Game, as_action, ended_episode
 from ..sim import engine
 from ..sim.native_policy import POLICY_EXTERNAL
@@ -131,11 +131,6 @@ def _episode_row(run_dir: Path, meta: dict[str, Any], episode: int) -> tuple[dic
     return row, int(row["field"]), int(row["field_episode"])
 
 
-def _field_team(agents: list, field: int) -> list:
-    """The agents that play evaluation field ``field``: their for_field copies where they have them."""
-    return [a.for_field(field) if hasattr(a, "for_field") else a for a in agents]
-
-
 def _setup(run_dir: Path, meta: dict[str, Any], field: int) -> tuple[TaskSpec, AlgorithmEntry, list, int, Game, dict]:
     """Task, algorithm, agents, policy code and a fresh one-field Game of field ``field`` (counted from
     the run's first field) as the run had them."""
@@ -152,7 +147,7 @@ def _setup(run_dir: Path, meta: dict[str, Any], field: int) -> tuple[TaskSpec, A
             raise ConfigError(f"run: the saved agents of {str(src)!r} cannot be loaded ({e})") from None
         first = (EVAL_FIELD if meta["command"] == "train" else int(meta.get("first_field", EVAL_FIELD))) + field
         game = Game(task, seed, batch=1, first_field=first)
-        return task, entry, _field_team(agents, first), POLICY_EXTERNAL, game, {
+        return task, entry, field_team(agents, first), POLICY_EXTERNAL, game, {
             "seed": seed, "first_field": first, "path": "python", "trained": str(src)}
     task = TaskSpec.from_mapping(cfg["task"])
     entry, agent_cfg = resolve_algorithm(cfg, learner=False, task=task)
@@ -164,7 +159,7 @@ def _setup(run_dir: Path, meta: dict[str, Any], field: int) -> tuple[TaskSpec, A
     policy, prm = native_setup(entry, agents, task, path == "native")
     first = int(meta.get("first_field", 0)) + field
     game = Game(task, seed, batch=1, first_field=first, prm=prm)
-    return task, entry, _field_team(agents, first), policy, game, {"seed": seed, "first_field": first, "path": path}
+    return task, entry, field_team(agents, first), policy, game, {"seed": seed, "first_field": first, "path": path}
 
 
 def _decide(game: Game, agents: list, t: int, decisions: list[Decision]) -> None:

@@ -24,6 +24,10 @@ import sys
 import time
 from pathlib import Path
 
+from ..atomic import write_atomic
+from ..options import bool_option, int_option, parse_options
+from ..task import ConfigError
+
 #: The tools the two builds need, and the Debian packages that provide them.
 TOOLS: dict[str, str] = {"g++": "g++", "make": "make", "cmake": "cmake", "flex": "flex", "bison": "bison"}
 BOOST_HEADER = Path("/usr/include/boost/version.hpp")
@@ -208,46 +212,23 @@ def build(server_src: Path, player_src: Path, prefix: Path, jobs: int = 2, optim
         "built_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "build_seconds": round(time.time() - t0, 1),
     }
-    tmp = prefix / "build.json.tmp"
-    tmp.write_text(json.dumps(info, indent=2) + "\n")
-    tmp.replace(prefix / "build.json")
+    write_atomic(prefix / "build.json", lambda tmp: tmp.write_text(json.dumps(info, indent=2) + "\n"))
     return info
 
 
-def _bool(name: str, v: str) -> bool:
-    if v.lower() in ("1", "true", "yes", "on"):
-        return True
-    if v.lower() in ("0", "false", "no", "off"):
-        return False
-    raise BuildError(f"{name}={v}: expected true or false")
-
-
 def main(argv: list[str] | None = None) -> int:
-    """Command line: key=value arguments (server_src, player_src, prefix required)."""
-    args: dict[str, str] = {}
-    known = {"server_src", "player_src", "prefix", "jobs", "optimise", "stock", "server"}
+    """Command line: key=value arguments (keepaway_bench/options.py; server_src, player_src, prefix required)."""
     try:
-        for a in sys.argv[1:] if argv is None else argv:
-            k, sep, v = a.partition("=")
-            if not sep or k not in known:
-                raise BuildError(f"unknown argument {a!r}; expected key=value with key in {sorted(known)}")
-            args[k] = v
-        for k in ("server_src", "player_src", "prefix"):
-            if not args.get(k):
-                raise BuildError(f"missing {k}=DIR (usage: build server_src=DIR player_src=DIR prefix=DIR [jobs=2] [optimise=true] [stock=false] [server=true])")
-        try:
-            jobs = int(args.get("jobs", "2"))
-        except ValueError:
-            raise BuildError(f"jobs={args['jobs']}: expected a positive integer") from None
-        if jobs < 1:
-            raise BuildError(f"jobs={jobs}: expected a positive integer")
-        info = build(Path(args["server_src"]), Path(args["player_src"]), Path(args["prefix"]), jobs,
-                     _bool("optimise", args.get("optimise", "true")), _bool("stock", args.get("stock", "false")),
-                     _bool("server", args.get("server", "true")))
-    except BuildError as e:
+        opts = parse_options(sys.argv[1:] if argv is None else argv,
+                             {"jobs": "2", "optimise": "true", "stock": "false", "server": "true"}, "build",
+                             required={"server_src": "DIR", "player_src": "DIR", "prefix": "DIR"})
+        info = build(Path(opts["server_src"]), Path(opts["player_src"]), Path(opts["prefix"]),
+                     int_option("build", "jobs", opts["jobs"], lo=1), bool_option("build", "optimise", opts["optimise"]),
+                     bool_option("build", "stock", opts["stock"]), bool_option("build", "server", opts["server"]))
+    except (BuildError, ConfigError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
-    print(f"built into {Path(args['prefix']).resolve()} in {info['build_seconds']} s; see build.json")
+    print(f"built into {Path(opts['prefix']).resolve()} in {info['build_seconds']} s; see build.json")
     return 0
 
 

@@ -21,11 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..stats import mean_ci
 from ..experiment.evaluate import play_fields
 from ..experiment.records import read_kwy
+from ..options import int_option, parse_options
 from ..sim import params as prm_mod
-from ..task import CYCLES_PER_SECOND, VERSIONS, ConfigError, parse_options
+from ..stats import mean_ci
+from ..task import CYCLES_PER_SECOND, VERSIONS, ConfigError
 from .validate import CELLS, POLICIES, cell_parts, cell_task, native_policy
 
 DEFAULTS = {"real": "", "cells": ",".join(CELLS), "fields": "20", "seed": "0", "version": "1", "episodes": "340"}
@@ -86,17 +87,11 @@ def main(args: list[str]) -> int:
         cells = opts["cells"].split(",")
         for c in cells:
             cell_parts(c)
-        ints = {}
-        for k in ("fields", "seed", "version", "episodes"):
-            try:
-                ints[k] = int(opts[k])
-            except ValueError:
-                raise ConfigError(f"lengths: {k}: {opts[k]!r} is not an integer") from None
+        ints = {k: int_option("lengths", k, opts[k], lo=lo) for k, lo in (("fields", 1), ("seed", 0), ("version", None),
+                                                                         ("episodes", 1))}
         if ints["version"] not in VERSIONS:
             raise ConfigError(f"lengths: version: {ints['version']} is unknown; allowed: "
                               f"{', '.join(map(str, VERSIONS))}")
-        if ints["fields"] < 1 or ints["episodes"] < 1:
-            raise ConfigError("lengths: fields and episodes: allowed: integers >= 1")
         print(f"Episode length (s), mean ± 95% t interval over game / field means (p10 / p50 / p90); simulator: "
               f"{ints['fields']} fields of seed {ints['seed']}, version {ints['version']}; `passes`: issue 16's test.")
         print("\n| cell | real games x episodes | real | simulator | difference | passes |\n|---|---|---|---|---|---|")

@@ -72,7 +72,6 @@ import signal
 import socket
 import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -80,6 +79,9 @@ from typing import Callable
 
 import numpy as np
 
+from ..atomic import folder_beside, publish_folder
+from ..options import float_option, int_option, parse_options
+from ..task import ConfigError
 from .server import READY_LINE, _alive, _stop
 
 PROBES = ("ball", "kick", "dash", "turn", "collide", "referee")
@@ -1058,8 +1060,7 @@ def run_probes(prefix: str | Path, out: str | Path, reps: int = 200, probes: lis
         raise ValueError(f"reps={reps!r}: expected an integer >= 4")
     scs = scenarios(probes)
     out = Path(out).resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    tmp = folder_beside(out)
     t0 = time.monotonic()
     complete = False
     try:
@@ -1096,14 +1097,7 @@ def run_probes(prefix: str | Path, out: str | Path, reps: int = 200, probes: lis
         (tmp / "physics.json").write_text(json.dumps({**meta, "table": rows}, indent=1, default=float) + "\n")
         np.savez_compressed(tmp / "real_probes.npz", **{k: v.astype(np.float32) for k, v in real.items()})
         shutil.rmtree(real_dir)
-        os.chmod(tmp, 0o755)  # mkdtemp made it 0700
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-            os.replace(out, old / "x")
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
+        publish_folder(tmp, out)
         complete = True
         return rows
     finally:
@@ -1114,27 +1108,21 @@ def run_probes(prefix: str | Path, out: str | Path, reps: int = 200, probes: lis
 def main(argv: list[str] | None = None) -> int:
     """`python -m keepaway_bench.validation.probes prefix=DIR out=DIR [reps=200] [probes=ball,kick,...] [seed=0]
     [version=1]`"""
-    kinds: dict[str, Callable[[str], object]] = {
-        "prefix": str, "out": str, "reps": int, "probes": lambda v: [p for p in v.split(",") if p],
-        "seed": int, "port": int, "timeout_s": float, "version": int}
-    kw: dict = {}
     args = sys.argv[1:] if argv is None else argv
     try:
-        for a in args:
-            k, sep, v = a.partition("=")
-            if not sep or k not in kinds:
-                raise ValueError(f"unknown argument {a!r}; expected key=value with key in {sorted(kinds)}")
-            try:
-                kw[k] = kinds[k](v)
-            except ValueError:
-                raise ValueError(f"{k}={v!r}: not a valid {kinds[k].__name__ if hasattr(kinds[k], '__name__') else 'value'}")
-        if "prefix" not in kw or "out" not in kw:
-            raise ValueError("missing prefix=DIR or out=DIR")
-        if "probes" in kw:
+        opts = parse_options(args, {"reps": "200", "probes": "", "seed": "0", "port": "6000", "timeout_s": "1800",
+                                    "version": "1"},
+                             "probes", required={"prefix": "DIR", "out": "DIR"})
+        kw: dict = {"reps": int_option("probes", "reps", opts["reps"]), "seed": int_option("probes", "seed", opts["seed"], lo=0),
+                    "version": int_option("probes", "version", opts["version"]),
+                    "port": int_option("probes", "port", opts["port"], lo=1),
+                    "timeout_s": float_option("probes", "timeout_s", opts["timeout_s"], above=0)}
+        if opts["probes"]:
+            kw["probes"] = [p for p in opts["probes"].split(",") if p]
             _check_probes(kw["probes"])
-        rows = run_probes(kw.pop("prefix"), kw.pop("out"), command="python -m keepaway_bench.validation.probes "
+        rows = run_probes(opts["prefix"], opts["out"], command="python -m keepaway_bench.validation.probes "
                           + " ".join(args), **kw)
-    except (ProbeError, ValueError) as e:
+    except (ProbeError, ValueError, ConfigError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     bad = [r for r in rows if not r["inside_noise"]]

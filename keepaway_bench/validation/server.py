@@ -27,16 +27,17 @@ import shlex
 import shutil
 import signal
 import subprocess
-import tempfile
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..atomic import folder_beside, publish_folder
+from ..options import bool_option, float_option, int_option, parse_options
 from ..experiment.records import read_kwy
 from ..stats import normal_mean_ci
-from ..task import CYCLES_PER_SECOND
+from ..task import CYCLES_PER_SECOND, ConfigError
 
 POLICIES = ("hand", "hold", "rand")
 READY_LINE = "Hit CTRL-C to exit"  # rcssserver's main.cpp prints it once the server is up
@@ -242,8 +243,7 @@ def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: flo
     if netns and shutil.which("unshare") is None:
         raise GameError("unshare not found (util-linux); pass netns=False to play on the host's loopback")
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    work = folder_beside(out)
     (work / "home").mkdir()  # rcssserver writes ~/.rcssserver/*.conf: keep it inside the game
     cmds: list[tuple[str, list[str]]] = [("server", server_command(server, length=length, width=width, vision=vision,
                                                                      port=port, log_dir=work, rcg=rcg,
@@ -341,7 +341,7 @@ def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: flo
     shutil.rmtree(work / "home", ignore_errors=True)
     shutil.rmtree(work / "~", ignore_errors=True)  # rcssserver 19 writes its .conf files under a literal "~/" in cwd
     (work / "pids").unlink(missing_ok=True)
-    os.replace(work, out)  # complete: rename into place
+    publish_folder(work, out)  # complete: rename into place
     return RealGame(out=out, kwy=out / kwy.name, rcg=out / f"{LOG_NAME}.rcg" if has_rcg else None,
                     episodes=episodes, cycles_per_s=cps, illegal_commands=illegal, missed_cycles=missed,
                     wall_s=t_end - t0, server_seed=info["server_seed"], commands=info["commands"])
@@ -350,21 +350,25 @@ def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: flo
 def main(argv: list[str] | None = None) -> int:
     """`python -m keepaway_bench.validation.server prefix=DIR out=DIR [episodes=N] [keeper_policy=hand] ...`"""
     import sys
-    kinds = {"prefix": str, "out": str, "keepers": int, "takers": int, "length": float, "width": float,
-             "keeper_policy": str, "vision": int, "episodes": int, "timeout_s": float, "player": str,
-             "port": int, "rcg": lambda v: v.lower() in ("1", "true", "yes"), "stall_s": float,
-             "min_episodes": int, "fullstate": lambda v: v.lower() in ("1", "true", "yes")}
-    kw: dict = {}
+
+    T = "server"
     try:
-        for a in sys.argv[1:] if argv is None else argv:
-            k, sep, v = a.partition("=")
-            if not sep or k not in kinds:
-                raise GameError(f"unknown argument {a!r}; expected key=value with key in {sorted(kinds)}")
-            kw[k] = kinds[k](v)
-        if "prefix" not in kw or "out" not in kw:
-            raise GameError("missing prefix=DIR or out=DIR")
-        g = play_real(kw.pop("prefix"), **kw)
-    except (GameError, ValueError) as e:
+        opts = parse_options(sys.argv[1:] if argv is None else argv,
+                             {"keepers": "3", "takers": "2", "length": "20", "width": "20", "keeper_policy": "hand",
+                              "vision": "360", "episodes": "10", "timeout_s": "3600", "player": "keepaway_player",
+                              "port": "5800", "rcg": "true", "stall_s": "60", "min_episodes": "", "fullstate": "false"},
+                             T, required={"prefix": "DIR", "out": "DIR"})
+        g = play_real(opts["prefix"], keepers=int_option(T, "keepers", opts["keepers"], lo=1),
+                      takers=int_option(T, "takers", opts["takers"], lo=1),
+                      length=float_option(T, "length", opts["length"], above=0),
+                      width=float_option(T, "width", opts["width"], above=0), keeper_policy=opts["keeper_policy"],
+                      vision=int_option(T, "vision", opts["vision"]), episodes=int_option(T, "episodes", opts["episodes"], lo=1),
+                      out=opts["out"], timeout_s=float_option(T, "timeout_s", opts["timeout_s"], above=0),
+                      player=opts["player"], port=int_option(T, "port", opts["port"], lo=1),
+                      rcg=bool_option(T, "rcg", opts["rcg"]), stall_s=float_option(T, "stall_s", opts["stall_s"], above=0),
+                      min_episodes=int_option(T, "min_episodes", opts["min_episodes"], lo=1) if opts["min_episodes"] else None,
+                      fullstate=bool_option(T, "fullstate", opts["fullstate"]))
+    except (GameError, ValueError, ConfigError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     m, ci = normal_mean_ci(np.asarray(g.durations(), dtype=float) / CYCLES_PER_SECOND)

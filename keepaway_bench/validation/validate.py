@@ -31,7 +31,6 @@ from __future__ import annotations
 import gzip
 import json
 import math
-import os
 import shutil
 import sys
 import tempfile
@@ -43,11 +42,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..atomic import folder_beside, publish_folder
 from ..experiment.evaluate import play_fields
+from ..options import int_option, parse_options
 from ..render.rcg import open_log
 from ..sim import params as prm_mod
 from ..stats import mean_ci
-from ..task import CYCLES_PER_SECOND, VERSIONS, ConfigError, TaskSpec, parse_options
+from ..task import CYCLES_PER_SECOND, VERSIONS, ConfigError, TaskSpec
 from . import behaviour as bh
 
 SUITES = ("physics", "policies", "all")
@@ -387,16 +388,6 @@ def policies_markdown(rows: list[dict], summary: dict, command: str = "") -> str
     return "\n".join(lines)
 
 
-def _int_opt(opts: dict, key: str, lo: int) -> int:
-    try:
-        v = int(opts[key])
-    except ValueError:
-        raise ConfigError(f"validate: {key}: {opts[key]!r} is not allowed; allowed: an integer >= {lo}") from None
-    if v < lo:
-        raise ConfigError(f"validate: {key}: {v} is not allowed; allowed: an integer >= {lo}")
-    return v
-
-
 def validate(args: list[str]) -> Path:
     """Run the command's suites into ``out`` (module docstring); ConfigError (one line) for bad options."""
     opts = parse_options(args, DEFAULTS, "validate")
@@ -410,13 +401,13 @@ def validate(args: list[str]) -> Path:
     cells = [c for c in opts["cells"].split(",") if c]
     for c in cells:
         cell_parts(c)
-    games, episodes = _int_opt(opts, "games", 1), _int_opt(opts, "episodes", 1)
-    fields, seed = _int_opt(opts, "fields", 1), _int_opt(opts, "seed", 0)
-    version = _int_opt(opts, "version", 0)
+    ints = {k: int_option("validate", k, opts[k], lo=lo) for k, lo in (
+        ("games", 1), ("episodes", 1), ("fields", 1), ("seed", 0), ("version", 0), ("parallel", 1), ("reps", 4),
+        ("excerpt", 1), ("timeout_s", 1))}
+    games, episodes, fields, seed, version = (ints[k] for k in ("games", "episodes", "fields", "seed", "version"))
     if version not in VERSIONS:
         raise ConfigError(f"validate: version: {version} is unknown; allowed: {', '.join(map(str, VERSIONS))}")
-    parallel, reps, excerpt = _int_opt(opts, "parallel", 1), _int_opt(opts, "reps", 4), _int_opt(opts, "excerpt", 1)
-    timeout_s = float(_int_opt(opts, "timeout_s", 1))
+    parallel, reps, excerpt, timeout_s = ints["parallel"], ints["reps"], ints["excerpt"], float(ints["timeout_s"])
     rcss = opts["rcss"]
     if rcss and not (Path(rcss) / "bin" / "rcssserver").is_file():
         raise ConfigError(f"validate: rcss: {rcss}/bin/rcssserver is missing; build it with python -m "
@@ -426,8 +417,7 @@ def validate(args: list[str]) -> Path:
     if opts["real"] and not Path(opts["real"]).is_dir():
         raise ConfigError(f"validate: real: {opts['real']!r} is not a folder")
     command = "keepaway-bench validate " + " ".join(args)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    tmp = folder_beside(out)
     t0 = time.perf_counter()
     try:
         record: dict = {"command": command, "options": opts}
@@ -443,7 +433,7 @@ def validate(args: list[str]) -> Path:
         record["wall_s"] = time.perf_counter() - t0
         shutil.rmtree(tmp / ".work", ignore_errors=True)
         (tmp / "validate.json").write_text(json.dumps(record, indent=2, default=str) + "\n")
-        os.replace(tmp, out)
+        publish_folder(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -99,3 +99,17 @@ def test_pass_times_are_counted_per_receiver_rank():
     near, n_near, far, n_far = pass_times(TaskSpec(), 30, 0)
     assert n_near > 0 and n_far > 0
     assert 1 <= near < 40 and 1 <= far < 40
+
+
+@pytest.mark.parametrize("args, message", [
+    (["episodes=0"], "episodes: 0 is not allowed; allowed: integers >= 1"),
+    (["seed=x"], "seed: 'x' is not allowed; allowed: integers >= 0"),
+    (["version=two"], "task.version: 'two' is unknown; allowed: 0, 1"),
+    (["speed=2"], "fidelity: 'speed=2' is not allowed; allowed: episodes="),
+])
+def test_fidelity_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, args, message):
+    from keepaway_bench.experiment import fidelity
+
+    assert fidelity.main([*args, f"out={tmp_path / 'f'}"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {message}") and err.count("\n") == 1 and not (tmp_path / "f").exists()

@@ -184,7 +184,7 @@ def test_validate_policies_from_a_game_folder(tmp_path):
     (["suite=fast"], "suite: 'fast' is unknown; allowed: physics, policies, all"),
     (["suite=policies"], "out: required"),
     (["suite=policies", "cells=hand45"], "cells: 'hand45' is unknown"),
-    (["suite=policies", "games=0"], "games: 0 is not allowed; allowed: an integer >= 1"),
+    (["suite=policies", "games=0"], "validate: games: 0 is not allowed; allowed: integers >= 1"),
     (["suite=policies", "cells=hold360"], "rcss: required to play the games that real=.* lacks: hold360-g1"),
     (["suite=physics"], "rcss: required for suite=physics"),
     (["suite=policies", "rcss=/nonexistent"], "rcss: /nonexistent/bin/rcssserver is missing"),

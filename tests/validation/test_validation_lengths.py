@@ -41,7 +41,7 @@ def test_the_issues_test_uses_the_wider_of_the_interval_and_five_percent():
     (["real=/nonexistent/folder"], r"^error: lengths: real: /nonexistent/folder is not a folder"),
     ([f"real={REAL}", "cells=hold45"], r"^error: validate: cells: 'hold45' is unknown; allowed: rand360"),
     ([f"real={REAL}", "version=7"], r"^error: lengths: version: 7 is unknown; allowed: 0, 1"),
-    ([f"real={REAL}", "fields=two"], r"^error: lengths: fields: 'two' is not an integer"),
+    ([f"real={REAL}", "fields=two"], r"^error: lengths: fields: 'two' is not allowed; allowed: integers >= 1"),
     ([f"real={REAL}", "speed=2"], r"^error: lengths: 'speed=2' is not allowed; allowed: real="),
     ([f"real={REAL.parent}", "cells=hold360"], r"^error: lengths: real: no hold360-g<k>/keepaway.kwy in"),
 ])

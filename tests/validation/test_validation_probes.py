@@ -208,12 +208,13 @@ def test_run_sim_referee_rules():
 # bad input and fake servers
 # ------------------------------------------------------------------------------------------------
 def test_main_bad_arguments(capsys, tmp_path):
-    for argv, msg in ((["prefix=/x", "out=/y", "colour=red"], "unknown argument 'colour=red'"),
-                      (["prefix=/x", "out=/y", "reps=many"], "reps='many'"),
+    for argv, msg in ((["prefix=/x", "out=/y", "colour=red"], "probes: 'colour=red' is not allowed; allowed: prefix=, out=, "),
+                      (["prefix=/x", "out=/y", "reps=many"], "probes: reps: 'many' is not allowed; allowed: integers"),
                       (["prefix=/x", "out=/y", "probes=kick,spin"], "probes="),
                       (["out=/y"], "missing prefix=DIR"),
                       (["prefix=/x", "out=/y", "reps=1"], "reps=1"),
-                      (["prefix"], "unknown argument")):
+                      (["prefix=/x", "out=/y", "timeout_s=-1"], "probes: timeout_s: '-1' is not allowed; allowed: a finite number > 0"),
+                      (["prefix"], "probes: 'prefix' is not allowed")):
         assert P.main(argv) == 1
         err = capsys.readouterr().err.strip()
         assert err.startswith("error: ") and msg in err and "\n" not in err

@@ -66,6 +66,21 @@ def test_say_fix_fails_loudly_and_writes_nothing_when_text_differs(tmp_path):
         vbuild.apply_edits(twice, vbuild.SAY_FIX["WorldModel.cc"], "WorldModel.cc")
 
 
+@pytest.mark.parametrize("argv, message", [
+    (["out=/y"], "server: missing prefix=DIR; required: prefix=DIR, out=DIR"),
+    (["prefix=/x", "out=/y", "colour=red"], "server: 'colour=red' is not allowed; allowed: prefix=, out=, keepers="),
+    (["prefix=/x", "out=/y", "episodes=0"], "server: episodes: 0 is not allowed; allowed: integers >= 1"),
+    (["prefix=/x", "out=/y", "rcg=maybe"], "server: rcg: 'maybe' is not allowed; allowed: true, false"),
+    (["prefix=/x", "out=/y", "length=-5"], "server: length: '-5' is not allowed; allowed: a finite number > 0"),
+])
+def test_server_command_line_errors_are_one_line_and_play_nothing(tmp_path, capsys, argv, message):
+    from keepaway_bench.validation.server import main as server_main
+
+    assert server_main([a.replace("/y", str(tmp_path / "out")) for a in argv]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {message}") and err.count("\n") == 1 and not (tmp_path / "out").exists()
+
+
 def test_build_errors_are_one_line(tmp_path, capsys, monkeypatch):
     assert vbuild.main([f"server_src={tmp_path / 'none'}", f"player_src={tmp_path}", f"prefix={tmp_path / 'p'}"]) == 1
     err = capsys.readouterr().err
@@ -74,6 +89,8 @@ def test_build_errors_are_one_line(tmp_path, capsys, monkeypatch):
     assert vbuild.main([f"server_src={tmp_path / 'srv'}", f"player_src={tmp_path}", f"prefix={tmp_path / 'p'}"]) == 1
     assert "not an rcssserver source tree" in capsys.readouterr().err
     assert vbuild.main(["server_src=x"]) == 1 and "missing player_src" in capsys.readouterr().err
+    assert vbuild.main(["server_src=x", "player_src=y", "prefix=z", "stock=yes"]) == 1
+    assert capsys.readouterr().err == "error: build: stock: 'yes' is not allowed; allowed: true, false\n"
     srv = tmp_path / "srv"
     (srv / "CMakeLists.txt").write_text("project(RCSSServer VERSION 19.0.0)\n")
     check_tools = vbuild.check_tools
