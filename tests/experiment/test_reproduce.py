@@ -10,6 +10,7 @@ import pytest
 
 from keepaway_bench.cli import main
 from keepaway_bench.experiment import reproduce
+from keepaway_bench.task import CYCLES_PER_SECOND
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -28,7 +29,7 @@ def test_the_summary_of_a_sweep_has_every_trial_and_the_committed_benchmark_poli
     assert reproduce.main([f"runs={sweep}"]) == 0
     summary = (sweep / "summary.md").read_text()
     assert (sweep / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    finals = [pd.read_parquet(sweep / k / "episodes.parquet")["duration"].iloc[-1000:].mean() / 10 for k in "01"]
+    finals = [pd.read_parquet(sweep / k / "episodes.parquet")["duration"].iloc[-1000:].mean() / CYCLES_PER_SECOND for k in "01"]
     assert f"| full | {finals[0]:.2f}, {finals[1]:.2f} | " in summary
     hand = json.loads(Path("results/v1/fidelity/full/handcoded/run.json").read_text())["summary"]
     assert f"| {hand['mean_s']:.2f} ± {hand['ci95_s']:.2f} |" in summary and "benchmarks=" not in summary
