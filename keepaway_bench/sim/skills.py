@@ -438,13 +438,23 @@ def move_command(prm, st, px, py, n):
 
 
 @njit(cache=True, error_model="numpy")
-def move_step(prm, st, px, py, n):
-    """predict(st, move_command(st, P, n)), sharing the body direction between dash and prediction."""
-    ux, uy = math.cos(st[4] * DEG), math.sin(st[4] * DEG)
+def move_step(prm, st, px, py, n, ux, uy):
+    """predict(st, move_command(st, P, n)) with (ux, uy) the unit vector of st's body direction, shared
+    between the dash and its prediction. A caller that steps a player repeatedly keeps (ux, uy) while the
+    body direction stays the same (a dash does not turn it): the same numbers as recomputing them."""
     c = turn_towards(prm, st, px, py, n, 2.5, ux, uy)
     if c[0] != CMD_NONE:
         return predict(prm, st, c)
     return after_dash(prm, st, dash_power_along(prm, px - st[0], py - st[1], st[2], st[3], ux, uy, n), ux, uy)
+
+
+@njit(cache=True, error_model="numpy")
+def body_unit(body, last, ux, uy):
+    """(cos, sin) of ``body`` degrees, reusing (ux, uy) when ``body`` equals ``last``, the direction they
+    were computed for (NaN: none yet)."""
+    if body == last:
+        return ux, uy
+    return math.cos(body * DEG), math.sin(body * DEG)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -502,8 +512,11 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
     if o != me:
         a = st[4] * DEG
         return c + cycles_for_distance(prm, norm(px - st[0], py - st[1]), st[2] * math.cos(a) + st[3] * math.sin(a))
+    last, ux, uy = math.nan, 0.0, 0.0
     while norm(px - st[0], py - st[1]) > KICKABLE_R and c < cap:
-        st = move_step(prm, st, px, py, 1)
+        ux, uy = body_unit(st[4], last, ux, uy)
+        last = st[4]
+        st = move_step(prm, st, px, py, 1, ux, uy)
         c += 1
     return c
 
@@ -672,8 +685,11 @@ def close_intercept(prm, pl, bl, age, me):
 def _reach_error(prm, st, bx, by, t):
     """Distance to (bx, by) after t cycles of move_command toward it (§8.9)."""
     s = st
+    last, ux, uy = math.nan, 0.0, 0.0
     for i in range(t):
-        s = move_step(prm, s, bx, by, t - i)
+        ux, uy = body_unit(s[4], last, ux, uy)
+        last = s[4]
+        s = move_step(prm, s, bx, by, t - i, ux, uy)
     return norm(s[0] - bx, s[1] - by)
 
 
