@@ -117,11 +117,19 @@ def observe_position(ox, oy, head, x, y):
     """Observer at (ox, oy) with head angle ``head`` sees an object at (x, y): the estimated position
     ox + polar(d_q, head + a_q) from the quantised distance and the whole-degree direction (§7.3, §7.5c).
     Also returns d_q and a_q."""
-    d = norm(x - ox, y - oy)
+    ex, ey, dq, aq, _, _ = _observe_polar(ox, oy, head, norm(x - ox, y - oy), direction(x - ox, y - oy))
+    return ex, ey, dq, aq
+
+
+@njit(cache=True, error_model="numpy")
+def _observe_polar(ox, oy, head, d, a_to):
+    """observe_position from the true distance d and global direction a_to (degrees) of the object: also
+    (cos, sin) of the reported global direction head + a_q, which the velocity estimate reuses."""
     dq = quantize_distance(d)
-    aq = rint(normalize(direction(x - ox, y - oy) - head))
+    aq = rint(normalize(a_to - head))
     a = (head + aq) * DEG
-    return ox + dq * math.cos(a), oy + dq * math.sin(a), dq, aq
+    ca, sa = math.cos(a), math.sin(a)
+    return ox + dq * ca, oy + dq * sa, dq, aq, ca, sa
 
 
 @njit(cache=True, error_model="numpy")
@@ -131,14 +139,19 @@ def observe_velocity(ox, oy, ovx, ovy, head, x, y, vx, vy, dq, aq):
     (x, y, vx, vy) is the true object, (ovx, ovy) the observer's velocity; dq and aq come from
     observe_position.
     """
-    d = norm(x - ox, y - oy)
+    th = (head + aq) * DEG
+    return _observe_velocity(ox, oy, ovx, ovy, x, y, vx, vy, norm(x - ox, y - oy), dq, math.cos(th), math.sin(th))
+
+
+@njit(cache=True, error_model="numpy")
+def _observe_velocity(ox, oy, ovx, ovy, x, y, vx, vy, d, dq, ca, sa):
+    """observe_velocity with the true distance d and (cos, sin) of the reported direction given."""
     ex, ey = (x - ox) / d, (y - oy) / d
     wx, wy = vx - ovx, vy - ovy
     dist_chg = dq * quantize((wx * ex + wy * ey) / d, DIST_CHG_STEP)
     dir_chg = quantize((wy * ex - wx * ey) / d / DEG, DIR_CHG_STEP)
-    th = (head + aq) * DEG
-    return (ovx + dist_chg * math.cos(th) - dir_chg * DEG * dq * math.sin(th),
-            ovy + dist_chg * math.sin(th) + dir_chg * DEG * dq * math.cos(th))
+    return (ovx + dist_chg * ca - dir_chg * DEG * dq * sa,
+            ovy + dist_chg * sa + dir_chg * DEG * dq * ca)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -173,9 +186,10 @@ def clear_beliefs(b, bpl, bball, bage, kpred, msg, seen, keep_messages):
 # the see of one player (§7.3)
 # ----------------------------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
-def _report(rep, o, ox, oy, ovx, ovy, head, x, y, vx, vy, kind, with_vel):
-    """Fill rep[o] with the observed position (and velocity when ``with_vel``) of one object."""
-    ex, ey, dq, aq = observe_position(ox, oy, head, x, y)
+def _report(rep, o, ox, oy, ovx, ovy, head, x, y, vx, vy, d, a_to, kind, with_vel):
+    """Fill rep[o] with the observed position (and velocity when ``with_vel``) of one object at true
+    distance d and global direction a_to from the observer."""
+    ex, ey, dq, aq, ca, sa = _observe_polar(ox, oy, head, d, a_to)
     rep[o, REP_KIND] = kind
     rep[o, REP_X] = ex
     rep[o, REP_Y] = ey
@@ -183,7 +197,7 @@ def _report(rep, o, ox, oy, ovx, ovy, head, x, y, vx, vy, kind, with_vel):
     rep[o, REP_VEL] = 0.0
     if with_vel:
         rep[o, REP_VEL] = 1.0
-        rep[o, REP_VX], rep[o, REP_VY] = observe_velocity(ox, oy, ovx, ovy, head, x, y, vx, vy, dq, aq)
+        rep[o, REP_VX], rep[o, REP_VY] = _observe_velocity(ox, oy, ovx, ovy, x, y, vx, vy, d, dq, ca, sa)
     return dq
 
 
@@ -207,7 +221,8 @@ def see(b, prm, players, ball, p, rng, rep):
             x, y, vx, vy = ball[0], ball[1], ball[2], ball[3]
         dx, dy = x - ox, y - oy
         d = norm(dx, dy)
-        in_view = not narrow or abs(normalize(direction(dx, dy) - head)) < VISIBLE_ANGLE_NARROW / 2.0
+        a_to = direction(dx, dy)
+        in_view = not narrow or abs(normalize(a_to - head)) < VISIBLE_ANGLE_NARROW / 2.0
         if in_view:
             kind = KIND_VIEW
         elif d <= VISIBLE_DISTANCE:
@@ -215,7 +230,7 @@ def see(b, prm, players, ball, p, rng, rep):
         else:
             continue
         with_vel = kind == KIND_VIEW and d > 0.0
-        dq = _report(rep, o, ox, oy, ovx, ovy, head, x, y, vx, vy, kind, with_vel)
+        dq = _report(rep, o, ox, oy, ovx, ovy, head, x, y, vx, vy, d, a_to, kind, with_vel)
         if o == P:  # the ball loses its velocity part with the number ramp
             if with_vel and dq > UNUM_FAR and uniform(rng, b, RNG_PERCEPTION, 0.0, 1.0) < ramp(dq, UNUM_FAR,
                                                                                                UNUM_TOO_FAR):
