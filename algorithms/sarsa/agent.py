@@ -30,7 +30,7 @@ from keepaway_bench.sim.world import field_seeds, stream_states, uniform
 from keepaway_bench.task import ConfigError, TaskSpec
 
 from ..base import AlgorithmConfig
-from .tiles import active_tiles, copy_tiles, tile_widths
+from .tiles import NO_TILE, active_tiles, copy_tiles, tile_widths
 
 TILINGS = 32
 
@@ -87,10 +87,11 @@ def select_inputs(s, inputs, span, rng, x):
 
 
 @njit(cache=True)
-def _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q, learn):
-    """tiles (V*T,) of state s and Q (A,) = sums of each action's weights over them; False if memory is
-    full. Not learning, new tiles are not stored (slot -1, weights 0): the same Q, the table unchanged."""
-    if not active_tiles(s, widths, tilings, table, hash_seed, used, tiles, learn):
+def _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q, learn, tile_c=None):
+    """tiles (V*T,) of state s (tile_c: their coordinates, tiles.active_tiles' cache) and Q (A,) = sums of
+    each action's weights over them; False if memory is full. Not learning, new tiles are not stored
+    (slot -1, weights 0): the same Q, the table unchanged."""
+    if not active_tiles(s, widths, tilings, table, hash_seed, used, tiles, learn, tile_c):
         return False
     A = q.shape[0]
     for a in range(A):
@@ -175,12 +176,12 @@ def _clear_traces(e, trace_idx, ist):
 
 
 @njit(cache=True)
-def sarsa_start(s, widths, tilings, table, hash_seed, used, theta, e, trace_idx, st, ist, tiles, q, q_last, rng):
+def sarsa_start(s, widths, tilings, table, hash_seed, used, theta, e, trace_idx, st, ist, tiles, tile_c, q, q_last, rng):
     """start_episode (§12.2); q_last (1,) receives Q[a]; used (2,) = (tiles stored, capacity) of the
     table. -1 if the weight memory is full."""
     _clear_traces(e, trace_idx, ist)
     learn = st[ST_LEARN] > 0.5
-    if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q, learn):
+    if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q, learn, tile_c):
         return -1
     a = _egreedy(q, st[ST_EPS] if learn else 0.0, rng)
     if learn:
@@ -191,13 +192,14 @@ def sarsa_start(s, widths, tilings, table, hash_seed, used, theta, e, trace_idx,
 
 
 @njit(cache=True)
-def sarsa_step(r, s, widths, tilings, table, hash_seed, used, theta, e, trace_idx, st, ist, tiles, q, q_last, rng):
+def sarsa_step(r, s, widths, tilings, table, hash_seed, used, theta, e, trace_idx, st, ist, tiles, tile_c, q, q_last,
+               rng):
     """step (§12.2): r = cycles since this keeper's previous decision; q_last (1,) holds Q[last]."""
     A = q.shape[0]
     N = tiles.shape[0]
     delta = r - q_last[0]
     learn = st[ST_LEARN] > 0.5
-    if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q, learn):
+    if not _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q, learn, tile_c):
         return -1
     a2 = _egreedy(q, st[ST_EPS] if learn else 0.0, rng)
     if learn:
@@ -262,6 +264,7 @@ class SarsaAgent:
         self.ist = np.array([-1, 0], dtype=np.int64)
         self.used = np.array([0, capacity], dtype=np.int64)  # tiles stored in the table, its capacity
         self.tiles = np.zeros(self.n_tiles, dtype=np.int64)
+        self.tile_c = np.full(self.n_tiles, NO_TILE, dtype=np.int64)  # active_tiles' cache of tiles' coordinates
         self.q = np.zeros(self.n_actions)
         self.q_last = np.zeros(1)
         self.rng = stream_states(field_seeds(seed, 1, first=AGENT_STREAMS))[:, :1].copy()
@@ -287,14 +290,14 @@ class SarsaAgent:
 
     def start_episode(self, obs: np.ndarray) -> int:
         a = sarsa_start(self._inputs(obs), self.widths, self.config.tilings, self.table,
-                        self.hash_seed, self.used, self.theta, self.e, self.trace_idx, self.st, self.ist, self.tiles, self.q,
-                        self.q_last, self.rng)
+                        self.hash_seed, self.used, self.theta, self.e, self.trace_idx, self.st, self.ist, self.tiles,
+                        self.tile_c, self.q, self.q_last, self.rng)
         return self._checked(a)
 
     def step(self, reward: float, obs: np.ndarray) -> int:
         a = sarsa_step(float(reward), self._inputs(obs), self.widths, self.config.tilings,
                        self.table, self.hash_seed, self.used, self.theta, self.e, self.trace_idx, self.st, self.ist,
-                       self.tiles, self.q, self.q_last, self.rng)
+                       self.tiles, self.tile_c, self.q, self.q_last, self.rng)
         return self._checked(a)
 
     def end_episode(self, reward: float) -> None:
@@ -321,7 +324,8 @@ class SarsaAgent:
         twin.ist = np.array([-1, 0], dtype=np.int64)  # no traces: frozen decisions never add any
         twin.e = np.zeros(0)
         twin.trace_idx = np.zeros(0, dtype=np.int64)
-        twin.x, twin.tiles, twin.q, twin.q_last = (a.copy() for a in (self.x, self.tiles, self.q, self.q_last))
+        twin.x, twin.tiles, twin.tile_c, twin.q, twin.q_last = (a.copy() for a in (self.x, self.tiles, self.tile_c, self.q,
+                                                                                     self.q_last))
         twin.rng = stream_states(field_seeds(int(self.rng[0, 0]), 1, first=int(field)))[:, :1].copy()
         return twin
 
@@ -341,6 +345,7 @@ class SarsaAgent:
         self.table[:] = 0
         self.theta[:] = 0.0
         self.used[0] = 0
+        self.tile_c[:] = NO_TILE  # a new table: no cached slot holds
         if not copy_tiles(source.table, source.theta, source.n_actions, self.table, self.theta, self.n_actions,
                           self.hash_seed, self.used, np.asarray(variable_map, dtype=np.int64), scale):
             raise MemoryFullError(f"sarsa: the tile-coding memory of {self.config.memory} weights is full (§12.1)")
@@ -374,6 +379,7 @@ class SarsaAgent:
             for k in self._ARRAYS:
                 getattr(self, k)[...] = f[k]
             self.hash_seed = np.uint64(int(f["hash_seed"][0]))
+        self.tile_c[:] = NO_TILE  # another table: no cached slot holds
 
 
 def _check(c: SarsaConfig) -> None:

@@ -29,7 +29,7 @@ from keepaway_bench.task import CYCLES_PER_HOUR
 
 from .agent import MemoryFullError, SarsaAgent, sarsa_end, sarsa_start, sarsa_step, select_inputs
 
-_OWN = ("e", "trace_idx", "st", "ist", "tiles", "q", "q_last", "rng", "x")  # every keeper's own arrays
+_OWN = ("e", "trace_idx", "st", "ist", "tiles", "tile_c", "q", "q_last", "rng", "x")  # every keeper's own arrays
 _WEIGHTS = ("table", "theta", "used")  # one array for all keepers when they share weights (agents=shared)
 
 
@@ -50,7 +50,8 @@ def share_storage(agents: list[SarsaAgent]) -> dict[str, np.ndarray]:
 
 @njit(cache=True)
 def _run(prm, players, ball, fi, ff, kbook, mem, rng_w, decide, obs, actions, bpl, bball, bage, kpred, msg, seen,
-         phase, inputs, span, xs, widths, tilings, tables, hash_seeds, useds, thetas, es, trace_idxs, sts, ists, tiles, qs, q_lasts,
+         phase, inputs, span, xs, widths, tilings, tables, hash_seeds, useds, thetas, es, trace_idxs, sts, ists, tiles, tile_cs, qs,
+         q_lasts,
          rngs, t_dec, cycles, stop_hours, max_episodes, out, decisions):
     """Play field 0 with Sarsa keepers until ``max_episodes`` episodes ended or the simulated hours reach
     ``stop_hours``; out[i] = (number, start, end, reason) of the i-th ended episode. Returns the count,
@@ -70,11 +71,12 @@ def _run(prm, players, ball, fi, ff, kbook, mem, rng_w, decide, obs, actions, bp
                     select_inputs(obs[0, k], inputs, span, rngs[k], xs[k])
                     if t_dec[k] < 0:
                         a = sarsa_start(xs[k], widths, tilings, tables[w], hash_seeds[w], useds[w], thetas[w],
-                                        es[k], trace_idxs[k], sts[k], ists[k], tiles[k], qs[k], q_lasts[k], rngs[k])
+                                        es[k], trace_idxs[k], sts[k], ists[k], tiles[k], tile_cs[k], qs[k], q_lasts[k],
+                                        rngs[k])
                     else:
                         a = sarsa_step(float(t - t_dec[k]), xs[k], widths, tilings, tables[w], hash_seeds[w],
-                                       useds[w], thetas[w], es[k], trace_idxs[k], sts[k], ists[k], tiles[k], qs[k],
-                                       q_lasts[k], rngs[k])
+                                       useds[w], thetas[w], es[k], trace_idxs[k], sts[k], ists[k], tiles[k],
+                                       tile_cs[k], qs[k], q_lasts[k], rngs[k])
                     if a < 0:
                         return -1 - count
                     t_dec[k] = t
@@ -110,7 +112,7 @@ def train_fused(game: Game, agents: list[SarsaAgent], stacked: dict[str, np.ndar
     decisions = np.zeros(1, dtype=np.int64)
     c = _run(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, w.bpl, w.bball,
              w.bage, w.kpred, w.msg, w.seen, w.phase, a0.inputs, a0.span, s["x"], a0.widths, a0.config.tilings,
-             s["table"], hash_seeds, s["used"], s["theta"], s["e"], s["trace_idx"], s["st"], s["ist"], s["tiles"], s["q"],
+             s["table"], hash_seeds, s["used"], s["theta"], s["e"], s["trace_idx"], s["st"], s["ist"], s["tiles"], s["tile_c"], s["q"],
              s["q_last"], s["rng"], game.t_dec[0], cycles, float(stop_hours), max_episodes, out, decisions)
     game.decisions += int(decisions[0])
     if c < 0:

@@ -54,19 +54,32 @@ def slot_of(table, key, hash_seed, used, insert=True):
     return -1
 
 
+NO_TILE = np.iinfo(np.int64).min  # a tile coordinate no state has: an empty entry of a learner's tile cache
+
+
 @njit(cache=True)
-def active_tiles(s, widths, tilings, table, hash_seed, used, out, insert=True):
+def active_tiles(s, widths, tilings, table, hash_seed, used, out, insert=True, cache=None):
     """Fill out (V * tilings,) with the slots of the active tiles of state s; False if memory is full.
     ``insert`` False (a frozen learner): a tile not in the table gets slot -1 (weights 0) and the
-    table is not changed, so learners that share a table read it in any order with the same result."""
+    table is not changed, so learners that share a table read it in any order with the same result.
+
+    ``cache`` (V * tilings,): the tile coordinate c of each entry of ``out`` from the learner's previous
+    call (NO_TILE: none). A stored tile never moves (slots are only added), so where c is unchanged and
+    out holds a slot, that slot is the answer without hashing; between two decisions a variable that moves
+    by d tile widths / tilings changes only d of its tilings' tiles. The same slots as without it."""
     for v in range(s.shape[0]):
         q = np.int64(math.floor(tilings * (s[v] / widths[v])))
         for j in range(tilings):
             c = q - ((q - j) % tilings)
+            i = v * tilings + j
+            if cache is not None and cache[i] == c and out[i] >= 0:
+                continue
             slot = slot_of(table, tile_key(c, j, v), hash_seed, used, insert)
             if slot < 0 and insert:
                 return False
-            out[v * tilings + j] = slot
+            out[i] = slot
+            if cache is not None:
+                cache[i] = c
     return True
 
 
