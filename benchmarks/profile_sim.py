@@ -1,5 +1,5 @@
 """Where a simulated cycle's time goes, per kernel (issue 18): `python benchmarks/profile_sim.py
-[perception=full,unrestricted,narrow] [cycles=500000] [task=3v2]`.
+[perception=full,unrestricted,narrow] [cycles=500000] [task=3v2] [package=<folder>]`.
 
 numba's compiled code has no symbols a sampling profiler can read, so this script profiles an
 instrumented copy: it copies the installed ``keepaway_bench`` package into a temporary folder, inserts
@@ -9,6 +9,8 @@ runs one field of hand-coded keepers there in a fresh process with its own numba
 kernel's share of the cycle and its ticks per cycle. Every insertion point is checked, so a change to
 those functions stops the script with the anchor it no longer finds instead of a wrong profile. The
 copy runs the same episodes; the counters cost a few percent, so its cycles/s are not the benchmark's.
+``package``: the keepaway_bench folder to profile (default: the one imported), e.g. that of a `git worktree`
+of an earlier revision, for a before/after comparison.
 """
 
 from __future__ import annotations
@@ -143,10 +145,11 @@ print(json.dumps(engine.PROF.tolist()))
 '''
 
 
-def instrumented_copy(root: Path) -> Path:
-    """The package copied under ``root`` with the counters inserted; ConfigError naming a missing anchor."""
+def instrumented_copy(root: Path, package: Path | None = None) -> Path:
+    """``package`` (default: the imported keepaway_bench) copied under ``root`` with the counters inserted;
+    ConfigError naming a missing anchor."""
     pkg = root / "keepaway_bench"
-    shutil.copytree(Path(keepaway_bench.__file__).parent, pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(package or Path(keepaway_bench.__file__).parent, pkg, ignore=shutil.ignore_patterns("__pycache__"))
     (pkg / "sim" / "tsc.py").write_text(TSC)
     for rel, anchor, new in EDITS:
         f = pkg / rel
@@ -167,8 +170,11 @@ def profile(root: Path, mode: str, cycles: int, task: str) -> list[int]:
 
 def main(args: list[str]) -> int:
     try:
-        opts = parse_options(args, {"perception": ",".join(PERCEPTIONS), "cycles": "500000", "task": "3v2"},
-                             "profile_sim")
+        opts = parse_options(args, {"perception": ",".join(PERCEPTIONS), "cycles": "500000", "task": "3v2",
+                                    "package": ""}, "profile_sim")
+        package = Path(opts["package"]) if opts["package"] else None
+        if package is not None and not (package / "sim" / "engine.py").is_file():
+            raise ConfigError(f"profile_sim: package: {package} has no sim/engine.py; allowed: a keepaway_bench folder")
         cycles = int_option("profile_sim", "cycles", opts["cycles"], lo=1000)
         modes = opts["perception"].split(",")
         if any(m not in PERCEPTIONS for m in modes):
@@ -176,7 +182,7 @@ def main(args: list[str]) -> int:
         if opts["task"] not in TASKS:
             raise ConfigError(f"profile_sim: task: {opts['task']!r} is not allowed; allowed: {', '.join(TASKS)}")
         with tempfile.TemporaryDirectory() as d:
-            root = instrumented_copy(Path(d))
+            root = instrumented_copy(Path(d), package)
             for mode in modes:
                 prof = profile(root, mode, cycles, opts["task"])
                 n_cycles = prof[40]
