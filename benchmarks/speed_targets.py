@@ -87,8 +87,10 @@ for _ in range(400):
 print((int(venv.game.world.fi[:, 0].sum()) - c0) / (time.perf_counter() - t0))
 ''',
 }
-SNIPPETS["sarsa_unrestricted"] = SNIPPETS["sarsa_full"].replace("MODE", "unrestricted")
-SNIPPETS["sarsa_full"] = SNIPPETS["sarsa_full"].replace("MODE", "full")
+_SARSA = SNIPPETS.pop("sarsa_full")
+SNIPPETS = {**{k: v for k, v in SNIPPETS.items() if k.startswith(("sim", "batch"))},
+            "sarsa_full": _SARSA.replace("MODE", "full"), "sarsa_unrestricted": _SARSA.replace("MODE", "unrestricted"),
+            "gym": SNIPPETS["gym"], "vector": SNIPPETS["vector"]}
 TARGETS = {"sim_full": (250000, "cycles/s", ">="), "sim_unrestricted": (150000, "cycles/s", ">="),
            "sim_narrow": (150000, "cycles/s", ">="), "batch_full": (1.8, "x", ">="),
            "sarsa_full": (10, "s", "<="), "sarsa_unrestricted": (15, "s", "<="),

@@ -795,3 +795,30 @@ def test_transferred_weights_are_the_source_tiles_scaled():
             assert learning or int(dst.used[0]) == used
     with pytest.raises(ConfigError, match="^init_from: transfer needs state_vars=all"):
         SarsaAgent(4, 3, SarsaConfig(state_vars="handcoded5"), seed=0).transfer_from(src, vmap)
+
+
+def test_the_tile_cache_gives_the_slots_of_a_fresh_lookup():
+    """active_tiles' cache (a learner's tile coordinates of its previous call): along a random walk of
+    small and large steps, learning and frozen, the same slots and the same table as looking every tile
+    up; a tile a frozen learner read as missing (-1) is found once another learner stores it."""
+    from keepaway_bench.algorithms.sarsa.tiles import NO_TILE
+
+    rng = np.random.default_rng(3)
+    widths = np.full(13, 3.0)
+    cached, fresh = Coder(widths, seed=7), Coder(widths, seed=7)
+    out = np.zeros(13 * T, dtype=np.int64)
+    cache = np.full(13 * T, NO_TILE, dtype=np.int64)
+    s = random_state(rng)
+    for step in range(300):
+        s = s + rng.normal(scale=0.05 if step % 7 else 3.0, size=s.shape)  # mostly small moves, some jumps
+        assert active_tiles(s, widths, T, cached.table, cached.seed, cached.used, out, True, cache)
+        assert np.array_equal(out, fresh.slots(s)) and np.array_equal(cached.table, fresh.table)
+        assert np.array_equal(cache, [c for c, _, _ in ref_tiles(s, widths)])
+    frozen_out = np.zeros(13 * T, dtype=np.int64)
+    frozen_cache = np.full(13 * T, NO_TILE, dtype=np.int64)
+    new = s + 40.0  # tiles nobody stored yet
+    assert active_tiles(new, widths, T, fresh.table, fresh.seed, fresh.used, frozen_out, False, frozen_cache)
+    assert (frozen_out == -1).all()
+    stored = fresh.slots(new)  # another learner of the same table (same hash seed) stores them
+    assert active_tiles(new, widths, T, fresh.table, fresh.seed, fresh.used, frozen_out, False, frozen_cache)
+    assert np.array_equal(frozen_out, stored)
