@@ -816,7 +816,7 @@ def test_the_tile_cache_gives_the_slots_of_a_fresh_lookup():
         assert np.array_equal(cache, [c for c, _, _ in ref_tiles(s, widths)])
     frozen_out = np.zeros(13 * T, dtype=np.int64)
     frozen_cache = np.full(13 * T, NO_TILE, dtype=np.int64)
-    new = s + 40.0  # tiles nobody stored yet
+    new = 1000.0 + np.arange(13.0)  # tiles nobody stored yet (the walk stays within tens of metres)
     assert active_tiles(new, widths, T, fresh.table, fresh.seed, fresh.used, frozen_out, False, frozen_cache)
     assert (frozen_out == -1).all()
     stored = fresh.slots(new)  # another learner of the same table (same hash seed) stores them
