@@ -19,7 +19,7 @@ from .task import ConfigError
 def parse_options(args: list[str], defaults: Mapping[str, str], tool: str,
                   required: Mapping[str, str] | None = None) -> dict[str, str]:
     """``key=value`` arguments: ``defaults`` updated. ``required`` maps the keys without a default to the
-    placeholder their message shows (``{"prefix": "DIR"}``). An unknown key or a missing required one is a
+    value shape their message names (``{"prefix": "DIR"}``). An unknown key or a missing required one is a
     ConfigError naming the allowed keys."""
     required = dict(required or {})
     keys = [*required, *defaults]

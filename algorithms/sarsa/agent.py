@@ -176,7 +176,8 @@ def _clear_traces(e, trace_idx, ist):
 
 
 @njit(cache=True)
-def sarsa_start(s, widths, tilings, table, hash_seed, used, theta, e, trace_idx, st, ist, tiles, tile_c, q, q_last, rng):
+def sarsa_start(s, widths, tilings, table, hash_seed, used, theta, e, trace_idx, st, ist, tiles, tile_c, q, q_last,
+                rng):
     """start_episode (§12.2); q_last (1,) receives Q[a]; used (2,) = (tiles stored, capacity) of the
     table. -1 if the weight memory is full."""
     _clear_traces(e, trace_idx, ist)
@@ -324,8 +325,8 @@ class SarsaAgent:
         twin.ist = np.array([-1, 0], dtype=np.int64)  # no traces: frozen decisions never add any
         twin.e = np.zeros(0)
         twin.trace_idx = np.zeros(0, dtype=np.int64)
-        twin.x, twin.tiles, twin.tile_c, twin.q, twin.q_last = (a.copy() for a in (self.x, self.tiles, self.tile_c, self.q,
-                                                                                     self.q_last))
+        own = (self.x, self.tiles, self.tile_c, self.q, self.q_last)
+        twin.x, twin.tiles, twin.tile_c, twin.q, twin.q_last = (a.copy() for a in own)
         twin.rng = stream_states(field_seeds(int(self.rng[0, 0]), 1, first=int(field)))[:, :1].copy()
         return twin
 

@@ -97,7 +97,8 @@ def sweep_command(trials: Trials, runs: Path, benchmarks: Path) -> str:
 
 
 def summarize(trials: Trials, out: Path, runs: Path, benchmarks: Path | None = None) -> str:
-    """Write out/curve.png and out/summary.md of ``trials``; returns the summary's text."""
+    """Write out/curve.png and out/summary.md of ``trials`` beside the benchmark policies of ``benchmarks``
+    (default: the committed folder of the trials' dynamics version); returns the summary's text."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -162,8 +163,6 @@ def summarize(trials: Trials, out: Path, runs: Path, benchmarks: Path | None = N
     return text
 
 
-
-
 def main(args: list[str]) -> int:
     try:
         opts = parse_options(args, {"runs": "", "benchmarks": "", "out": ""}, "reproduce")
@@ -186,7 +185,7 @@ def main(args: list[str]) -> int:
         return 2
     out = Path(opts["out"]) if opts["out"] else runs
     out.mkdir(parents=True, exist_ok=True)
-    print(summarize(trials, out, runs, benchmarks if opts["benchmarks"] else None))
+    print(summarize(trials, out, runs, benchmarks))
     return 0
 
 

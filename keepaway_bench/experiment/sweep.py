@@ -93,9 +93,10 @@ def _same_sweep(root: Path, config_name: str, args: list[str]) -> bool:
 
 
 def _kept(out: Path, cfg: dict[str, Any]) -> bool:
-    """The job's folder already holds its run: run.json complete, on exactly this config."""
+    """The job's folder already holds its run: run.json complete, on exactly this config (compared as
+    run.json stores it, JSON)."""
     meta = read_run_json(out)
-    return meta is not None and meta.get("status") == "complete" and meta.get("config") == cfg
+    return meta is not None and meta.get("status") == "complete" and meta.get("config") == json.loads(json.dumps(cfg))
 
 
 def _ray_init(config_name: str, args: list[str]) -> dict[str, Any] | None:
@@ -180,7 +181,7 @@ def run_multirun(command: str, config_name: str, args: list[str], runner: Callab
         what = f"job {hc.job.num} ({' '.join(hc.overrides.task)})"
         job_cfg = {**to_container(cfg), "out": str(out), "progress": False}
         try:
-            if resume and _kept(out, json.loads(json.dumps(job_cfg))):
+            if resume and _kept(out, job_cfg):
                 print(f"{what}: {out} (kept: complete)", flush=True)
                 return
             if resume:
