@@ -457,6 +457,22 @@ def body_unit(body, last, ux, uy):
     return math.cos(body * DEG), math.sin(body * DEG)
 
 
+_DASH_ACCEL_MAX = EFFORT * DASH_POWER_RATE * POWER_MAX  # the largest velocity change of one dash (§4.2)
+_TRAVEL_SLACK = 1e-6  # room for rounding in a travel bound (metres; positions are far below 1e3)
+
+
+@njit(cache=True, error_model="numpy")
+def travel_bound(v, r, smax):
+    """Upper bound on the distance a player with speed v (after decay) covers in r cycles of turns and
+    dashes (§4.2): cycle k moves it by at most m_k, with m_1 = max(v, min(smax, v + a)) (a turn moves
+    it by v, a dash by at most v + a, clipped to smax) and m_{k+1} = decay m_k + a (without the clip, so
+    larger), summed in closed form."""
+    m1 = max(v, min(smax, v + _DASH_ACCEL_MAX))
+    f = _DASH_ACCEL_MAX / (1.0 - PLAYER_DECAY)
+    p_r = PLAYER_DECAY_POW[r] if r < _POW_N else PLAYER_DECAY**r
+    return r * f + (m1 - f) * (1.0 - p_r) / (1.0 - PLAYER_DECAY)
+
+
 # ----------------------------------------------------------------------------------------------
 # cycles to a point / distance / object (§8.7), fastest player (§8.8)
 # ----------------------------------------------------------------------------------------------
@@ -513,7 +529,13 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
         a = st[4] * DEG
         return c + cycles_for_distance(prm, norm(px - st[0], py - st[1]), st[2] * math.cos(a) + st[3] * math.sin(a))
     last, ux, uy = math.nan, 0.0, 0.0
-    while norm(px - st[0], py - st[1]) > KICKABLE_R and c < cap:
+    smax = prm[PLAYER_SPEED_MAX]
+    while c < cap:
+        d = norm(px - st[0], py - st[1])
+        if not d > KICKABLE_R:  # the loop's own test, NaN included
+            break
+        if d - travel_bound(norm(st[2], st[3]), cap - c, smax) >= KICKABLE_R + _TRAVEL_SLACK:
+            return cap  # no cycle before the cap gets within KICKABLE_R: the loop would end at the cap
         ux, uy = body_unit(st[4], last, ux, uy)
         last = st[4]
         st = move_step(prm, st, px, py, 1, ux, uy)
@@ -683,10 +705,15 @@ def close_intercept(prm, pl, bl, age, me):
 
 @njit(cache=True, error_model="numpy")
 def _reach_error(prm, st, bx, by, t):
-    """Distance to (bx, by) after t cycles of move_command toward it (§8.9)."""
+    """Distance to (bx, by) after t cycles of move_command toward it (§8.9); math.inf as soon as the
+    remaining cycles cannot bring the player within KICKABLE_R any more (travel_bound), the only
+    question callers ask of a distance that large."""
     s = st
     last, ux, uy = math.nan, 0.0, 0.0
     for i in range(t):
+        d = norm(s[0] - bx, s[1] - by)
+        if d - travel_bound(norm(s[2], s[3]), t - i, prm[PLAYER_SPEED_MAX]) >= KICKABLE_R + _TRAVEL_SLACK:
+            return math.inf
         ux, uy = body_unit(s[4], last, ux, uy)
         last = s[4]
         s = move_step(prm, s, bx, by, t - i, ux, uy)
