@@ -412,11 +412,14 @@ def turn_towards(prm, st, px, py, n, back, ux, uy):
     first = NO_CMD
     k = 0
     a = normalize(a_to - sim[4])
+    count_turns = n < 4 and dqp < back  # the turns after the first only matter to the backward turn below
     while ((_perp(px, py, qx, qy, sim[4]) > ratio * KICKABLE_R or (dqp > back and abs(a) > 90.0))
            and k < 5 and (upstream or abs(a) > WHEN_TO_TURN_ANGLE)):  # version 0: Q2 fixed, the real angle
         c = (CMD_TURN, moment_for(a, speed_of(sim)), 0.0)
         if first[0] == CMD_NONE:
             first = c
+            if not count_turns:
+                break
         sim = predict(prm, sim, c)
         a = normalize(a_to - sim[4])
         k += 1
