@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .geom import DEG, clip, direction, norm, normalize, rint
+from .geom import DEG, clip, direction, norm, normalize, rint, sqrt_gt, sqrt_le
 from .params import (
     BALL_ACCEL_MAX,
     BALL_DECAY,
@@ -395,11 +395,13 @@ def _perp(px, py, qx, qy, body):
 def turn_towards(prm, st, px, py, n, back, ux, uy):
     """predictCommandTurnTowards; (ux, uy) is the unit vector of st's body direction."""
     qx, qy = coast(st, min(n, 4))
-    dp = norm(px - st[0], py - st[1])
+    dx, dy = px - st[0], py - st[1]
+    dp2 = dx * dx + dy * dy  # the distance to P, squared: norm(dx, dy) = sqrt(dp2)
     # version 1 runs keepaway-0.6 as it is (§17 Q2, Q3): no "> 30 m: 4" branch, and the 7-degree guard
     # always true; version 0 has both fixed
     upstream = prm[VERSION] >= 1.0
-    ratio = 0.9 if dp <= 10.0 else (2.0 if dp <= 20.0 else (3.0 if dp <= 30.0 or upstream else 4.0))
+    ratio = (0.9 if sqrt_le(dp2, 10.0) else
+             (2.0 if sqrt_le(dp2, 20.0) else (3.0 if upstream or sqrt_le(dp2, 30.0) else 4.0)))
     rx, ry = px - qx, py - qy
     dqp = norm(rx, ry)
     # the loop's first test without trigonometry: perp distance, |a| > 90 <=> dot < 0, |a| > 7 <=> dot < |r| cos 7
@@ -412,8 +414,9 @@ def turn_towards(prm, st, px, py, n, back, ux, uy):
     first = NO_CMD
     k = 0
     a = normalize(a_to - sim[4])
+    perp = abs(rx * uy - ry * ux)  # _perp(px, py, qx, qy, st[4]), the same operations
     count_turns = n < 4 and dqp < back  # the turns after the first only matter to the backward turn below
-    while ((_perp(px, py, qx, qy, sim[4]) > ratio * KICKABLE_R or (dqp > back and abs(a) > 90.0))
+    while ((perp > ratio * KICKABLE_R or (dqp > back and abs(a) > 90.0))
            and k < 5 and (upstream or abs(a) > WHEN_TO_TURN_ANGLE)):  # version 0: Q2 fixed, the real angle
         c = (CMD_TURN, moment_for(a, speed_of(sim)), 0.0)
         if first[0] == CMD_NONE:
@@ -422,6 +425,7 @@ def turn_towards(prm, st, px, py, n, back, ux, uy):
                 break
         sim = predict(prm, sim, c)
         a = normalize(a_to - sim[4])
+        perp = _perp(px, py, qx, qy, sim[4])
         k += 1
     if k > 1 and n < 4 and dqp < back:  # close, but much turning: consider going backwards
         c = (CMD_TURN, moment_for(normalize(a_to + 180.0 - st[4]), speed_of(st)), 0.0)
@@ -465,12 +469,25 @@ _TRAVEL_SLACK = 1e-6  # room for rounding in a travel bound (metres; positions a
 
 
 @njit(cache=True, error_model="numpy")
+def first_travel_bound(v, smax):
+    """m_1: the most a player with speed v (after decay) moves in its next cycle (§4.2): a turn by v, a
+    dash by at most v + a, clipped to smax."""
+    return max(v, min(smax, v + _DASH_ACCEL_MAX))
+
+
+@njit(cache=True, error_model="numpy")
+def next_travel_bound(m):
+    """m_{k+1} = decay m_k + a: the most the cycle after one of at most m_k moves a player (its speed is
+    then at most decay m_k; without the speed clip, so larger)."""
+    return PLAYER_DECAY * m + _DASH_ACCEL_MAX
+
+
+@njit(cache=True, error_model="numpy")
 def travel_bound(v, r, smax):
     """Upper bound on the distance a player with speed v (after decay) covers in r cycles of turns and
-    dashes (§4.2): cycle k moves it by at most m_k, with m_1 = max(v, min(smax, v + a)) (a turn moves
-    it by v, a dash by at most v + a, clipped to smax) and m_{k+1} = decay m_k + a (without the clip, so
-    larger), summed in closed form."""
-    m1 = max(v, min(smax, v + _DASH_ACCEL_MAX))
+    dashes: m_1 + ... + m_r (first_travel_bound, next_travel_bound), in closed form. A caller that
+    steps the player subtracts each m_k as it goes, which keeps a bound on the cycles left."""
+    m1 = first_travel_bound(v, smax)
     f = _DASH_ACCEL_MAX / (1.0 - PLAYER_DECAY)
     p_r = PLAYER_DECAY_POW[r] if r < _POW_N else PLAYER_DECAY**r
     return r * f + (m1 - f) * (1.0 - p_r) / (1.0 - PLAYER_DECAY)
@@ -506,11 +523,11 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
     x, y = pl[o, 0], pl[o, 1]
     if norm(px - x, py - y) < KICKABLE_R:
         return 0
-    a_p = direction(px - x, py - y)
     if o == me:
         st = state_of(pl, o)
         c = 0
     elif age[o, 1] > 3:
+        a_p = direction(px - x, py - y)
         st = (x, y, 0.3 * math.cos(a_p * DEG), 0.3 * math.sin(a_p * DEG), a_p)
         c = -2 if is_keeper(prm, o) != is_keeper(prm, me) else 0
     else:
@@ -521,7 +538,7 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
     cmd = move_command(prm, st, px, py, 1)
     it = 0
     while it < 100 and (cmd[0] == CMD_TURN or (cmd[0] == CMD_DASH and cmd[1] < 0.0
-                                               and abs(normalize(st[4] - a_p)) > 20.0)):
+                                               and abs(normalize(st[4] - direction(px - x, py - y))) > 20.0)):
         c += 1
         it += 1
         st = predict(prm, st, cmd)
@@ -532,17 +549,24 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
         a = st[4] * DEG
         return c + cycles_for_distance(prm, norm(px - st[0], py - st[1]), st[2] * math.cos(a) + st[3] * math.sin(a))
     last, ux, uy = math.nan, 0.0, 0.0
-    smax = prm[PLAYER_SPEED_MAX]
+    if c >= cap:
+        return c
+    v, smax = norm(st[2], st[3]), prm[PLAYER_SPEED_MAX]
+    m = first_travel_bound(v, smax)
+    rest = travel_bound(v, cap - c, smax)  # bound on the distance the cycles from c to the cap can cover
     while c < cap:
-        d = norm(px - st[0], py - st[1])
-        if not d > KICKABLE_R:  # the loop's own test, NaN included
+        dx, dy = px - st[0], py - st[1]
+        d2 = dx * dx + dy * dy
+        if not sqrt_gt(d2, KICKABLE_R):  # the loop's own test, norm(dx, dy) > KICKABLE_R
             break
-        if d - travel_bound(norm(st[2], st[3]), cap - c, smax) >= KICKABLE_R + _TRAVEL_SLACK:
+        if d2 >= (KICKABLE_R + _TRAVEL_SLACK + rest) ** 2:
             return cap  # no cycle before the cap gets within KICKABLE_R: the loop would end at the cap
         ux, uy = body_unit(st[4], last, ux, uy)
         last = st[4]
         st = move_step(prm, st, px, py, 1, ux, uy)
         c += 1
+        rest -= m
+        m = next_travel_bound(m)
     return c
 
 
@@ -713,13 +737,18 @@ def _reach_error(prm, st, bx, by, t):
     question callers ask of a distance that large."""
     s = st
     last, ux, uy = math.nan, 0.0, 0.0
+    v, smax = norm(s[2], s[3]), prm[PLAYER_SPEED_MAX]
+    m = first_travel_bound(v, smax)
+    rest = travel_bound(v, t, smax)  # bound on the distance the cycles not simulated yet can cover
     for i in range(t):
-        d = norm(s[0] - bx, s[1] - by)
-        if d - travel_bound(norm(s[2], s[3]), t - i, prm[PLAYER_SPEED_MAX]) >= KICKABLE_R + _TRAVEL_SLACK:
+        dx, dy = s[0] - bx, s[1] - by
+        if dx * dx + dy * dy >= (KICKABLE_R + _TRAVEL_SLACK + rest) ** 2:
             return math.inf
         ux, uy = body_unit(s[4], last, ux, uy)
         last = s[4]
         s = move_step(prm, s, bx, by, t - i, ux, uy)
+        rest -= m
+        m = next_travel_bound(m)
     return norm(s[0] - bx, s[1] - by)
 
 
