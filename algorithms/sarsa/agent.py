@@ -134,6 +134,23 @@ def _update(theta, e, trace_idx, ist, A, step):
 
 
 @njit(cache=True)
+def _update_and_decay(theta, e, trace_idx, ist, step, factor, cutoff):
+    """_update then _decay_traces in one pass over the traces: each weight takes its trace before the
+    trace decays, as in two passes."""
+    k = 0
+    for i in range(ist[IST_NTRACES]):
+        w = trace_idx[i]
+        theta[w] += step * e[w]
+        e[w] *= factor
+        if e[w] >= cutoff:
+            trace_idx[k] = w
+            k += 1
+        else:
+            e[w] = 0.0
+    ist[IST_NTRACES] = k
+
+
+@njit(cache=True)
 def _decay_traces(e, trace_idx, ist, factor, cutoff):
     """e *= factor; traces below the cutoff are dropped from the list (and zeroed)."""
     k = 0
@@ -151,12 +168,14 @@ def _decay_traces(e, trace_idx, ist, factor, cutoff):
 @njit(cache=True)
 def _replace_traces(e, trace_idx, ist, st, tiles, A, a2):
     """Replacing traces: e = 0 on the tiles of the other actions, 1 on the tiles of a2. A full trace
-    list raises the cutoff by 10% until there is room (§12.2)."""
-    for i in range(tiles.shape[0]):
-        for a in range(A):
-            if a != a2:
-                e[tiles[i] * A + a] = 0.0
-    _decay_traces(e, trace_idx, ist, 1.0, st[ST_CUTOFF])  # drop the zeroed entries
+    list raises the cutoff by 10% until there is room (§12.2). Every nonzero trace is in the list, so
+    with the list empty (lambda 0 empties it at every decision) there is nothing to zero."""
+    if ist[IST_NTRACES] > 0:
+        for i in range(tiles.shape[0]):
+            for a in range(A):
+                if a != a2:
+                    e[tiles[i] * A + a] = 0.0
+        _decay_traces(e, trace_idx, ist, 1.0, st[ST_CUTOFF])  # drop the zeroed entries
     for i in range(tiles.shape[0]):
         w = tiles[i] * A + a2
         if e[w] == 0.0:
@@ -205,12 +224,12 @@ def sarsa_step(r, s, widths, tilings, table, hash_seed, used, theta, e, trace_id
     a2 = _egreedy(q, st[ST_EPS] if learn else 0.0, rng)
     if learn:
         delta += st[ST_GAMMA] * q[a2]
-        _update(theta, e, trace_idx, ist, A, st[ST_ALPHA] / N * delta)
+        _update_and_decay(theta, e, trace_idx, ist, st[ST_ALPHA] / N * delta, st[ST_GAMMA] * st[ST_LAMBDA],
+                          st[ST_CUTOFF])
         q2 = 0.0
         for i in range(N):
             q2 += theta[tiles[i] * A + a2]
         q[a2] = q2
-        _decay_traces(e, trace_idx, ist, st[ST_GAMMA] * st[ST_LAMBDA], st[ST_CUTOFF])
         _replace_traces(e, trace_idx, ist, st, tiles, A, a2)
     ist[IST_LAST] = a2
     q_last[0] = q[a2]
