@@ -1,15 +1,19 @@
 """Decisions per second through each environment interface, random actions, 3v2 20x20 full (the default task).
 
-    python benchmarks/bench_envs.py [decisions=30000] [batch=256] [perception=full]
+    python benchmarks/bench_envs.py [decisions=30000] [batch=256] [perception=full] [profile=false]
 
 Prints one line per interface: the gymnasium env (one core), the PettingZoo AEC and parallel envs,
 the batched VectorEnv (B fields, numba threads on all cores) and the SB3 VecEnv over it, with
-simulated cycles per second beside the decisions per second.
+simulated cycles per second beside the decisions per second. ``profile=true`` also runs each interface
+once more under cProfile and prints the simulation's share of its time (the engine's compiled kernels;
+cProfile slows the Python around them, so the share is a lower bound).
 """
 
 from __future__ import annotations
 
+import cProfile
 import os
+import pstats
 import sys
 import time
 from typing import Callable
@@ -19,7 +23,7 @@ import numpy as np
 
 from keepaway_bench.envs import KeepawayEnv, KeepawayVectorEnv, aec_env, parallel_env
 from keepaway_bench.envs.sb3_vec_env import KeepawaySB3VecEnv
-from keepaway_bench.options import parse_options
+from keepaway_bench.options import bool_option, parse_options
 from keepaway_bench.task import ConfigError, TaskSpec
 
 
@@ -92,9 +96,24 @@ def vector(perception: str, decisions: int, batch: int, sb3: bool) -> tuple[int,
     return steps * batch, int(venv.game.world.fi[:, 0].sum())
 
 
+def simulation_share(run: Callable[[], tuple[int, int]]) -> float:
+    """The share of run()'s time under cProfile spent in the engine's compiled kernels."""
+    prof = cProfile.Profile()
+    t0 = time.perf_counter()
+    prof.enable()
+    run()
+    prof.disable()
+    wall = time.perf_counter() - t0
+    sim = sum(cum for (file, _, func), (_, _, _, cum, _) in pstats.Stats(prof).stats.items()  # type: ignore[attr-defined]
+              if func in ("_advance_serial", "_advance_parallel") and file.replace("\\", "/").endswith("sim/engine.py"))
+    return sim / wall
+
+
 def main(args: list[str]) -> int:
     try:
-        opts = parse_options(args, {"decisions": "30000", "batch": "256", "perception": "full"}, "bench_envs")
+        opts = parse_options(args, {"decisions": "30000", "batch": "256", "perception": "full", "profile": "false"},
+                             "bench_envs")
+        profile = bool_option("bench_envs", "profile", opts["profile"])
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -111,7 +130,8 @@ def main(args: list[str]) -> int:
     for name, run in runs:
         run(200)  # compile or load the kernels outside the timing
         d, c = _timed(lambda: run(n))
-        print(f"{name:34s} {d:12,.0f} decisions/s {c:12,.0f} cycles/s")
+        share = f"   simulation {100 * simulation_share(lambda: run(n)):.0f}% (cProfile)" if profile else ""
+        print(f"{name:34s} {d:12,.0f} decisions/s {c:12,.0f} cycles/s{share}")
     return 0
 
 
