@@ -134,6 +134,17 @@ def _update(theta, e, trace_idx, ist, A, step):
 
 
 @njit(cache=True)
+def _decay_trace(e, trace_idx, k, w, factor, cutoff):
+    """e[w] *= factor; kept as list entry k if at least the cutoff, else zeroed. Returns the next k."""
+    e[w] *= factor
+    if e[w] >= cutoff:
+        trace_idx[k] = w
+        return k + 1
+    e[w] = 0.0
+    return k
+
+
+@njit(cache=True)
 def _update_and_decay(theta, e, trace_idx, ist, step, factor, cutoff):
     """_update then _decay_traces in one pass over the traces: each weight takes its trace before the
     trace decays, as in two passes."""
@@ -141,12 +152,7 @@ def _update_and_decay(theta, e, trace_idx, ist, step, factor, cutoff):
     for i in range(ist[IST_NTRACES]):
         w = trace_idx[i]
         theta[w] += step * e[w]
-        e[w] *= factor
-        if e[w] >= cutoff:
-            trace_idx[k] = w
-            k += 1
-        else:
-            e[w] = 0.0
+        k = _decay_trace(e, trace_idx, k, w, factor, cutoff)
     ist[IST_NTRACES] = k
 
 
@@ -155,13 +161,7 @@ def _decay_traces(e, trace_idx, ist, factor, cutoff):
     """e *= factor; traces below the cutoff are dropped from the list (and zeroed)."""
     k = 0
     for i in range(ist[IST_NTRACES]):
-        w = trace_idx[i]
-        e[w] *= factor
-        if e[w] >= cutoff:
-            trace_idx[k] = w
-            k += 1
-        else:
-            e[w] = 0.0
+        k = _decay_trace(e, trace_idx, k, trace_idx[i], factor, cutoff)
     ist[IST_NTRACES] = k
 
 

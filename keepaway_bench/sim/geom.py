@@ -33,31 +33,22 @@ def norm(x, y):
 
 # math.sqrt is correctly rounded and monotone, so sqrt(d2) and r compare as d2 and r * r do unless d2 is
 # within a relative 1e-12 of r * r (far beyond the few ulps of rounding in either): only there is the
-# square root taken. Both helpers give exactly the comparison they name, NaN included.
+# square root taken.
 _SQ_LOW = 1.0 - 1e-12
 _SQ_HIGH = 1.0 + 1e-12
 
 
 @njit(cache=True, error_model="numpy")
-def sqrt_le(d2, r):
-    """math.sqrt(d2) <= r for r >= 0, mostly without the square root (see above)."""
+def sqrt_vs(d2, r):
+    """(math.sqrt(d2) <= r, math.sqrt(d2) > r) for r >= 0, exactly, mostly without the square root (see
+    above); (False, False) for a NaN d2, as the comparisons give."""
     r2 = r * r
     if d2 < r2 * _SQ_LOW:
-        return True
+        return True, False
     if d2 > r2 * _SQ_HIGH:
-        return False
-    return math.sqrt(d2) <= r
-
-
-@njit(cache=True, error_model="numpy")
-def sqrt_gt(d2, r):
-    """math.sqrt(d2) > r for r >= 0, mostly without the square root (see above)."""
-    r2 = r * r
-    if d2 < r2 * _SQ_LOW:
-        return False
-    if d2 > r2 * _SQ_HIGH:
-        return True
-    return math.sqrt(d2) > r
+        return False, True
+    d = math.sqrt(d2)
+    return d <= r, d > r
 
 
 @njit(cache=True, error_model="numpy")

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .geom import DEG, clip, direction, norm, normalize, rint, sqrt_gt, sqrt_le
+from .geom import DEG, clip, direction, norm, normalize, rint, sqrt_vs
 from .params import (
     BALL_ACCEL_MAX,
     BALL_DECAY,
@@ -400,8 +400,8 @@ def turn_towards(prm, st, px, py, n, back, ux, uy):
     # version 1 runs keepaway-0.6 as it is (§17 Q2, Q3): no "> 30 m: 4" branch, and the 7-degree guard
     # always true; version 0 has both fixed
     upstream = prm[VERSION] >= 1.0
-    ratio = (0.9 if sqrt_le(dp2, 10.0) else
-             (2.0 if sqrt_le(dp2, 20.0) else (3.0 if upstream or sqrt_le(dp2, 30.0) else 4.0)))
+    ratio = (0.9 if sqrt_vs(dp2, 10.0)[0] else
+             (2.0 if sqrt_vs(dp2, 20.0)[0] else (3.0 if upstream or sqrt_vs(dp2, 30.0)[0] else 4.0)))
     rx, ry = px - qx, py - qy
     dqp = norm(rx, ry)
     # the loop's first test without trigonometry: perp distance, |a| > 90 <=> dot < 0, |a| > 7 <=> dot < |r| cos 7
@@ -557,7 +557,7 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
     while c < cap:
         dx, dy = px - st[0], py - st[1]
         d2 = dx * dx + dy * dy
-        if not sqrt_gt(d2, KICKABLE_R):  # the loop's own test, norm(dx, dy) > KICKABLE_R
+        if not sqrt_vs(d2, KICKABLE_R)[1]:  # the loop's own test, norm(dx, dy) > KICKABLE_R
             break
         if d2 >= (KICKABLE_R + _TRAVEL_SLACK + rest) ** 2:
             return cap  # no cycle before the cap gets within KICKABLE_R: the loop would end at the cap

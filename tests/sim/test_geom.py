@@ -1,4 +1,4 @@
-"""geom's square-root-free comparisons give exactly the comparison of the square root they stand for."""
+"""geom.sqrt_vs gives exactly the comparisons of the square root it stands for."""
 
 import math
 
@@ -21,17 +21,14 @@ def test_sqrt_comparisons_equal_the_square_roots_at_the_boundary(r):
     for d2 in d2s:
         if d2 < 0.0:
             continue
-        assert geom.sqrt_le(d2, r) == (math.sqrt(d2) <= r), (d2, r)
-        assert geom.sqrt_gt(d2, r) == (math.sqrt(d2) > r), (d2, r)
+        assert geom.sqrt_vs(d2, r) == (math.sqrt(d2) <= r, math.sqrt(d2) > r), (d2, r)
 
 
 def test_sqrt_comparisons_equal_the_square_roots_on_random_values():
     rng = np.random.default_rng(0)
     for d2, r in zip(rng.uniform(0.0, 1000.0, 20000), rng.uniform(0.0, 31.0, 20000)):
-        assert geom.sqrt_le(d2, r) == (math.sqrt(d2) <= r)
-        assert geom.sqrt_gt(d2, r) == (math.sqrt(d2) > r)
+        assert geom.sqrt_vs(d2, r) == (math.sqrt(d2) <= r, math.sqrt(d2) > r)
 
 
 def test_sqrt_comparisons_of_nan_are_false_like_the_square_roots():
-    assert not geom.sqrt_le(math.nan, 1.0)
-    assert not geom.sqrt_gt(math.nan, 1.0)
+    assert geom.sqrt_vs(math.nan, 1.0) == (False, False)
