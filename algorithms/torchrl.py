@@ -158,10 +158,15 @@ def _scaled_vector_env(venv: Any, scale: np.ndarray) -> Any:
     return _Scaled()
 
 
-def _torchrl_env(gym_env: Any) -> Any:
-    """GymWrapper with integer actions (a scalar per field, not one-hot)."""
+def _torchrl_env(gym_env: Any, seed: int) -> Any:
+    """GymWrapper with integer actions (a scalar per field, not one-hot), over ``gym_env`` reset with ``seed``
+    first. GymWrapper checks its specs by playing a few random steps, drawn from torch's generator; from an
+    unseeded start the env's play, and with it the number of draws, varied from run to run (2 of 20
+    torchrl_ppo runs with one seed started from another generator state, so trained differently). From a
+    seeded start the check plays the same steps every time."""
     from torchrl.envs import GymWrapper
 
+    gym_env.reset(seed=seed)
     return GymWrapper(gym_env, categorical_action_encoding=True, device="cpu")
 
 
@@ -233,7 +238,7 @@ class TorchRLDQN(_TorchRLLearner):
         from ..envs.gym_env import KeepawayEnv
 
         gate = _Gate(session.record)
-        env = _torchrl_env(scaled_env(KeepawayEnv(task, mode="shared", on_episode_end=gate), task))
+        env = _torchrl_env(scaled_env(KeepawayEnv(task, mode="shared", on_episode_end=gate), task), seed)
         env.set_seed(seed)
         net = _mlp(task.n_features, task.keepers, c.net_arch, cls.ACTIVATION)
         actor = QValueActor(net, in_keys=["observation"], spec=env.action_spec)
@@ -296,7 +301,7 @@ class TorchRLPPO(_TorchRLLearner):
 
         gate = _Gate(session.record)
         venv = KeepawayVectorEnv(c.n_envs, task, parallel=False, on_episode_end=gate)
-        env = _torchrl_env(_scaled_vector_env(venv, feature_scale(task)))
+        env = _torchrl_env(_scaled_vector_env(venv, feature_scale(task)), seed)
         env.set_seed(seed)
         net = _mlp(task.n_features, task.keepers, c.net_arch, cls.ACTIVATION)
         actor = ProbabilisticActor(TensorDictModule(net, in_keys=["observation"], out_keys=["logits"]),

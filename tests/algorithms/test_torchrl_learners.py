@@ -85,6 +85,23 @@ def test_the_same_seed_gives_the_same_run(runs, name):
     assert all(torch.equal(wa[k], wb[k]) for k in wa)
 
 
+@pytest.mark.parametrize("name", list(LEARNERS))
+def test_the_env_is_seeded_before_torchrl_checks_its_specs(name, monkeypatch, tmp_path):
+    """GymWrapper checks its specs by playing a few random steps, drawn from torch's generator. From an
+    unseeded env start their number varied, and 2 of 20 torchrl_ppo runs with one seed trained from
+    another generator state: the env's first reset must carry the run's seed."""
+    from keepaway_bench.envs import KeepawayEnv, KeepawayVectorEnv
+
+    seeds = []
+    for cls in (KeepawayEnv, KeepawayVectorEnv):
+        def spy(self, *args, _reset=cls.reset, **kwargs):
+            seeds.append(kwargs.get("seed"))
+            return _reset(self, *args, **kwargs)
+        monkeypatch.setattr(cls, "reset", spy)
+    train(name, tmp_path / "run", seed=5)
+    assert seeds[0] == 5
+
+
 def test_another_seed_gives_another_run(runs, tmp_path):
     other = train("torchrl_ppo", tmp_path / "other", seed=2)
     a, b = (pd.read_parquet(r / "episodes.parquet") for r in (runs["torchrl_ppo"][0], other))
