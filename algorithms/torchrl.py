@@ -150,8 +150,11 @@ def _scaled_vector_env(venv: Any, scale: np.ndarray) -> Any:
             keep = {}
             if "final_obs" in info:
                 mask = info["_final_obs"]
-                final = np.array([(o / scale).astype(np.float32) if m else None
-                                  for o, m in zip(info["final_obs"], mask)], dtype=object)
+                # one object per field, filled in place: np.array of a list would stack the observations
+                # into a 2-D array when every field ended in this step, which TorchRL cannot read
+                final = np.empty(len(mask), dtype=object)
+                for i in np.flatnonzero(mask):
+                    final[i] = (info["final_obs"][i] / scale).astype(np.float32)
                 keep = {"final_obs": final, "_final_obs": mask}
             return (obs / scale).astype(np.float32), rewards, terminated, truncated, keep
 

@@ -102,6 +102,30 @@ def test_the_env_is_seeded_before_torchrl_checks_its_specs(name, monkeypatch, tm
     assert seeds[0] == 5
 
 
+@pytest.mark.parametrize("ended", [[True, True], [True, False], [False, True]])
+def test_the_scaled_vector_env_keeps_one_final_observation_per_field(ended):
+    """TorchRL reads info["final_obs"] as one object per field. When every field ended in one step, the
+    observations must not be stacked into a 2-D array (torchrl_ppo with n_envs=2 crashed on it)."""
+    from keepaway_bench.algorithms.common import feature_scale
+    from keepaway_bench.algorithms.torchrl import _scaled_vector_env
+    from keepaway_bench.envs import KeepawayVectorEnv
+
+    venv = KeepawayVectorEnv(2, TASK, parallel=False)
+    venv.reset(seed=0)
+    last = np.full((2, TASK.n_features), 2.0, dtype=np.float32)
+    mask = np.array(ended)
+    info = {"final_obs": [last[b] if ended[b] else None for b in range(2)], "_final_obs": mask}
+    venv.step = lambda actions: (last, np.zeros(2), mask, np.zeros(2, dtype=bool), info)
+    scale = feature_scale(TASK)
+    *_, kept = _scaled_vector_env(venv, scale).step(np.zeros(2, dtype=np.int64))
+    assert kept["final_obs"].shape == (2,)
+    for b in range(2):
+        if ended[b]:
+            np.testing.assert_array_equal(kept["final_obs"][b], (last[b] / scale).astype(np.float32))
+        else:
+            assert kept["final_obs"][b] is None
+
+
 def test_another_seed_gives_another_run(runs, tmp_path):
     other = train("torchrl_ppo", tmp_path / "other", seed=2)
     a, b = (pd.read_parquet(r / "episodes.parquet") for r in (runs["torchrl_ppo"][0], other))

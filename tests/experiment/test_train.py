@@ -333,3 +333,15 @@ def test_init_from_a_3v2_source_trained_first(tmp_path):
 ])
 def test_bad_init_from_is_one_line_and_no_folder(tmp_path, capsys, extra, message):
     _assert_refused(tmp_path, capsys, TR, extra, message)
+
+
+@pytest.mark.parametrize("name", ["dqn", "ppo", "torchrl_dqn", "torchrl_ppo"])
+def test_a_longer_budget_continues_a_shorter_run_exactly(train_tiny, tmp_path, name):
+    """Issue 19: a framework learner's schedules (exploration, learning rate) come from its config, never
+    from the budget, so a 0.04-hour run begins with the 0.02-hour run, episode for episode (both learn
+    several times within 0.02 hours: conftest's tiny settings)."""
+    short = pd.read_parquet(train_tiny(tmp_path / "short", name, hours=0.02) / "episodes.parquet")
+    long = pd.read_parquet(train_tiny(tmp_path / "long", name, hours=0.04) / "episodes.parquet")
+    cols = ["start", "end", "duration", "reason"]
+    assert len(long) > len(short) > 5
+    pd.testing.assert_frame_equal(short[cols], long[cols].iloc[:len(short)])
