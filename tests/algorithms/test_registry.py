@@ -131,8 +131,10 @@ def test_eval_run_of_sarsa_agents_is_greedy_and_repeatable(tmp_path):
     assert main(["train", "algorithm=sarsa", *FULL, "budget.sim_hours=0.05", f"out={run}"]) == 0
     task, entry, agents, trained = load_agents(run)
     assert entry.name == "sarsa" and len(agents) == 3 and all(a.st[5] == 0.0 for a in agents)  # learning off
-    with np.load(run / "checkpoint" / "keeper_2.npz") as f:
-        assert np.array_equal(agents[1].theta, f["theta"]) and np.count_nonzero(f["theta"]) > 0
+    from keepaway_bench.algorithms.sarsa.agent import weights_in
+
+    theta = weights_in(run / "checkpoint" / "keeper_2.npz")
+    assert np.array_equal(agents[1].theta, theta) and np.count_nonzero(theta) > 0
     outs = [tmp_path / "e1", tmp_path / "e2"]
     for out in outs:
         assert main(["eval", f"run={run}", "episodes=10", "progress=false", f"out={out}"]) == 0

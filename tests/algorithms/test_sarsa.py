@@ -17,6 +17,7 @@ from keepaway_bench.algorithms.sarsa.agent import (
     MemoryFullError,
     SarsaAgent,
     SarsaConfig,
+    config_key,
 )
 from keepaway_bench.algorithms.sarsa.tiles import active_tiles, slot_of, tile_key, tile_widths
 from keepaway_bench.task import ConfigError, TaskSpec
@@ -611,10 +612,17 @@ def test_save_load_continues_exactly(tmp_path):
         ag.step(r, s)
     path = tmp_path / "k1.npz"
     ag.save(path)
-    with np.load(path, allow_pickle=False) as f:
-        assert np.array_equal(f["theta"], ag.theta)
-    other = make_agent(seed=77, **cfg)
+    with np.load(path, allow_pickle=False) as f:  # the stored tiles' weights, every other weight 0
+        weights = np.zeros((ag.table.shape[0], ag.n_actions))
+        weights[f["slots"]] = f["weights"]
+        assert np.array_equal(weights.ravel(), ag.theta) and len(f["slots"]) == ag.tiles_used
+    old = tmp_path / "full.npz"  # the earlier format, every array in full, still loads
+    np.savez(old, hash_seed=np.array([ag.hash_seed], dtype=np.uint64), widths=ag.widths,
+             config=np.array(config_key(ag.config)), **{k: getattr(ag, k) for k in SarsaAgent._ARRAYS})
+    assert path.stat().st_size * 10 < old.stat().st_size
+    other, other_full = make_agent(seed=77, **cfg), make_agent(seed=78, **cfg)
     other.load(path)
+    other_full.load(old)
     rest = [(decisions[4:], r_end)] + plan[3:]
 
     def cont(agent):
@@ -622,10 +630,12 @@ def test_save_load_continues_exactly(tmp_path):
         agent.end_episode(rest[0][1])
         return acts + drive(agent, rest[1:])
 
-    assert cont(ag) == cont(other)
-    for name in ("theta", "e", "table", "q", "st", "ist", "rng"):
-        assert np.array_equal(getattr(ag, name), getattr(other, name)), name
-    assert ag.trace_idx[:ag.ist[IST_NTRACES]].tolist() == other.trace_idx[:other.ist[IST_NTRACES]].tolist()
+    acts = cont(ag)
+    assert acts == cont(other) == cont(other_full)
+    for loaded in (other, other_full):
+        for name in ("theta", "e", "table", "q", "st", "ist", "rng"):
+            assert np.array_equal(getattr(ag, name), getattr(loaded, name)), name
+        assert ag.trace_idx[:ag.ist[IST_NTRACES]].tolist() == loaded.trace_idx[:loaded.ist[IST_NTRACES]].tolist()
 
 
 def test_load_rejects_other_config_task_and_corrupt_files(tmp_path):
@@ -644,10 +654,12 @@ def test_load_rejects_other_config_task_and_corrupt_files(tmp_path):
     with np.load(path, allow_pickle=False) as f:
         arrays = {k: f[k] for k in f.files}
     missing = tmp_path / "missing.npz"
-    np.savez(missing, **{k: v for k, v in arrays.items() if k != "theta"})
+    np.savez(missing, **{k: v for k, v in arrays.items() if k != "weights"})
     reshaped = tmp_path / "reshaped.npz"
-    np.savez(reshaped, **{**arrays, "theta": arrays["theta"][:-3]})
-    for bad in (truncated, garbage, missing, reshaped):
+    np.savez(reshaped, **{**arrays, "weights": arrays["weights"][:-1]})
+    outside = tmp_path / "outside.npz"  # a slot beyond the table
+    np.savez(outside, **{**arrays, "slots": arrays["slots"] + make_agent().table.shape[0]})
+    for bad in (truncated, garbage, missing, reshaped, outside):
         fresh = make_agent()
         with pytest.raises(LOAD_ERRORS):
             fresh.load(bad)
@@ -743,8 +755,6 @@ def test_agent_inputs_and_random_variables():
 def test_weights_files_of_the_full_input_set_keep_their_key():
     """Files saved before state_vars existed load: the key of the default inputs is the old key."""
     from dataclasses import asdict
-
-    from keepaway_bench.algorithms.sarsa.agent import config_key
 
     c = SarsaConfig().for_task(TaskSpec())
     old = {k: v for k, v in asdict(c).items() if k not in ("state_vars", "random_range")}

@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from keepaway_bench.algorithms.sarsa.agent import weights_in
 from keepaway_bench.cli import main
 from keepaway_bench.experiment import train as train_mod
 from keepaway_bench.experiment.agents import load_agents
@@ -53,8 +54,7 @@ def test_learning_changes_the_weights_and_is_deterministic(tmp_path):
         assert main(["train", *TINY, f"out={tmp_path / name}"]) == 0
         runs.append(tmp_path / name)
     assert (runs[0] / "episodes.kwy").read_bytes() == (runs[1] / "episodes.kwy").read_bytes()
-    with np.load(runs[0] / "checkpoint" / "keeper_1.npz") as f:
-        assert np.count_nonzero(f["theta"]) > 0
+    assert np.count_nonzero(weights_in(runs[0] / "checkpoint" / "keeper_1.npz")) > 0
 
 
 def test_a_run_killed_at_a_checkpoint_and_resumed_equals_the_uninterrupted_run(tmp_path, monkeypatch):
@@ -91,8 +91,8 @@ def test_a_run_killed_at_a_checkpoint_and_resumed_equals_the_uninterrupted_run(t
     pd.testing.assert_frame_equal(pd.read_parquet(killed / "episodes.parquet")[cols],
                                   pd.read_parquet(whole / "episodes.parquet")[cols])
     for k in (1, 2, 3):
-        with np.load(killed / "checkpoint" / f"keeper_{k}.npz") as a, np.load(whole / "checkpoint" / f"keeper_{k}.npz") as b:
-            assert np.array_equal(a["theta"], b["theta"])
+        assert np.array_equal(weights_in(killed / "checkpoint" / f"keeper_{k}.npz"),
+                              weights_in(whole / "checkpoint" / f"keeper_{k}.npz"))
     meta = json.loads((killed / "run.json").read_text())
     assert meta["status"] == "complete" and len(meta["resumed_at"]) == 1 and meta["env_version"] == "v0"
 
@@ -173,7 +173,8 @@ def test_frozen_evaluation_leaves_training_unchanged(tmp_path):
     assert (runs["with"] / "episodes.kwy").read_bytes() == (runs["without"] / "episodes.kwy").read_bytes()
     assert not (runs["without"] / "evaluations.parquet").exists()
     with np.load(runs["with"] / "checkpoint" / "keeper_1.npz") as a, np.load(runs["without"] / "checkpoint" / "keeper_1.npz") as b:
-        assert np.array_equal(a["theta"], b["theta"]) and np.array_equal(a["rng"], b["rng"])
+        assert np.array_equal(a["weights"], b["weights"]) and np.array_equal(a["slots"], b["slots"])
+        assert np.array_equal(a["rng"], b["rng"])
 
 
 def test_evaluations_replay_the_same_evaluation_fields(tmp_path):
@@ -205,7 +206,7 @@ def test_shared_agents_train_fused_equals_generic(tmp_path):
         with np.load(runs["true"] / "checkpoint" / f"keeper_{k}.npz") as a, \
                 np.load(runs["false"] / "checkpoint" / f"keeper_{k}.npz") as b:
             assert all(np.array_equal(a[f], b[f]) for f in a.files)
-            thetas.append(a["theta"])
+        thetas.append(weights_in(runs["true"] / "checkpoint" / f"keeper_{k}.npz"))
     assert np.count_nonzero(thetas[0]) > 0 and all(np.array_equal(thetas[0], t) for t in thetas[1:])
 
 
@@ -248,8 +249,8 @@ def test_one_learner_beside_pretrained_frozen_teammates(tmp_path):
     meta = json.loads((out / "run.json").read_text())
     assert meta["status"] == "complete" and meta["teammates"].startswith("frozen sarsa after 0.02")
     assert sorted(p.name for p in (out / "checkpoint").iterdir()) == ["game.npz", "keeper_1.npz", "state.json"]
-    with np.load(out / "checkpoint" / "keeper_1.npz") as a, np.load(alone / "checkpoint" / "keeper_1.npz") as b:
-        assert not np.array_equal(a["theta"], b["theta"])
+    assert not np.array_equal(weights_in(out / "checkpoint" / "keeper_1.npz"),
+                              weights_in(alone / "checkpoint" / "keeper_1.npz"))
     task, _, agents, _ = load_agents(out)  # keeper 1 from the run, keepers 2-3 from teammates/
     _, _, pre, _ = load_agents(out / "teammates")
     for k in (1, 2):
@@ -317,8 +318,9 @@ def test_init_from_a_3v2_source_trained_first(tmp_path):
     assert main(["train", *TR, f"out={scratch}"]) == 0
     assert (out / "episodes.kwy").read_bytes() != (scratch / "episodes.kwy").read_bytes()
     _, _, agents, _ = load_agents(out)
+    assert np.array_equal(agents[3].theta, weights_in(out / "checkpoint" / "keeper_4.npz"))
     with np.load(out / "checkpoint" / "keeper_4.npz") as f:
-        assert np.array_equal(agents[3].theta, f["theta"]) and f["widths"].tolist() == agents[3].widths.tolist()
+        assert f["widths"].tolist() == agents[3].widths.tolist()
     assert agents[3].widths.tolist() == [2, 2, 3, 3, 2, 3, 3, 2, 3, 3, 3, 3, 3, 4, 4, 4, 10, 10, 10]
     ev = tmp_path / "eval"
     assert main(["eval", f"run={out}", "episodes=4", "progress=false", f"out={ev}"]) == 0
