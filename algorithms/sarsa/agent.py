@@ -388,7 +388,7 @@ class SarsaAgent:
         the stored tiles and the listed traces are written: ``slots`` (the table's used slots), their
         ``keys`` and ``weights`` (one row of n_actions per slot), and ``traces_at`` / ``traces``. Every
         other weight and trace is 0 (weights change only on stored tiles; every nonzero trace is
-        listed), so the file is a tenth of the full arrays' size and a checkpoint that much faster."""
+        listed): after a 40-hour 3v2 trial 157 kB against the full arrays' 30 MB (docs/speed.md)."""
         slots = np.flatnonzero(self.table != 0)
         at = self.trace_idx[:int(self.ist[IST_NTRACES])]
         np.savez(path, hash_seed=np.array([self.hash_seed], dtype=np.uint64), widths=self.widths,
