@@ -30,7 +30,7 @@ from keepaway_bench.sim.world import field_seeds, stream_states, uniform
 from keepaway_bench.task import ConfigError, TaskSpec
 
 from ..base import AlgorithmConfig
-from .tiles import NO_TILE, active_tiles, copy_tiles, tile_widths
+from .tiles import EMPTY, NO_TILE, active_tiles, copy_tiles, tile_widths
 
 TILINGS = 32
 
@@ -389,7 +389,7 @@ class SarsaAgent:
         ``keys`` and ``weights`` (one row of n_actions per slot), and ``traces_at`` / ``traces``. Every
         other weight and trace is 0 (weights change only on stored tiles; every nonzero trace is
         listed): after a 40-hour 3v2 trial 157 kB against the full arrays' 30 MB (docs/speed.md)."""
-        slots = np.flatnonzero(self.table != 0)
+        slots = np.flatnonzero(self.table != EMPTY)
         at = self.trace_idx[:int(self.ist[IST_NTRACES])]
         np.savez(path, hash_seed=np.array([self.hash_seed], dtype=np.uint64), widths=self.widths,
                  config=np.array(config_key(self.config)), slots=slots, keys=self.table[slots],
@@ -438,7 +438,7 @@ class SarsaAgent:
               and slots.shape == keys.shape == (n,) and weights.shape == (n, A) and at.shape == traces.shape == (m,)
               and n == int(f["used"][0]) and m <= self.trace_idx.shape[0]
               and (n == 0 or (slots[0] >= 0 and slots[-1] < size and bool(np.all(np.diff(slots) > 0))))
-              and bool(np.all(keys != 0)) and (m == 0 or (at.min() >= 0 and at.max() < self.theta.shape[0])))
+              and bool(np.all(keys != EMPTY)) and (m == 0 or (at.min() >= 0 and at.max() < self.theta.shape[0])))
         if not ok:
             raise ValueError(f"{path}: the stored tiles or traces do not fit this learner "
                              f"({size} slots, {A} actions, {self.trace_idx.shape[0]} traces)")
