@@ -13,7 +13,8 @@ of learners:
   training saves, evaluates and loads);
 - *framework learners* (SB3, TorchRL; the ``owns_loop`` flag) own their training loop on a keepaway env:
   their class has ``learn(task, config, seed, session)`` (the session records every episode, says when the
-  budget is spent and writes checkpoints) and ``load(folder, task, config)``; the trained object's
+  budget is spent, writes checkpoints at the loop's safe points with the learner's ``TrainState``, and in a
+  resumed run hands that state back: ``session.resume_state``) and ``load(folder, task, config)``; the trained object's
   ``agents()`` gives per-keeper Agent objects, so every learner is evaluated by the same code.
 """
 
@@ -112,7 +113,7 @@ class AlgorithmEntry:
     learner: trained with `keepaway-bench train` (else a fixed policy run with `keepaway-bench eval`).
     on_policy: learns only from its current policy's experience (PPO). needs_torch: imports torch.
     independent / shared: supports one learner per keeper / one policy for all keepers (``agents=``).
-    owns_loop: a framework learner, trained through an env with ``learn`` (no resume from a checkpoint).
+    owns_loop: a framework learner, trained through an env with ``learn`` (resumed from its TrainState).
     team: the agent class has ``team(n, m, config, seeds, shared)``, which builds all keepers.
     fused: a team of its agents can train inside the compiled loop (algorithms/sarsa/fused.py).
     transfer: an agent has ``transfer_from(source, variable_map)`` (spec §15.2 S7, ``init_from=``).

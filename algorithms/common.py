@@ -1,5 +1,6 @@
 """Helpers shared by the framework learners (sb3.py, torchrl.py): the scaled state vector, the greedy
-agent over a trained network, config checks, and saved agents as policy.pt + policy.json.
+agent over a trained network, config checks, saved agents as policy.pt + policy.json, and the training
+state a resumed run goes on from (TrainState, the random streams; docs/training.md "Resume").
 
 Saved agents are weights-only torch state dicts, loaded with ``weights_only=True`` (a pickled object in a
 received run folder is refused, never run), beside a JSON file that says what network rebuilds them.
@@ -12,6 +13,7 @@ import math
 import pickle
 import warnings
 import zipfile
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -163,3 +165,108 @@ def scaled_env(env: Any, task: TaskSpec) -> Any:
     scale = feature_scale(task)
     space = spaces.Box(low=0.0, high=env.observation_space.high / scale, dtype=np.float32)
     return gym.wrappers.TransformObservation(env, lambda o: (o / scale).astype(np.float32), space)
+
+
+# -- training state, for an exact resume (docs/training.md, "Resume") ----------------------------------
+TRAIN_TENSORS = "train_state.pt"  # weights-only torch: state dicts of networks, optimisers, buffers
+TRAIN_ARRAYS = "train_state.npz"  # numpy arrays: the envs' state, replay buffers, the numpy stream
+TRAIN_META = "train_state.json"  # counters and the states of the generators that are not arrays
+
+
+@dataclass
+class TrainState:
+    """A framework learner's training state at a safe point of its loop: ``tensors`` (torch state dicts
+    and tensors), ``arrays`` (numpy arrays) and ``meta`` (JSON values, with ``algorithm``: the learner's
+    registered name); written by ``save`` into a checkpoint folder with the layout of its arrays and
+    tensors, and read back by ``load``, which checks that layout: nothing unpickled, and a state that does
+    not fit is refused before a resumed run changes anything."""
+
+    tensors: dict = field(default_factory=dict)
+    arrays: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
+
+    def layout(self) -> dict:
+        """Every array's and tensor's name, shape and dtype (tensors by their path in the nested dicts)."""
+        import torch
+
+        def walk(prefix: str, v: Any, out: dict) -> dict:
+            if isinstance(v, dict):
+                for k, x in v.items():
+                    walk(f"{prefix}/{k}", x, out)
+            elif isinstance(v, torch.Tensor):
+                out[prefix] = [list(v.shape), str(v.dtype)]
+            return out
+
+        return {"arrays": {k: [list(v.shape), str(v.dtype)] for k, v in self.arrays.items()},
+                "tensors": walk("", self.tensors, {})}
+
+    def save(self, folder: Path) -> None:
+        import torch
+
+        torch.save(self.tensors, Path(folder) / TRAIN_TENSORS)
+        np.savez(Path(folder) / TRAIN_ARRAYS, **self.arrays)
+        (Path(folder) / TRAIN_META).write_text(json.dumps({**self.meta, "layout": self.layout()}))
+
+    @classmethod
+    def load(cls, folder: Path, algorithm: str) -> "TrainState":
+        """The state in ``folder`` (weights-only torch, numpy without pickles, JSON) of a run of
+        ``algorithm``; a missing or bad file, another learner's state or arrays and tensors other than the
+        recorded ones are a one-line ConfigError naming the file."""
+        import torch
+
+        folder = Path(folder)
+        path = folder / TRAIN_TENSORS
+        try:
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message="Detected pickle protocol")
+                tensors = torch.load(path, map_location="cpu", weights_only=True)
+            path = folder / TRAIN_ARRAYS
+            with np.load(path, allow_pickle=False) as f:
+                arrays = {k: f[k] for k in f.files}
+            path = folder / TRAIN_META
+            meta = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, EOFError, ValueError, KeyError, TypeError, RuntimeError, AttributeError,
+                pickle.UnpicklingError, zipfile.BadZipFile) as e:
+            raise ConfigError(f"resume: {path} is missing or corrupt ({one_line(e)})") from None
+        if not isinstance(tensors, dict) or not isinstance(meta, dict) or "layout" not in meta:
+            raise ConfigError(f"resume: {folder} holds training state of another format (expected objects in "
+                              f"{TRAIN_TENSORS} and {TRAIN_META}, with a layout)")
+        if meta.get("algorithm") != algorithm:
+            raise ConfigError(f"resume: {folder / TRAIN_META} is the training state of {meta.get('algorithm')!r}, "
+                              f"not of this {algorithm!r} run")
+        state = cls(tensors, arrays, {k: v for k, v in meta.items() if k != "layout"})
+        if state.layout() != meta["layout"]:
+            found, recorded = state.layout(), meta["layout"]
+            what = next(f"{kind} {name}" for kind in ("arrays", "tensors")
+                        for name in sorted(set(found[kind]) | set(recorded[kind]))
+                        if found[kind].get(name) != recorded[kind].get(name))
+            raise ConfigError(f"resume: {folder}'s training state is not what {TRAIN_META} records ({what} differs)")
+        return state
+
+
+def save_streams(state: TrainState) -> None:
+    """Add the process-wide random streams a framework draws from to ``state``: torch's, numpy's legacy
+    global one and Python's ``random``."""
+    import random
+
+    import torch
+
+    state.tensors["torch_rng"] = torch.get_rng_state()
+    _, keys, pos, has_gauss, gauss = np.random.get_state()
+    state.arrays["numpy_rng_keys"] = keys
+    version, internal, gauss_next = random.getstate()
+    state.meta["streams"] = {"numpy": [int(pos), int(has_gauss), float(gauss)],
+                             "python": [version, list(internal), gauss_next]}
+
+
+def restore_streams(state: TrainState) -> None:
+    """Set the streams save_streams saved (after everything that draws while being built)."""
+    import random
+
+    import torch
+
+    torch.set_rng_state(state.tensors["torch_rng"])
+    pos, has_gauss, gauss = state.meta["streams"]["numpy"]
+    np.random.set_state(("MT19937", state.arrays["numpy_rng_keys"], pos, has_gauss, gauss))
+    version, internal, gauss_next = state.meta["streams"]["python"]
+    random.setstate((version, tuple(internal), gauss_next))

@@ -36,11 +36,15 @@ from .common import (
     OLD_ZIP,
     WEIGHTS,
     ScaledPolicy,
+    TrainState,
     check_fields,
     feature_scale,
     load_weights,
+    one_line,
     read_policy_meta,
+    restore_streams,
     save_policy,
+    save_streams,
     scaled_env,
     scaled_space,
 )
@@ -93,13 +97,18 @@ class PPOConfig(AlgorithmConfig):
                      units=("gamma", "gae_lambda"))
 
 
-def _budget_callback(session: Any, learner: Any) -> Any:
-    """An SB3 callback: the session's step after every env step; False (stop) once the budget is spent."""
+def _budget_callback(session: Any, learner: "_SB3Learner") -> Any:
+    """An SB3 callback: the session's step after every env step (False, stop, once the budget is spent),
+    and its safe point at the start of every rollout, where the previous rollout and its training are
+    done (a checkpoint that fell due is written there: the state a resume goes on from)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     class Budget(BaseCallback):
         def _on_step(self) -> bool:
             return session.step(learner, self.training_env.num_envs)
+
+        def _on_rollout_start(self) -> None:
+            session.safe_point(learner, lambda: learner.train_state(self.model))
 
     return Budget()
 
@@ -129,14 +138,54 @@ class _SB3Learner:
 
     @classmethod
     def _learn(cls, model: Any, task: TaskSpec, config: Any, session: Any) -> "_SB3Learner":
-        """Train until the session's budget is spent. SB3's logger writes nowhere (by default it makes a
-        folder under /tmp for every run); the run folder is the record."""
+        """Train until the session's budget is spent; a resumed run first restores the session's
+        resume_state. SB3's logger writes nowhere (by default it makes a folder under /tmp for every run);
+        the run folder is the record."""
         from stable_baselines3.common.logger import Logger
 
         model.set_logger(Logger(folder=None, output_formats=[]))
         learner = cls(model.policy, task, config.net_arch)
-        model.learn(total_timesteps=TOTAL_TIMESTEPS, callback=_budget_callback(session, learner))
+        if session.resume_state is not None:
+            learner.restore(model, session.resume_state)
+        # a resumed learn counts its total from num_timesteps on: the schedules see TOTAL_TIMESTEPS either way
+        model.learn(total_timesteps=TOTAL_TIMESTEPS - model.num_timesteps, callback=_budget_callback(session, learner),
+                    reset_num_timesteps=session.resume_state is None)
         return learner
+
+    # -- training state (a resume's; docs/training.md "Resume") ---------------------------------------
+    COUNTERS = ("num_timesteps", "_n_updates", "_episode_num", "_current_progress_remaining")
+
+    # each subclass has _env(model), the keepaway env under SB3's wrappers, and _own_state / _restore_own
+    # for what only it has
+    def train_state(self, model: Any) -> TrainState:
+        """Everything ``model.learn`` goes on from at the start of a rollout: the policy (with DQN's target
+        network) and its optimiser, the env's state, SB3's counters and last observations, the action
+        space's generator and the process-wide random streams (SB3 draws from numpy's global one)."""
+        st = TrainState(tensors={"policy": model.policy.state_dict(), "optimizer": model.policy.optimizer.state_dict()},
+                        arrays={**self._env(model).state_arrays(), "sb3_last_obs": model._last_obs,
+                                "sb3_last_episode_starts": model._last_episode_starts},
+                        meta={"algorithm": self.KIND, "counters": {k: getattr(model, k) for k in self.COUNTERS},
+                              "action_space": model.action_space.np_random.bit_generator.state})
+        self._own_state(model, st)
+        save_streams(st)
+        return st
+
+    def restore(self, model: Any, st: TrainState) -> None:
+        """Set ``model`` (built as for a new run) to a train_state; state that does not fit this run (another
+        network, task or config) is a one-line ConfigError."""
+        try:
+            model.policy.load_state_dict(st.tensors["policy"])
+            model.policy.optimizer.load_state_dict(st.tensors["optimizer"])
+            self._env(model).load_state(st.arrays)
+            model._last_obs = st.arrays["sb3_last_obs"].copy()
+            model._last_episode_starts = st.arrays["sb3_last_episode_starts"].copy()
+            for k in self.COUNTERS:
+                setattr(model, k, st.meta["counters"][k])
+            model.action_space.np_random.bit_generator.state = st.meta["action_space"]
+            self._restore_own(model, st)
+            restore_streams(st)
+        except (KeyError, ValueError, TypeError, RuntimeError) as e:
+            raise ConfigError(f"resume: the checkpoint's training state does not fit this {self.KIND} run ({one_line(e)})") from None
 
     def agents(self) -> list[ScaledPolicy]:
         policy = ScaledPolicy(lambda x: self.policy.predict(x, deterministic=True)[0], feature_scale(self.task))
@@ -174,6 +223,29 @@ class SB3DQN(_SB3Learner):
     """Stable-Baselines3 DQN on the shared-policy gymnasium env."""
 
     ALGO, KIND, ACTIVATION = "DQN", "dqn", "ReLU"
+    COUNTERS = _SB3Learner.COUNTERS + ("_n_calls", "exploration_rate")
+    BUFFER = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+
+    @staticmethod
+    def _env(model: Any) -> Any:
+        return model.env.envs[0].unwrapped
+
+    def _own_state(self, model: Any, st: TrainState) -> None:
+        """The replay buffer and the Monitor's episode so far."""
+        buf = model.replay_buffer
+        st.arrays.update({f"buffer_{k}": getattr(buf, k) for k in self.BUFFER})
+        st.meta["buffer"] = {"pos": buf.pos, "full": buf.full}
+        st.meta["monitor_rewards"] = [float(r) for r in model.env.envs[0].rewards]
+
+    def _restore_own(self, model: Any, st: TrainState) -> None:
+        buf = model.replay_buffer
+        for k in self.BUFFER:
+            _copy_array(getattr(buf, k), st.arrays[f"buffer_{k}"], f"buffer_{k}")
+        buf.pos, buf.full = int(st.meta["buffer"]["pos"]), bool(st.meta["buffer"]["full"])
+        monitor = model.env.envs[0]
+        monitor.rewards = list(st.meta["monitor_rewards"])
+        monitor.needs_reset = False  # the restored env is in mid-episode, as the saved one was
+        model.env._reset_seeds()  # the first reset, which seeds, is behind the saved run
 
     @classmethod
     def learn(cls, task: TaskSpec, config: DQNConfig, seed: int, session: Any) -> "SB3DQN":
@@ -194,9 +266,24 @@ class SB3DQN(_SB3Learner):
 
 
 class SB3PPO(_SB3Learner):
-    """Stable-Baselines3 PPO on the SB3 VecEnv over ``n_envs`` fields of the batched vector env."""
+    """Stable-Baselines3 PPO on the SB3 VecEnv over ``n_envs`` fields of the batched vector env. At the
+    start of a rollout its rollout buffer is empty: the training state has none."""
 
     ALGO, KIND, ACTIVATION = "PPO", "ppo", "Tanh"
+
+    @staticmethod
+    def _env(model: Any) -> Any:
+        return model.env.venv.venv
+
+    def _own_state(self, model: Any, st: TrainState) -> None:
+        """The SB3 adapter's episode returns and lengths so far."""
+        st.arrays.update(sb3_returns=model.env.venv._returns, sb3_lengths=model.env.venv._lengths)
+
+    def _restore_own(self, model: Any, st: TrainState) -> None:
+        adapter = model.env.venv
+        _copy_array(adapter._returns, st.arrays["sb3_returns"], "sb3_returns")
+        _copy_array(adapter._lengths, st.arrays["sb3_lengths"], "sb3_lengths")
+        adapter._reset_seeds()  # the first reset, which seeds, is behind the saved run
 
     @classmethod
     def learn(cls, task: TaskSpec, config: PPOConfig, seed: int, session: Any) -> "SB3PPO":
@@ -214,6 +301,13 @@ class SB3PPO(_SB3Learner):
                     ent_coef=c.ent_coef, vf_coef=c.vf_coef, max_grad_norm=c.max_grad_norm,
                     policy_kwargs=cls._policy_kwargs(c), seed=seed, device="cpu", verbose=0)
         return cls._learn(model, task, c, session)
+
+
+def _copy_array(dst: np.ndarray, src: np.ndarray, name: str) -> None:
+    """dst[...] = src for a saved array of dst's shape and dtype (ValueError naming it otherwise)."""
+    if src.shape != dst.shape or src.dtype != dst.dtype:
+        raise ValueError(f"{name}: shape {src.shape} {src.dtype}, expected {dst.shape} {dst.dtype}")
+    dst[...] = src
 
 
 def scaled_vec_env(venv: Any, scale: np.ndarray) -> Any:

@@ -41,7 +41,19 @@ import numpy as np
 
 from ..task import ConfigError, TaskSpec
 from .base import AlgorithmConfig
-from .common import ScaledPolicy, check_fields, feature_scale, load_weights, read_policy_meta, save_policy, scaled_env
+from .common import (
+    ScaledPolicy,
+    TrainState,
+    check_fields,
+    feature_scale,
+    load_weights,
+    one_line,
+    read_policy_meta,
+    restore_streams,
+    save_policy,
+    save_streams,
+    scaled_env,
+)
 
 
 @dataclass
@@ -173,6 +185,11 @@ def _torchrl_env(gym_env: Any, seed: int) -> Any:
     return GymWrapper(gym_env, categorical_action_encoding=True, device="cpu")
 
 
+def _keepaway_env(collector: Any) -> Any:
+    """The keepaway env (KeepawayEnv or KeepawayVectorEnv) under the collector's GymWrapper and scaling."""
+    return collector.env._env.unwrapped
+
+
 def _mlp(n_in: int, n_out: int, net_arch: list, activation: str) -> Any:
     import torch
     from torchrl.modules import MLP
@@ -210,6 +227,43 @@ class _TorchRLLearner:
     def save(self, folder: Path) -> None:
         """policy.pt (the greedy network's state dict) and policy.json in ``folder`` (common.save_policy)."""
         save_policy(folder, self.net, self.KIND, self.task, self.net_arch)
+
+    # -- training state (a resume's; docs/training.md "Resume") ---------------------------------------
+    def train_state(self, collector: Any, parts: dict[str, Any], counters: dict[str, Any]) -> TrainState:
+        """Everything the training loop goes on from after a collected batch is trained on: the state
+        dicts of ``parts`` (the loss module with its networks and target network, the optimiser, the
+        replay buffer, DQN's exploration schedule), the ``counter`` of each of ``counters`` (DQN's target
+        update), the collector's frame count and carried step, the env's state and the random streams."""
+        st = TrainState(tensors={**{k: v.state_dict() for k, v in parts.items()},
+                                 "carrier": collector._carrier.to_dict()},
+                        arrays=dict(_keepaway_env(collector).state_arrays()),
+                        meta={"algorithm": self.KIND, "collector": {"frames": collector._frames, "iter": collector._iter},
+                              "counters": {k: v.counter for k, v in counters.items()}})
+        save_streams(st)
+        return st
+
+    def restore(self, st: TrainState, collector: Any, parts: dict[str, Any], counters: dict[str, Any]) -> None:
+        """Set a loop built as for a new run to a train_state; state that does not fit this run is a
+        one-line ConfigError."""
+        from tensordict import TensorDict
+
+        try:
+            for k, v in parts.items():
+                v.load_state_dict(st.tensors[k])
+            carrier = TensorDict.from_dict(st.tensors["carrier"], batch_size=collector._carrier.batch_size)
+            missing = set(collector._carrier.keys(True, True)) - set(carrier.keys(True, True))
+            if missing:  # the saved step also holds the policy's outputs, which a new collector has not made yet
+                raise ValueError(f"carrier: {sorted(map(str, missing))} missing")
+            collector._carrier.update(carrier)
+            collector._frames = int(st.meta["collector"]["frames"])
+            collector._iter = int(st.meta["collector"]["iter"])
+            for k, v in counters.items():
+                v.counter = int(st.meta["counters"][k])
+            _keepaway_env(collector).load_state(st.arrays)
+            restore_streams(st)
+        except (KeyError, ValueError, TypeError, RuntimeError) as e:
+            raise ConfigError(f"resume: the checkpoint's training state does not fit this {self.KIND} run "
+                              f"({one_line(e)})") from None
 
     @classmethod
     def load(cls, folder: Path, task: TaskSpec, config: Any) -> "_TorchRLLearner":
@@ -260,6 +314,10 @@ class TorchRLDQN(_TorchRLLearner):
                               init_random_frames=random_batches * c.frames_per_batch, device="cpu",
                               auto_register_policy_transforms=False, track_traj_ids=False)
         learner = cls(net, task, c.net_arch)
+        parts = {"loss": loss, "exploration": greedy, "optimizer": optim, "buffer": buffer}
+        counters = {"target": target}
+        if session.resume_state is not None:
+            learner.restore(session.resume_state, collector, parts, counters)
         try:
             for data in collector:
                 n = data.numel()
@@ -267,16 +325,16 @@ class TorchRLDQN(_TorchRLLearner):
                 greedy.step(n)
                 if not session.step(learner, n):
                     break
-                if len(buffer) < max(c.learning_starts, c.batch_size):
-                    continue
-                for _ in range(c.optim_steps):
-                    loss_value = loss(buffer.sample())["loss"]
-                    optim.zero_grad()
-                    loss_value.backward()
-                    torch.nn.utils.clip_grad_norm_(params, c.max_grad_norm)
-                    optim.step()
-                    target.step()
-                collector.update_policy_weights_()
+                if len(buffer) >= max(c.learning_starts, c.batch_size):
+                    for _ in range(c.optim_steps):
+                        loss_value = loss(buffer.sample())["loss"]
+                        optim.zero_grad()
+                        loss_value.backward()
+                        torch.nn.utils.clip_grad_norm_(params, c.max_grad_norm)
+                        optim.step()
+                        target.step()
+                    collector.update_policy_weights_()
+                session.safe_point(learner, lambda: learner.train_state(collector, parts, counters))
         finally:
             collector.shutdown()
         return learner
@@ -323,6 +381,9 @@ class TorchRLPPO(_TorchRLLearner):
         collector = Collector(env, actor, frames_per_batch=frames, total_frames=-1, device="cpu",
                               auto_register_policy_transforms=False, track_traj_ids=False)
         learner = cls(net, task, c.net_arch)
+        parts = {"loss": loss, "optimizer": optim, "buffer": buffer}
+        if session.resume_state is not None:
+            learner.restore(session.resume_state, collector, parts, {})
         try:
             for data in collector:
                 if not session.step(learner, data.numel()):
@@ -339,6 +400,7 @@ class TorchRLPPO(_TorchRLLearner):
                         torch.nn.utils.clip_grad_norm_(params, c.max_grad_norm)
                         optim.step()
                 collector.update_policy_weights_()
+                session.safe_point(learner, lambda: learner.train_state(collector, parts, {}))
         finally:
             collector.shutdown()
         return learner

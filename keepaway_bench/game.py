@@ -21,7 +21,7 @@ PettingZoo and vector environments in ``keepaway_bench.envs`` are thin adapters 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 from numba import njit
@@ -106,6 +106,36 @@ class Game:
         self.episodes: list[Episode | None] = [None] * B  # the episode the last advance ended
         self.last_obs = np.zeros((B, n, self.task.n_features), dtype=np.float32)
         self.decisions = 0  # actions booked by act (and by a fused learner's loop) since this reset
+
+    # -- state, for checkpoints -----------------------------------------------------------------
+    # outputs of the last advance, read right after it: a state saved between steps does not need them,
+    # and checkpoints written before they were saved lack them
+    _ADVANCE_OUTPUTS = ("ended", "final_keeper", "final_team", "keeper_decided", "last_obs")
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Every array of the fields' state and bookkeeping (``world_<name>``, ``game_<name>``, and
+        ``game_decisions``): what a checkpoint saves for an exact continuation (load_state)."""
+        out = {f"world_{k}": v for k, v in self.world.state_arrays().items()}
+        out.update({f"game_{k}": v for k, v in vars(self).items() if isinstance(v, np.ndarray)})
+        out["game_decisions"] = np.array(self.decisions, dtype=np.int64)
+        return out
+
+    def load_state(self, arrays: Mapping[str, np.ndarray]) -> None:
+        """Restore what state_arrays gave (a Game of the same task and batch). A missing array or one of
+        another shape or dtype raises KeyError or ValueError naming it; the outputs of the last advance
+        and ``game_decisions`` may be missing (an older checkpoint)."""
+        for name, dst in self.state_arrays().items():
+            optional = name == "game_decisions" or name.removeprefix("game_") in self._ADVANCE_OUTPUTS
+            if optional and name not in arrays:
+                continue
+            src = np.asarray(arrays[name])
+            if src.shape != dst.shape or src.dtype != dst.dtype:
+                raise ValueError(f"{name}: shape {src.shape} {src.dtype}, expected {dst.shape} {dst.dtype}")
+            if name == "game_decisions":
+                self.decisions = int(src)
+            else:
+                dst[...] = src
+        self.episodes = [None] * self.B
 
     # -- the decision interface ---------------------------------------------------------------
     def waiting(self) -> np.ndarray:

@@ -149,3 +149,32 @@ def make_teammates(spec: Any, task: TaskSpec, seed: int) -> list:
         entry = registry.get(spec)
         return entry.make_team(task, entry.config_cls().for_task(task), seed)
     return list(spec)
+
+
+# -- env state, for a framework learner's checkpoint (docs/training.md, "Resume") -------------------
+def env_state(env: Any, own: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """``env``'s state between two steps: its Game's arrays (Game.state_arrays) and its own attributes
+    ``own`` (as ``env_<name>`` without the leading underscore). RuntimeError before the first reset."""
+    if env.game is None:
+        raise RuntimeError("state_arrays: reset() was not called; there is no state yet")
+    out = dict(env.game.state_arrays())
+    out.update({f"env_{name.lstrip('_')}": np.array(getattr(env, name)) for name in own})
+    return out
+
+
+def load_env_state(env: Any, arrays: Any, own: tuple[str, ...], new_game: Any) -> None:
+    """Restore what env_state gave, into ``env`` (of the same task and size; ``new_game()`` builds its
+    Game if it has none yet). A missing array or one of another shape or dtype raises KeyError or
+    ValueError naming it; then nothing of the env's own attributes has changed."""
+    values = {}
+    for name in own:
+        key, old = f"env_{name.lstrip('_')}", np.array(getattr(env, name))
+        src = np.asarray(arrays[key])
+        if src.shape != old.shape or src.dtype != old.dtype:
+            raise ValueError(f"{key}: shape {src.shape} {src.dtype}, expected {old.shape} {old.dtype}")
+        values[name] = src.copy() if src.ndim else src.item()
+    if env.game is None:
+        env.game = new_game()
+    env.game.load_state(arrays)
+    for name, v in values.items():
+        setattr(env, name, v)

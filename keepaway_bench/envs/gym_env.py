@@ -10,8 +10,8 @@ from gymnasium import spaces
 
 from ..game import Decisions, Episode, Game
 from ..task import ConfigError, TaskSpec
-from .common import (check_action, check_render_mode, check_seed, check_teammates, end_info, make_task, make_teammates,
-                     observation_space, reward_scale)
+from .common import (check_action, check_render_mode, check_seed, check_teammates, end_info, env_state, load_env_state,
+                     make_task, make_teammates, observation_space, reward_scale)
 
 MODES = ("shared", "learner")
 
@@ -176,6 +176,27 @@ class KeepawayEnv(gym.Env):
         elapsed = int(d.cycle[0]) - self._cycle
         obs = self._present(d)
         return obs, float(reward) * self._scale, False, False, self._info(elapsed)
+
+    # -- state, for checkpoints ------------------------------------------------------------------
+    _OWN_STATE = ("_keeper", "_cycle", "_obs", "_active", "_skipped")
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The env's state between two steps, as named arrays (its fields' simulator state and the
+        decision bookkeeping): a `shared`-mode env given them with :meth:`load_state` plays on exactly as
+        this one does. A framework learner's checkpoint saves it (docs/training.md, "Resume"). Only in
+        `shared` mode: a `learner`-mode env's teammates keep their own state."""
+        if self.mode != "shared":
+            raise RuntimeError("state_arrays: only a mode='shared' env can be saved (the teammates of "
+                               "mode='learner' keep their own state)")
+        return env_state(self, self._OWN_STATE)
+
+    def load_state(self, arrays: Any) -> None:
+        """Continue from :meth:`state_arrays` of an env of the same task (KeyError or ValueError naming a
+        missing or mis-shaped array)."""
+        if self.mode != "shared":
+            raise RuntimeError("load_state: only a mode='shared' env can be restored")
+        load_env_state(self, arrays, self._OWN_STATE,
+                       lambda: Game(self.task, 0, on_episode_end=self._on_episode_end))
 
     # -- internals ----------------------------------------------------------------------------
     def _to_decision(self) -> Decisions | None:

@@ -14,7 +14,8 @@ from ..game import Episode, Game
 from ..sim import engine
 from ..sim.world import CYCLE, EP_NUMBER, EP_START, World, field_seeds
 from ..task import ConfigError, TaskSpec
-from .common import check_render_mode, check_seed, end_info, make_task, observation_space, reward_scale
+from .common import (check_render_mode, check_seed, end_info, env_state, load_env_state, make_task,
+                     observation_space, reward_scale)
 
 AUTORESET_MODES = (AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP)
 
@@ -135,6 +136,19 @@ class KeepawayVectorEnv(VectorEnv):
             else:
                 infos = self._add_info(infos, {"final_obs": last_obs[b], "final_info": final}, int(b))
         return self._obs.copy(), rewards * self._scale, terminated, truncated, infos
+
+    # -- state, for checkpoints ------------------------------------------------------------------
+    _OWN_STATE = ("_keeper", "_cycle", "_obs", "_ended")
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The batch's state between two steps, as named arrays (every field's simulator state and
+        decision bookkeeping): an env of the same task and size given them with :meth:`load_state` plays
+        on exactly as this one does (a framework learner's checkpoint, docs/training.md "Resume")."""
+        return env_state(self, self._OWN_STATE)
+
+    def load_state(self, arrays: Any) -> None:
+        """Continue from :meth:`state_arrays` (KeyError or ValueError naming a missing or mis-shaped array)."""
+        load_env_state(self, arrays, self._OWN_STATE, lambda: self._new_game(0))
 
     def _new_game(self, seed: int | list[int]) -> Game:
         """The fields of a seed (class docstring). For a list, field i is field 0 of seed i: Game takes one

@@ -70,9 +70,6 @@ def evaluations_frame(rows: list[tuple]) -> pd.DataFrame:
                       "duration": np.int64, "reason": str})
 
 
-_GAME_ARRAYS = ("t_dec", "t_team", "pending")
-
-
 def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, AlgorithmEntry, Any]:
     """Everything that can be checked before a run folder is created."""
     task = TaskSpec.from_mapping(cfg["task"])
@@ -276,6 +273,41 @@ def budget_spent(cfg: dict[str, Any], records: Records) -> bool:
             or (b.get("episodes") is not None and len(records.rows) >= b["episodes"]))
 
 
+def records_arrays(rows: list[tuple], eval_rows: list[tuple]) -> dict[str, np.ndarray]:
+    """A checkpoint's copy of the run's records: the episodes_frame and evaluations_frame columns as
+    arrays (``rows_<column>``, ``eval_<column>``); records_from reads them back."""
+    df, ev = episodes_frame(rows), evaluations_frame(eval_rows)
+    return {**{f"rows_{c}": df[c].to_numpy() for c in df.columns if c != "reason"},
+            "rows_reason": df["reason"].to_numpy().astype("U1"),
+            **{f"eval_{c}": ev[c].to_numpy() for c in ev.columns if c != "reason"},
+            "eval_reason": ev["reason"].to_numpy().astype("U1")}
+
+
+def records_from(f: Any) -> tuple[list[tuple], list[tuple]]:
+    """The episode rows and evaluation rows of a checkpoint's arrays (records_arrays; KeyError if one
+    is missing)."""
+    cols = [f[f"rows_{c}"] for c in ("episode", "start", "end", "duration", "reason", "sim_hours", "wall_s")]
+    rows = [(int(a), int(b), int(c), int(d), str(e), float(h), float(t)) for a, b, c, d, e, h, t in zip(*cols)]
+    if "eval_field" not in f:  # a checkpoint of a run made before evaluations had fields: one
+        ecols = [f[f"eval_{c}"] if c != "field" else np.zeros_like(f["eval_episode"]) for c in EVAL_COLUMNS]
+    else:
+        ecols = [f[f"eval_{c}"] for c in EVAL_COLUMNS]
+    eval_rows = [(float(h), int(i), int(b), int(n), int(d), str(r)) for h, i, b, n, d, r in zip(*ecols)]
+    return rows, eval_rows
+
+
+def check_records(ck: Path, state: dict[str, Any], rows: list[tuple], source: str) -> None:
+    """state.json's episodes and cycles agree with the episode rows read from ``source`` (a one-line
+    ConfigError otherwise)."""
+    if len(rows) != state["episodes"]:
+        raise ConfigError(f"resume: {ck / 'state.json'}: episodes: {state['episodes']} is not allowed; "
+                          f"allowed: {len(rows)} (the episodes in {source})")
+    end = rows[-1][2] if rows else 0
+    if state["cycles"] != end:
+        raise ConfigError(f"resume: {ck / 'state.json'}: cycles: {state['cycles']} is not allowed; "
+                          f"allowed: {end} (where the last episode in {source} ends)")
+
+
 class Schedule:
     """When a run evaluates and checkpoints, the same for every learner (Trainer.run, Session.step): at
     episode ends, a frozen evaluation every ``eval_every_sim_hours`` (also at a budget's last episode) and
@@ -301,6 +333,16 @@ class Schedule:
             self.next_checkpoint += float(self.cfg["checkpoint_every_sim_hours"])
             checkpoint()
         return True
+
+    def state(self) -> dict[str, Any]:
+        """state.json's next_checkpoint and next_eval (null: no evaluations)."""
+        return {"next_checkpoint": self.next_checkpoint,
+                "next_eval": self.next_eval if np.isfinite(self.next_eval) else None}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """The points of a checked state.json (checkpoint.read_state)."""
+        self.next_checkpoint = float(state["next_checkpoint"])
+        self.next_eval = float(state["next_eval"]) if state["next_eval"] is not None else np.inf
 
 
 def evaluate_agents(task: TaskSpec, seed: int, agents: list, episodes: int, fields: int) -> list[Episode]:
@@ -405,21 +447,10 @@ class Trainer:
     def _fill_checkpoint(self, tmp: Path) -> None:
         for k, agent in enumerate(self.learners):
             agent.save(tmp / f"keeper_{k + 1}.npz")
-        w = self.game.world
-        df = episodes_frame(self.rows)
-        ev = evaluations_frame(self.eval_rows)
-        np.savez(tmp / "game.npz", **{f"world_{k}": v for k, v in w.state_arrays().items()},
-                 **{f"game_{k}": getattr(self.game, k) for k in _GAME_ARRAYS},
-                 **{f"rows_{c}": df[c].to_numpy() for c in df.columns if c != "reason"},
-                 rows_reason=df["reason"].to_numpy().astype("U1"),
-                 **{f"eval_{c}": ev[c].to_numpy() for c in ev.columns if c != "reason"},
-                 eval_reason=ev["reason"].to_numpy().astype("U1"))
+        np.savez(tmp / "game.npz", **self.game.state_arrays(), **records_arrays(self.rows, self.eval_rows))
         write_json_atomic(tmp / "state.json", {"task": self.task.name, "episodes": len(self.rows),
                                                "cycles": self.cycles, "decisions": self.game.decisions,
-                                               "wall_s": self.wall_before,
-                                               "next_checkpoint": self.schedule.next_checkpoint,
-                                               "next_eval": (self.schedule.next_eval
-                                                             if np.isfinite(self.schedule.next_eval) else None),
+                                               "wall_s": self.wall_before, **self.schedule.state(),
                                                "config": self.cfg})
 
     def restore(self) -> None:
@@ -432,40 +463,24 @@ class Trainer:
             for k, agent in enumerate(self.learners):
                 agent.load(ck / f"keeper_{k + 1}.npz")
             with np.load(ck / "game.npz", allow_pickle=False) as f:
-                w = self.game.world
-                for k, v in w.state_arrays().items():
-                    _copy_into(v, f[f"world_{k}"], f"world {k}")
-                for k in _GAME_ARRAYS:
-                    _copy_into(getattr(self.game, k), f[f"game_{k}"], f"game {k}")
-                cols = [f[f"rows_{c}"] for c in ("episode", "start", "end", "duration", "reason", "sim_hours", "wall_s")]
-                self.rows = [(int(a), int(b), int(c), int(d), str(e), float(h), float(t)) for a, b, c, d, e, h, t in zip(*cols)]
-                if "eval_field" not in f.files:  # a checkpoint of a run made before evaluations had fields: one
-                    ecols = [f[f"eval_{c}"] if c != "field" else np.zeros_like(f["eval_episode"]) for c in EVAL_COLUMNS]
-                else:
-                    ecols = [f[f"eval_{c}"] for c in EVAL_COLUMNS]
-                self.eval_rows = [(float(h), int(i), int(b), int(n), int(d), str(r)) for h, i, b, n, d, r in zip(*ecols)]
+                self.game.load_state(f)
+                self.rows, self.eval_rows = records_from(f)
         except ConfigError:
             raise
         except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as e:  # JSONDecodeError is a ValueError
             raise ConfigError(f"resume: the checkpoint in {ck} is missing or corrupt ({type(e).__name__}: {e})") from None
-        if len(self.rows) != state["episodes"]:
-            raise ConfigError(f"resume: {ck / 'state.json'}: episodes: {state['episodes']} is not allowed; "
-                              f"allowed: {len(self.rows)} (the episodes in game.npz)")
-        end = self.rows[-1][2] if self.rows else 0
-        if state["cycles"] != end:
-            raise ConfigError(f"resume: {ck / 'state.json'}: cycles: {state['cycles']} is not allowed; "
-                              f"allowed: {end} (where the last episode in game.npz ends)")
+        check_records(ck, state, self.rows, "game.npz")
         self.cycles = state["cycles"]
         self.game.decisions = state["decisions"]
         self.wall_before = float(state["wall_s"])
-        self.schedule.next_checkpoint = float(state["next_checkpoint"])
-        self.schedule.next_eval = float(state["next_eval"]) if state["next_eval"] is not None else np.inf
+        self.schedule.restore(state)
 
 
 class FrameworkTrainer:
     """A training run of a framework learner (SB3, TorchRL): its ``learn`` drives an env and a Session.
-    The same interface as :class:`Trainer` for run_train; there is no resume (the frameworks' replay
-    buffers, optimiser and env states are not checkpointed for an exact continuation)."""
+    The same interface as :class:`Trainer` for run_train, resume included: a checkpoint holds the
+    learner's whole training state (its TrainState: networks, optimiser, replay buffer, env and field
+    states, random streams), taken at the first safe point of its loop after the checkpoint is due."""
 
     def __init__(self, cfg: dict[str, Any], out: Path) -> None:
         self.cfg = cfg
@@ -478,6 +493,9 @@ class FrameworkTrainer:
         self.eval_rows: list[tuple] = []
         self.cycles = 0
         self.wall_before = 0.0
+        self.decisions_before = 0
+        self.schedule = Schedule(cfg)
+        self.resume_state: Any = None  # the TrainState a resumed run goes on from
 
     @property
     def sim_hours(self) -> float:
@@ -485,19 +503,46 @@ class FrameworkTrainer:
 
     @property
     def decisions(self) -> int:
-        return self.session.decisions if self.session is not None else 0
+        return self.session.decisions if self.session is not None else self.decisions_before
 
     def run(self, kwy: KwyWriter, bar: tqdm) -> None:
-        records = Records(kwy, bar, self.rows)
-        self.session = Session(self.cfg, self.task, self.out, records)
+        records = Records(kwy, bar, self.rows, self.cycles, self.wall_before)
+        self.session = Session(self.cfg, self.task, self.out, records, self.schedule, self.eval_rows,
+                               self.decisions_before, self.resume_state)
         with torch_threads(self.entry):
             self.learner = self.entry.agent_cls.learn(self.task, self.agent_cfg, int(self.cfg["seed"]), self.session)
-        self.eval_rows = self.session.eval_rows
         self.cycles = records.cycles
         self.wall_before = records.wall_s
 
     def checkpoint(self) -> None:
+        """The final checkpoint: the trained agent (a finished run is not resumed)."""
         self.session.save(self.learner)
+
+    def restore(self) -> None:
+        """Load checkpoint/ of self.out: the records, the schedule and the learner's TrainState (a
+        checkpoint without one, the run's final one or one written before resume existed, is refused)."""
+        from ..algorithms.common import TRAIN_META, TrainState
+
+        settle_checkpoint(self.out)
+        ck = self.out / CHECKPOINT
+        state = read_state(ck, "resume", self.task.name, self.cfg)
+        if not (ck / TRAIN_META).exists():
+            raise ConfigError(f"resume: {ck} holds the trained agent only, no training state to go on from "
+                              f"({TRAIN_META} is missing); start a new run")
+        try:
+            with np.load(ck / RECORDS, allow_pickle=False) as f:
+                self.rows, self.eval_rows = records_from(f)
+        except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as e:
+            raise ConfigError(f"resume: the checkpoint in {ck} is missing or corrupt ({type(e).__name__}: {e})") from None
+        check_records(ck, state, self.rows, RECORDS)
+        self.resume_state = TrainState.load(ck, self.entry.name)
+        self.cycles = state["cycles"]
+        self.decisions_before = state["decisions"]
+        self.wall_before = float(state["wall_s"])
+        self.schedule.restore(state)
+
+
+RECORDS = "records.npz"  # a framework learner's checkpoint: the run's episode and evaluation rows
 
 
 class Session:
@@ -505,16 +550,23 @@ class Session:
 
     Pass :meth:`record` as the env's ``on_episode_end`` so every episode the env plays is in the run
     folder, and call :meth:`step` after every env step with the number of decisions it carried (the
-    fields of a vector env): it writes the checkpoints and frozen evaluations that are due and returns
-    False once the budget is spent (then stop training)."""
+    fields of a vector env): it runs the frozen evaluations that are due and returns False once the budget
+    is spent (then stop training). Call :meth:`safe_point` where the loop's state is whole (between
+    rollouts or collected batches): it writes the checkpoint that fell due since. A resumed run's learner
+    first builds everything as a new run does, then restores :attr:`resume_state` (None in a new run)."""
 
-    def __init__(self, cfg: dict[str, Any], task: TaskSpec, out: Path, records: Records) -> None:
+    def __init__(self, cfg: dict[str, Any], task: TaskSpec, out: Path, records: Records,
+                 schedule: Schedule | None = None, eval_rows: list[tuple] | None = None, decisions: int = 0,
+                 resume_state: Any = None) -> None:
         self.cfg, self.task, self.out, self.records = cfg, task, out, records
         self.seed = int(cfg["seed"])
-        self.schedule = Schedule(cfg)
-        self.eval_rows: list[tuple] = []
-        self.decisions = 0
-        self.learner: Any = None  # the learner of the last step, which evaluations and checkpoints take
+        self.schedule = schedule if schedule is not None else Schedule(cfg)
+        self.eval_rows: list[tuple] = eval_rows if eval_rows is not None else []
+        self.decisions = decisions
+        self.resume_state = resume_state
+        self.sharing = registry.get(cfg["algorithm"]["name"]).sharing(cfg.get("agents"))  # agents=: one policy or n
+        self.learner: Any = None  # the learner of the last step, which evaluations take
+        self.checkpoint_due = False
 
     @property
     def sim_hours(self) -> float:
@@ -528,37 +580,46 @@ class Session:
     def step(self, learner: Any, decisions: int = 1) -> bool:
         self.decisions += decisions
         self.learner = learner
-        return self.schedule.run_due(self.sim_hours, self.records, self._evaluate, self._checkpoint)
+        return self.schedule.run_due(self.sim_hours, self.records, self._evaluate, self._checkpoint_due)
 
     def _evaluate(self) -> None:
         n_eps = int(self.cfg.get("eval_episodes", 100))
         eps = evaluate_agents(self.task, self.seed, self.learner.agents(), n_eps, eval_fields(self.cfg))
         add_evaluation(self.eval_rows, self.sim_hours, eps)
 
-    def _checkpoint(self) -> None:
-        self.save(self.learner)
+    def _checkpoint_due(self) -> None:
+        self.checkpoint_due = True
+
+    def safe_point(self, learner: Any, train_state: Callable[[], Any]) -> None:
+        """Write the checkpoint that is due, if one is: the agent, ``train_state()`` (a TrainState) and
+        the records, which a resume goes on from."""
+        if not self.checkpoint_due:
+            return
+        self.checkpoint_due = False
+        state = train_state()
+
+        def fill(tmp: Path) -> None:
+            self._fill(tmp, learner)
+            state.save(tmp)
+            np.savez(tmp / RECORDS, **records_arrays(self.records.rows, self.eval_rows))
+        write_checkpoint(self.out, fill)
 
     def save(self, learner: Any) -> None:
-        """checkpoint/: the learner's own files (``learner.save(folder)``) and state.json."""
-        def fill(tmp: Path) -> None:
-            learner.save(tmp)
-            write_json_atomic(tmp / "state.json", {"task": self.task.name, "episodes": len(self.records.rows),
-                                                   "cycles": self.records.cycles, "decisions": self.decisions,
-                                                   "wall_s": self.records.wall_s,
-                                                   "config": self.cfg})
-        write_checkpoint(self.out, fill)
+        """checkpoint/ of the finished run: the learner's own files (``learner.save(folder)``) and state.json."""
+        write_checkpoint(self.out, lambda tmp: self._fill(tmp, learner))
+
+    def _fill(self, tmp: Path, learner: Any) -> None:
+        learner.save(tmp)
+        write_json_atomic(tmp / "state.json", {"task": self.task.name, "episodes": len(self.records.rows),
+                                               "cycles": self.records.cycles, "decisions": self.decisions,
+                                               "wall_s": self.records.wall_s, **self.schedule.state(),
+                                               "config": self.cfg})
 
 
 def add_evaluation(eval_rows: list[tuple], sim_hours: float, eps: list[Episode]) -> None:
     """Append one frozen evaluation's episodes (EVAL_COLUMNS rows), numbered after the previous one."""
     number = 1 + (eval_rows[-1][1] if eval_rows else 0)
     eval_rows += [(sim_hours, number, ep.field, ep.number, ep.duration, ep.reason) for ep in eps]
-
-
-def _copy_into(dst: np.ndarray, src: np.ndarray, what: str) -> None:
-    if src.shape != dst.shape or src.dtype != dst.dtype:
-        raise ValueError(f"{what}: shape {src.shape} {src.dtype}, expected {dst.shape} {dst.dtype}")
-    dst[...] = src
 
 
 def write_curve(df: Any, path: Path, title: str, evals: Any = None) -> None:
@@ -589,7 +650,7 @@ def default_out(task: TaskSpec, name: str) -> Path:
     return Path("outputs") / "train" / task.task_id / name / time.strftime("%Y-%m-%d_%H-%M-%S")
 
 
-def resume_run(out: Path) -> tuple[RunFolder, Trainer, KwyWriter]:
+def resume_run(out: Path) -> tuple[RunFolder, Trainer | FrameworkTrainer, KwyWriter]:
     """The locked run folder, the restored trainer and the .kwy writer of a run that goes on. run.json
     records the resume only once everything is checked: a refused resume leaves it as it was."""
     meta = read_train_run(out, "resume")
@@ -597,12 +658,9 @@ def resume_run(out: Path) -> tuple[RunFolder, Trainer, KwyWriter]:
         entry = registry.get(meta.get("algorithm", ""))
     except KeyError as e:
         raise ConfigError(f"resume: {e.args[0]}") from None
-    if entry.owns_loop:
-        raise ConfigError(f"resume: {entry.name!r} trains inside its framework, whose state is not checkpointed "
-                          "for an exact continuation; start a new run")
     run = RunFolder.reopen(out)
     try:
-        trainer = Trainer(run.meta["config"], out)
+        trainer = (FrameworkTrainer if entry.owns_loop else Trainer)(run.meta["config"], out)
         trainer.restore()
         try:
             kwy = KwyWriter(out / "episodes.kwy", trainer.task, keep_episodes=len(trainer.rows))

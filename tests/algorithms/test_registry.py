@@ -167,11 +167,11 @@ def test_eval_run_refuses_other_settings_missing_runs_and_checkpoints_of_another
     assert not (tmp_path / "y").exists() and not (tmp_path / "z").exists()
 
 
-def test_resume_of_a_framework_learner_is_refused(sb3_runs, capsys):
+def test_resume_of_a_complete_framework_run_is_refused(sb3_runs, capsys):
     run, _ = sb3_runs["ppo"]
     before = (run / "episodes.kwy").read_bytes()
     assert main(["train", f"resume={run}"]) == 2
-    assert "'ppo' trains inside its framework" in capsys.readouterr().err
+    assert "is complete; nothing to resume" in capsys.readouterr().err
     assert (run / "episodes.kwy").read_bytes() == before
 
 

@@ -130,6 +130,11 @@ class _Budget:
         self.left -= decisions
         return self.left > 0
 
+    resume_state = None  # a new run
+
+    def safe_point(self, learner, train_state) -> None:
+        return None  # no checkpoints
+
 
 @pytest.fixture(scope="module")
 def learned():

@@ -204,6 +204,11 @@ class _Session:
         self.left -= n
         return self.left > 0
 
+    resume_state = None  # a new run
+
+    def safe_point(self, learner, train_state) -> None:
+        return None  # no checkpoints
+
 
 @pytest.mark.parametrize("name, config, batch", [
     ("torchrl_dqn", TorchRLDQNConfig(learning_starts=16, frames_per_batch=16, optim_steps=2, batch_size=8), 16),
