@@ -36,6 +36,8 @@ BUILTINS: dict[str, tuple[str, str, dict[str, Any]]] = {
     "ppo": ("sb3:SB3PPO", "sb3:PPOConfig", {**_FRAMEWORK, "on_policy": True}),
     "torchrl_dqn": ("torchrl:TorchRLDQN", "torchrl:TorchRLDQNConfig", _FRAMEWORK),
     "torchrl_ppo": ("torchrl:TorchRLPPO", "torchrl:TorchRLPPOConfig", {**_FRAMEWORK, "on_policy": True}),
+    "ippo": ("marl:IPPO", "marl:IPPOConfig", {**_FRAMEWORK, "on_policy": True, "independent": True}),
+    "mappo": ("marl:MAPPO", "marl:MAPPOConfig", {**_FRAMEWORK, "on_policy": True, "independent": True}),
 }
 """name -> (agent class, config class, capability flags) of every built-in algorithm."""
 

@@ -16,6 +16,8 @@ TINY_LEARNER_SETTINGS = {  # a few hundred decisions of a tiny budget, with lear
     "ppo": ["algorithm.n_envs=2", "algorithm.n_steps=32", "algorithm.batch_size=32", "algorithm.n_epochs=2"],
     "torchrl_dqn": ["algorithm.learning_starts=32", "algorithm.frames_per_batch=16", "algorithm.optim_steps=2"],
     "torchrl_ppo": ["algorithm.n_envs=2", "algorithm.n_steps=16", "algorithm.batch_size=16"],
+    **{name: ["algorithm.n_envs=2", "algorithm.n_steps=16", "algorithm.minibatch_size=16", "algorithm.minibatch_iters=3",
+              "algorithm.net_arch=[32,32]"] for name in ("ippo", "mappo")},
 }
 
 

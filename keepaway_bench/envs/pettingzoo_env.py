@@ -24,7 +24,7 @@ the parallel view of the same game: the same seed and actions give the same play
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from gymnasium import spaces
@@ -42,8 +42,10 @@ REASON_CODES = {c: code for code, c in REASON_CHARS.items()}  # 'o' 1, 't' 2, 'x
 class _KeeperField:
     """One field with per-keeper rewards, presented one decision cycle at a time (shared by both envs)."""
 
-    def __init__(self, task: TaskSpec, reward_unit: str) -> None:
+    def __init__(self, task: TaskSpec, reward_unit: str, on_episode_end: Callable[[Episode], None] | None = None,
+                 field: int = 0) -> None:
         self.task = task
+        self.on_episode_end, self.field = on_episode_end, field
         self.n = task.keepers
         self.scale = reward_scale(reward_unit)
         self.agents = [f"keeper_{k + 1}" for k in range(self.n)]
@@ -56,7 +58,8 @@ class _KeeperField:
     def start(self, seed: int | None, fallback_seed: int, in_episode: bool) -> None:
         """New fields for a seed; otherwise continue on the same fields (abandoning a running episode)."""
         if seed is not None or self.game is None:
-            self.game = Game(self.task, seed if seed is not None else fallback_seed)
+            self.game = Game(self.task, seed if seed is not None else fallback_seed, first_field=self.field,
+                             on_episode_end=self.on_episode_end)
         elif in_episode:
             self.game.restart(0)
         self.obs[:] = 0.0
@@ -107,10 +110,11 @@ class _Keepers:
     """What both PettingZoo envs share: the task, the field, agent names and the (one) spaces object each."""
 
     def _setup(self, task: TaskSpec | None, reward_unit: str, render_mode: str | None,
-               task_kwargs: dict[str, Any]) -> None:
+               task_kwargs: dict[str, Any], on_episode_end: Callable[[Episode], None] | None = None,
+               field: int = 0) -> None:
         self.render_mode = check_render_mode(render_mode, self.metadata)
         self.task = make_task(task, task_kwargs, type(self))
-        self._field = _KeeperField(self.task, reward_unit)
+        self._field = _KeeperField(self.task, reward_unit, on_episode_end, field)
         self.possible_agents = list(self._field.agents)
         self._index = {a: k for k, a in enumerate(self.possible_agents)}
         self._obs_space = observation_space(self.task)
@@ -199,15 +203,66 @@ class KeepawayAECEnv(_Keepers, AECEnv):
 
 
 class KeepawayParallelEnv(_Keepers, ParallelEnv):
-    """Keepaway as a parallel game of the n keepers (module docstring). Arguments as KeepawayAECEnv."""
+    """Keepaway as a parallel game of the n keepers (module docstring). Arguments as KeepawayAECEnv, and:
+    ``on_episode_end``, called with every episode the field plays (:class:`~keepaway_bench.game.Episode`,
+    also those without a decision); ``field``, which field of a reset seed the env plays (``Game``'s
+    ``first_field``, spec §2.3: envs of one seed and fields 0..B-1 are a batch of independent fields).
+
+    ``state()`` is PettingZoo's global state (``state_space``): the true positions of every player
+    (keepers 1..n, then takers 1..m) and the ball's position and velocity, in the region's fixed frame
+    (origin at its centre, metres divided by its longer side, the ball's velocity in metres per cycle),
+    whatever the perception mode: the input of MAPPO's centralised critic (algorithms/marl.py)."""
 
     metadata = {"name": "keepaway_v0", "render_modes": []}
 
     def __init__(self, task: TaskSpec | None = None, reward_unit: str = "seconds", render_mode: str | None = None,
+                 on_episode_end: Callable[[Episode], None] | None = None, field: int = 0,
                  **task_kwargs: Any) -> None:
-        self._setup(task, reward_unit, render_mode, task_kwargs)
+        if isinstance(field, bool) or not isinstance(field, int) or field < 0:
+            raise ValueError(f"field: {field!r} is not allowed; allowed: integers >= 0")
+        self._setup(task, reward_unit, render_mode, task_kwargs, on_episode_end, field)
         self.agents: list[str] = []
         self._ended = True
+        p = self.task.keepers + self.task.takers
+        self.state_space = spaces.Box(-np.inf, np.inf, (2 * p + 4,), dtype=np.float32)
+
+    def state(self) -> np.ndarray:
+        """The global state (class docstring); RuntimeError before the first reset."""
+        if self._field.game is None:
+            raise RuntimeError("state: reset() was not called")
+        w = self._field.game.world
+        scale = float(max(self.task.length, self.task.width))
+        return np.concatenate([w.players[0, :, :2].ravel() / scale, w.ball[0, :2] / scale,
+                               w.ball[0, 2:4]]).astype(np.float32)
+
+    # -- state, for checkpoints ------------------------------------------------------------------
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The env's state between two steps (its field and bookkeeping): an env of the same task and
+        field given them with :meth:`load_state` plays on exactly as this one does (a learner's resume)."""
+        f = self._field
+        if f.game is None:
+            raise RuntimeError("state_arrays: reset() was not called; there is no state yet")
+        deciders = np.zeros(self.task.keepers, dtype=np.bool_)
+        deciders[f.deciders] = True
+        return {**f.game.state_arrays(), "env_obs": f.obs.copy(), "env_reward": f.reward.copy(),
+                "env_deciders": deciders, "env_ended": np.array(self._ended)}
+
+    def load_state(self, arrays: Any) -> None:
+        """Continue from :meth:`state_arrays` (KeyError or ValueError naming a missing or mis-shaped array)."""
+        f = self._field
+        own = {k: np.asarray(arrays[k]) for k in ("env_obs", "env_reward", "env_deciders", "env_ended")}
+        for k, v in (("env_obs", f.obs), ("env_reward", f.reward)):
+            if own[k].shape != v.shape:
+                raise ValueError(f"{k}: shape {own[k].shape}, expected {v.shape}")
+        if own["env_deciders"].shape != (self.task.keepers,):
+            raise ValueError(f"env_deciders: shape {own['env_deciders'].shape}, expected ({self.task.keepers},)")
+        if f.game is None:
+            f.game = Game(self.task, 0, first_field=f.field, on_episode_end=f.on_episode_end)
+        f.game.load_state(arrays)
+        f.obs[:], f.reward[:] = own["env_obs"], own["env_reward"]
+        f.deciders = [int(k) for k in np.flatnonzero(own["env_deciders"])]
+        self._ended = bool(own["env_ended"])
+        self.agents = [] if self._ended else list(self.possible_agents)
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         seed = check_seed(seed)

@@ -43,7 +43,8 @@ def test_the_registry_lists_every_learner_with_its_flags():
 
 
 def test_an_unknown_algorithm_lists_the_registered_ones():
-    with pytest.raises(KeyError, match="'nope' is unknown; registered: always_hold, dqn, handcoded, handcoded_tuned, ppo, random, sarsa"):
+    with pytest.raises(KeyError, match="'nope' is unknown; registered: always_hold, dqn, handcoded, handcoded_tuned, ippo, mappo, ppo, "
+                                       "random, sarsa, torchrl_dqn, torchrl_ppo"):
         registry.get("nope")
 
 

@@ -66,3 +66,28 @@ def test_load_state_refuses_another_size_and_changes_nothing():
     with pytest.raises(RuntimeError, match="only a mode='shared' env can be saved"):
         learner.state_arrays()
 
+
+def test_a_restored_parallel_env_plays_on_as_the_saved_one():
+    from keepaway_bench.envs.pettingzoo_env import KeepawayParallelEnv
+
+    def play(env, infos, steps, rng):
+        out = []
+        for _ in range(steps):
+            acts = {a: int(rng.integers(3)) for a in env.possible_agents if infos[a]["deciding"]}
+            obs, rewards, ended, _, infos = env.step(acts)
+            out.append((np.stack(list(obs.values())), np.array(list(rewards.values())), env.state()))
+            if all(ended.values()):
+                _, infos = env.reset()
+        return out, infos
+
+    env = KeepawayParallelEnv(perception="unrestricted", field=1)
+    _, infos = env.reset(seed=3)
+    _, infos = play(env, infos, 41, np.random.default_rng(0))
+    saved = env.state_arrays()
+    fresh = KeepawayParallelEnv(perception="unrestricted", field=1)
+    fresh.load_state(saved)
+    fresh_infos = fresh._infos()
+    assert all(np.array_equal(fresh_infos[a][key], infos[a][key]) for a in infos for key in infos[a])
+    a, _ = play(env, infos, 120, np.random.default_rng(1))
+    b, _ = play(fresh, fresh_infos, 120, np.random.default_rng(1))
+    _same(a, b)

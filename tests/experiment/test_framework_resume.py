@@ -12,7 +12,7 @@ import torch
 from keepaway_bench.cli import main
 from keepaway_bench.experiment import train as train_mod
 
-FRAMEWORK = ["dqn", "ppo", "torchrl_dqn", "torchrl_ppo"]
+FRAMEWORK = ["dqn", "ppo", "torchrl_dqn", "torchrl_ppo", "ippo", "mappo"]
 EVERY = ["checkpoint_every_sim_hours=0.005", "eval_every_sim_hours=0.008", "eval_episodes=3"]
 
 

@@ -337,7 +337,7 @@ def test_bad_init_from_is_one_line_and_no_folder(tmp_path, capsys, extra, messag
     _assert_refused(tmp_path, capsys, TR, extra, message)
 
 
-@pytest.mark.parametrize("name", ["dqn", "ppo", "torchrl_dqn", "torchrl_ppo"])
+@pytest.mark.parametrize("name", ["dqn", "ppo", "torchrl_dqn", "torchrl_ppo", "ippo", "mappo"])
 def test_a_longer_budget_continues_a_shorter_run_exactly(train_tiny, tmp_path, name):
     """Issue 19: a framework learner's schedules (exploration, learning rate) come from its config, never
     from the budget, so a 0.04-hour run begins with the 0.02-hour run, episode for episode (both learn
