@@ -33,11 +33,9 @@ keeper or one shared actor is read from the weights themselves.
 
 from __future__ import annotations
 
-import contextlib
-import logging
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -55,6 +53,7 @@ from .common import (
     save_policy,
     save_streams,
 )
+from .torchrl import training_context
 
 
 @dataclass
@@ -84,22 +83,6 @@ class IPPOConfig(AlgorithmConfig):
 @dataclass
 class MAPPOConfig(IPPOConfig):
     """MAPPO settings: IPPO's (the critic's input is what differs)."""
-
-
-@contextlib.contextmanager
-def _quiet_torchrl(seed: int) -> Iterator[None]:
-    """torch seeded and TorchRL's INFO chatter kept off the console (restored afterwards)."""
-    import torch
-    import torchrl  # noqa: F401  (its import sets its logger's level: import it before lowering that)
-
-    log = logging.getLogger("torchrl")
-    level = log.level
-    log.setLevel(logging.WARNING)
-    try:
-        torch.manual_seed(seed)
-        yield
-    finally:
-        log.setLevel(level)
 
 
 def keeper_nets(n_in: int, n_out: int, n: int, net_arch: list, shared: bool) -> Any:
@@ -237,7 +220,7 @@ class _MARLPPO:
     def learn(cls, task: TaskSpec, config: IPPOConfig, seed: int, session: Any) -> "_MARLPPO":
         """Train until the session's budget is spent (a resumed run first restores session.resume_state)."""
         config.check()
-        with _quiet_torchrl(seed):
+        with training_context(seed):
             return cls._learn(task, config, seed, session)
 
     @classmethod

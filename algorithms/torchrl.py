@@ -108,7 +108,7 @@ class TorchRLPPOConfig(AlgorithmConfig):
 
 # -- shared pieces ------------------------------------------------------------------------------------
 @contextlib.contextmanager
-def _training_context(seed: int) -> Iterator[None]:
+def training_context(seed: int) -> Iterator[None]:
     """torch seeded and TorchRL's INFO chatter (spec checks, storage sizes) kept off the console (restored
     afterwards). The runner runs torch learners on one thread (base.torch_threads)."""
     import torch
@@ -217,7 +217,7 @@ class _TorchRLLearner:
     def learn(cls, task: TaskSpec, config: Any, seed: int, session: Any) -> "_TorchRLLearner":
         """Train until the session's budget is spent (the subclass's ``_learn``), torch seeded."""
         config.check()
-        with _training_context(seed):
+        with training_context(seed):
             return cls._learn(task, config, seed, session)
 
     def agents(self) -> list[ScaledPolicy]:
