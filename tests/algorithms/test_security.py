@@ -267,3 +267,17 @@ def test_a_run_folder_loads_with_the_saved_agents_of_the_new_format(runs):
         assert files == ["policy.json", "policy.pt", "state.json"]
         task, entry, agents, _ = load_agents(run)
         assert entry.name == name and len(agents) == task.keepers == 3
+
+
+@pytest.mark.parametrize("name", ["ippo", "mappo"])
+def test_a_pickle_payload_in_a_saved_multi_agent_actor_never_runs(tmp_path, capsys, train_tiny, name):
+    pytest.importorskip("torchrl")
+    marker = tmp_path / "pwned"
+    run = train_tiny(tmp_path / "run", name, seed=3)
+    ck = run / "checkpoint"
+    for tag, plant in (("raw", lambda p: p.write_bytes(pickle.dumps(Payload(marker)))),
+                       ("zipped", lambda p: torch.save(Payload(marker), p))):
+        plant(ck / "policy.pt")
+        _assert_refused(_load_paths(run, tmp_path, capsys, tag), tmp_path, tag,
+                        f"{ck / 'policy.pt'} is missing or not a {name} network (UnpicklingError")
+    assert not marker.exists()

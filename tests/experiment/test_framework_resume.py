@@ -125,3 +125,20 @@ def _rewrite_out(run):
         meta = json.loads(path.read_text())
         meta["config"]["out"] = str(run)
         path.write_text(json.dumps(meta))
+
+
+def test_a_pickle_payload_in_a_training_state_never_runs(tmp_path, capsys, killed_runs):
+    """train_state.pt is read weights-only: a pickled object planted there is refused, never run."""
+    import pathlib
+    import pickle
+
+    class Payload:
+        def __reduce__(self):
+            return (pathlib.Path.touch, (tmp_path / "pwned",))
+
+    run = tmp_path / "run"
+    shutil.copytree(killed_runs["dqn"], run)
+    _rewrite_out(run)
+    (run / "checkpoint" / "train_state.pt").write_bytes(pickle.dumps(Payload()))
+    _refused(run, capsys, "train_state.pt is missing or corrupt (UnpicklingError")
+    assert not (tmp_path / "pwned").exists()
