@@ -59,6 +59,13 @@ def check_seed(seed: Any, name: str = "seed") -> int | None:
     return int(seed)
 
 
+def check_options(options: Any) -> None:
+    """A reset's ``options``: the keepaway envs take none, so anything but None or an empty dict is refused
+    (gymnasium's ``Env.reset`` leaves their meaning to the env; ignoring them would hide a mistake)."""
+    if options is not None and options != {}:
+        raise ValueError(f"options: {options!r} is not supported; allowed: None (the keepaway envs take no reset options)")
+
+
 def make_task(task: TaskSpec | None, task_kwargs: dict[str, Any], owner: type) -> TaskSpec:
     """A TaskSpec from an instance or from TaskSpec keyword arguments (not both); ``owner`` is the env
     class whose unknown keywords are refused (:func:`check_keywords`)."""

@@ -10,8 +10,8 @@ from gymnasium import spaces
 
 from ..game import Decisions, Episode, Game
 from ..task import ConfigError, TaskSpec
-from .common import (check_action, check_render_mode, check_seed, check_teammates, end_info, env_state, load_env_state,
-                     make_task, make_teammates, observation_space, reward_scale)
+from .common import (check_action, check_options, check_render_mode, check_seed, check_teammates, end_info, env_state,
+                     load_env_state, make_task, make_teammates, observation_space, reward_scale)
 
 MODES = ("shared", "learner")
 
@@ -141,6 +141,7 @@ class KeepawayEnv(gym.Env):
     # -- gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         seed = check_seed(seed)
+        check_options(options)
         super().reset(seed=seed)
         if seed is not None or self.game is None:
             s = seed if seed is not None else int(self.np_random.integers(2**62))

@@ -144,7 +144,7 @@ class KeepawayAECEnv(_Keepers, AECEnv):
         self.agents = []
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> None:
-        seed = check_seed(seed)
+        seed = check_seed(seed)  # options are taken and ignored: PettingZoo's api_test passes arbitrary ones
         rng = np.random.default_rng(seed)
         self._field.start(seed, int(rng.integers(2**62)), self._running)
         self._running = True
@@ -265,7 +265,7 @@ class KeepawayParallelEnv(_Keepers, ParallelEnv):
         self.agents = [] if self._ended else list(self.possible_agents)
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
-        seed = check_seed(seed)
+        seed = check_seed(seed)  # options are taken and ignored: PettingZoo's api_test passes arbitrary ones
         rng = np.random.default_rng(seed)
         self._field.start(seed, int(rng.integers(2**62)), not self._ended)
         self._ended = False

@@ -14,7 +14,7 @@ from ..game import Episode, Game
 from ..sim import engine
 from ..sim.world import CYCLE, EP_NUMBER, EP_START, World, field_seeds
 from ..task import ConfigError, TaskSpec
-from .common import (check_render_mode, check_seed, end_info, env_state, load_env_state, make_task,
+from .common import (check_options, check_render_mode, check_seed, end_info, env_state, load_env_state, make_task,
                      observation_space, reward_scale)
 
 AUTORESET_MODES = (AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP)
@@ -82,6 +82,7 @@ class KeepawayVectorEnv(VectorEnv):
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         """Start all fields: a new batch for a seed (class docstring), else the next episode of every
         field (one in mid-episode is abandoned, §3.2)."""
+        check_options(options)
         if isinstance(seed, (list, tuple)):
             if len(seed) != self.num_envs:
                 raise ValueError(f"seed: {len(seed)} seeds given; expected {self.num_envs} (one per field) "

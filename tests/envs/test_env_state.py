@@ -91,3 +91,11 @@ def test_a_restored_parallel_env_plays_on_as_the_saved_one():
     a, _ = play(env, infos, 120, np.random.default_rng(1))
     b, _ = play(fresh, fresh_infos, 120, np.random.default_rng(1))
     _same(a, b)
+
+
+def test_the_gymnasium_envs_refuse_reset_options_they_cannot_honour():
+    """(The PettingZoo envs take and ignore them: PettingZoo's own api_test resets with arbitrary options.)"""
+    for env in (KeepawayEnv(), KeepawayVectorEnv(2, parallel=False)):
+        with pytest.raises(ValueError, match=r"options: \{'reset_mask': 1\} is not supported; allowed: None"):
+            env.reset(seed=0, options={"reset_mask": 1})
+        env.reset(seed=0, options={})  # an empty dict, as some wrappers pass, is taken
