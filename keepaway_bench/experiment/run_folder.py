@@ -144,6 +144,13 @@ class Terminated(KeyboardInterrupt):
 _SIGTERM = {"handled": False}  # set by RunFolder.guard once a Terminated has reached it
 
 
+def acknowledge_interrupt(e: BaseException) -> None:
+    """The code that caught ``e`` handles it: a Terminated is not sent again (sigterm_interrupts), so the
+    clean-up after it runs to its end."""
+    if isinstance(e, Terminated):
+        _SIGTERM["handled"] = True
+
+
 @contextmanager
 def sigterm_interrupts() -> Iterator[None]:
     """While the body runs, SIGTERM raises :class:`Terminated` in the main thread; outside the main
@@ -252,8 +259,7 @@ class RunFolder:
         try:
             yield
         except BaseException as e:
-            if isinstance(e, Terminated):
-                _SIGTERM["handled"] = True
+            acknowledge_interrupt(e)
             self.finish("interrupted" if isinstance(e, KeyboardInterrupt) else "failed",
                         error=f"{type(e).__name__}: {e}")
             raise

@@ -27,6 +27,7 @@ import shlex
 import shutil
 import signal
 import subprocess
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -212,11 +213,15 @@ def _last_line(path: Path) -> str:
     return lines[-1][:200] if lines else ""
 
 
+STOPPED = "stopped: the validation was interrupted"  # play_real's error when its ``stop`` event is set
+
+
 def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: float = 20, width: float = 20,
               keeper_policy: str = "hand", vision: int = 360, episodes: int = 10, out: str | Path = "real_game",
               timeout_s: float = 3600.0, *, player: str = "keepaway_player", port: int = 5800, rcg: bool = True,
               netns: bool = True, startup_s: float = 30.0, stall_s: float = 60.0,
-              min_episodes: int | None = None, fullstate: bool = False) -> RealGame:
+              min_episodes: int | None = None, fullstate: bool = False,
+              stop: threading.Event | None = None) -> RealGame:
     """Play one game until its .kwy holds `episodes + 1` episodes; returns the logs and how it ran.
 
     Binaries come from `<prefix>/bin` (`rcssserver`, and `player`: `keepaway_player`, or the
@@ -226,7 +231,8 @@ def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: flo
     keepaway_start + 4 s of client start-up), the server exits, or the game exceeds `timeout_s`.
     With `min_episodes`, a game that reaches `timeout_s` with at least that many kept episodes
     ends normally with the episodes it has (game.json says `stopped_at_timeout`). `fullstate`: see
-    `server_command`.
+    `server_command`. `stop` (set by another thread: the validation was interrupted) ends the game the
+    same way, within 0.1 s, with the GameError STOPPED.
     """
     if keeper_policy not in POLICIES:
         raise ValueError(f"keeper_policy={keeper_policy!r}: expected one of {POLICIES}")
@@ -267,6 +273,9 @@ def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: flo
     try:
         # 1. the server comes up and the clients start
         while error is None:
+            if stop is not None and stop.is_set():
+                error = STOPPED
+                break
             if (work / "pids").is_file() and "started" in (work / "pids").read_text():
                 break
             if sh.poll() is not None:
@@ -283,6 +292,9 @@ def play_real(prefix: str | Path, keepers: int = 3, takers: int = 2, length: flo
         t_start = time.monotonic()
         server_pid = _read_pids(work).get("server")
         while error is None:
+            if stop is not None and stop.is_set():
+                error = STOPPED
+                break
             n = _count_complete_lines(kwy)
             now = time.monotonic()
             if n > last[1]:

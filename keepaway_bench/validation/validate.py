@@ -34,6 +34,7 @@ import math
 import shutil
 import sys
 import tempfile
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -44,6 +45,7 @@ import pandas as pd
 
 from ..atomic import folder_beside, publish_folder
 from ..experiment.evaluate import play_fields
+from ..experiment.run_folder import acknowledge_interrupt, sigterm_interrupts
 from ..options import int_option, parse_options
 from ..render.rcg import open_log
 from ..sim import params as prm_mod
@@ -274,19 +276,27 @@ def real_games(cells: list[str], games: int, episodes: int, rcss: str, real: str
         names = ", ".join(n for _, _, n in to_play[:4]) + (" ..." if len(to_play) > 4 else "")
         raise ConfigError(f"validate: rcss: required to play the games that real={real or '(none)'} lacks: {names}")
     (work / "played").mkdir(parents=True, exist_ok=True)
+    stop = threading.Event()  # set when this thread is interrupted: every game stops its processes
 
     def play(job):
         cell, i, name = job
         pol, view = cell_parts(cell)
         g = play_real(rcss, keeper_policy=pol, vision=360 if view == "full" else int(view), fullstate=view == "full",
                       episodes=episodes, out=work / "played" / name, timeout_s=timeout_s,
-                      min_episodes=max(1, episodes // 2))
+                      min_episodes=max(1, episodes // 2), stop=stop)
         print(f"validate: {name}: {g.episodes} episodes, {g.cycles_per_s:.0f} cycles/s", file=sys.stderr)
         return cell, i, g.out
 
-    with ThreadPoolExecutor(max_workers=max(1, parallel)) as pool:
+    pool = ThreadPoolExecutor(max_workers=max(1, parallel))
+    try:
         for cell, i, path in pool.map(play, to_play):
             found[cell][i] = path
+    except BaseException as e:  # Ctrl-C, SIGTERM or a failed game: stop the others, wait for their clean-up
+        acknowledge_interrupt(e)
+        stop.set()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
     return {c: [p for p in v if p is not None] for c, v in found.items()}
 
 
@@ -434,7 +444,8 @@ def validate(args: list[str]) -> Path:
         shutil.rmtree(tmp / ".work", ignore_errors=True)
         (tmp / "validate.json").write_text(json.dumps(record, indent=2, default=str) + "\n")
         publish_folder(tmp, out)
-    except BaseException:
+    except BaseException as e:
+        acknowledge_interrupt(e)
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
@@ -447,7 +458,8 @@ def main(args: list[str]) -> int:
     from .server import GameError
 
     try:
-        out = validate(args)
+        with sigterm_interrupts():  # SIGTERM: the games' processes stopped, the temporary folder removed
+            out = validate(args)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -230,3 +230,32 @@ def test_real_game_few_episodes(tmp_path):
     assert g.rcg is not None and g.rcg.stat().st_size > 0
     assert g.cycles_per_s > 20
     assert sorted(p.name for p in tmp_path.iterdir()) == ["game"]
+
+
+@needs_unshare
+def test_sigterm_during_validate_stops_every_game_and_leaves_no_folder(tmp_path, fake_rcss):
+    """Two games at a time that never log an episode; SIGTERM: exit 143, every server and player stopped,
+    neither out= nor its temporary folder left."""
+    import signal
+    import subprocess
+    import sys
+
+    prefix = fake_rcss('echo "Hit CTRL-C to exit"; exec sleep 613', "exec sleep 614")
+    out = tmp_path / "val"
+    p = subprocess.Popen([sys.executable, "-m", "keepaway_bench.cli", "validate", f"rcss={prefix}", "suite=policies",
+                          "cells=hand360,hold360", "games=2", "episodes=2", "parallel=2", f"out={out}"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def game_processes() -> list[str]:
+        found = subprocess.run(["pgrep", "-f", "sleep 61[34]"], capture_output=True, text=True).stdout.split()
+        return [pid for pid in found if pid != str(p.pid)]
+
+    deadline = time.monotonic() + 120
+    while len(game_processes()) < 12 and p.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.1)  # 2 games x (server + 5 players) up
+    assert p.poll() is None and len(game_processes()) == 12
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 143, err
+    assert not out.exists() and not list(tmp_path.glob(".val.tmp-*"))
+    assert game_processes() == []
