@@ -8,6 +8,7 @@ received run folder is refused, never run), beside a JSON file that says what ne
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import pickle
@@ -15,7 +16,7 @@ import warnings
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
@@ -242,6 +243,16 @@ class TrainState:
                         if found[kind].get(name) != recorded[kind].get(name))
             raise ConfigError(f"resume: {folder}'s training state is not what {TRAIN_META} records ({what} differs)")
         return state
+
+
+@contextlib.contextmanager
+def restoring(kind: str) -> Iterator[None]:
+    """The body restores a TrainState into a ``kind`` run built as a new one: a state that does not fit it
+    (missing entries, other shapes, another network) is a one-line ConfigError."""
+    try:
+        yield
+    except (KeyError, ValueError, TypeError, RuntimeError, IndexError) as e:
+        raise ConfigError(f"resume: the checkpoint's training state does not fit this {kind} run ({one_line(e)})") from None
 
 
 def save_streams(state: TrainState) -> None:

@@ -47,9 +47,9 @@ from .common import (
     check_fields,
     feature_scale,
     load_weights,
-    one_line,
     read_policy_meta,
     restore_streams,
+    restoring,
     save_policy,
     save_streams,
 )
@@ -380,7 +380,7 @@ class _MARLPPO:
         their observations and deciders; returns the carried decisions. A state that does not fit this
         run is a one-line ConfigError."""
         scale = feature_scale(self.task)
-        try:
+        with restoring(self.KIND):
             loss.load_state_dict(st.tensors["loss"])
             optim.load_state_dict(st.tensors["optimizer"])
             for b, env in enumerate(envs):
@@ -393,9 +393,6 @@ class _MARLPPO:
             carried = {(int(b), int(k)): (cols[0][j], cols[1][j], int(cols[2][j]), int(cols[3][j]), float(cols[4][j]))
                        for j, (b, k) in enumerate(at)}
             restore_streams(st)
-        except (KeyError, ValueError, TypeError, RuntimeError, IndexError) as e:
-            raise ConfigError(f"resume: the checkpoint's training state does not fit this {self.KIND} run "
-                              f"({one_line(e)})") from None
         return carried
 
 

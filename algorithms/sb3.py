@@ -40,9 +40,9 @@ from .common import (
     check_fields,
     feature_scale,
     load_weights,
-    one_line,
     read_policy_meta,
     restore_streams,
+    restoring,
     save_policy,
     save_streams,
     scaled_env,
@@ -173,7 +173,7 @@ class _SB3Learner:
     def restore(self, model: Any, st: TrainState) -> None:
         """Set ``model`` (built as for a new run) to a train_state; state that does not fit this run (another
         network, task or config) is a one-line ConfigError."""
-        try:
+        with restoring(self.KIND):
             model.policy.load_state_dict(st.tensors["policy"])
             model.policy.optimizer.load_state_dict(st.tensors["optimizer"])
             self._env(model).load_state(st.arrays)
@@ -184,8 +184,6 @@ class _SB3Learner:
             model.action_space.np_random.bit_generator.state = st.meta["action_space"]
             self._restore_own(model, st)
             restore_streams(st)
-        except (KeyError, ValueError, TypeError, RuntimeError) as e:
-            raise ConfigError(f"resume: the checkpoint's training state does not fit this {self.KIND} run ({one_line(e)})") from None
 
     def agents(self) -> list[ScaledPolicy]:
         policy = ScaledPolicy(lambda x: self.policy.predict(x, deterministic=True)[0], feature_scale(self.task))

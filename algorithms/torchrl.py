@@ -47,9 +47,9 @@ from .common import (
     check_fields,
     feature_scale,
     load_weights,
-    one_line,
     read_policy_meta,
     restore_streams,
+    restoring,
     save_policy,
     save_streams,
     scaled_env,
@@ -247,7 +247,7 @@ class _TorchRLLearner:
         one-line ConfigError."""
         from tensordict import TensorDict
 
-        try:
+        with restoring(self.KIND):
             for k, v in parts.items():
                 v.load_state_dict(st.tensors[k])
             carrier = TensorDict.from_dict(st.tensors["carrier"], batch_size=collector._carrier.batch_size)
@@ -261,9 +261,6 @@ class _TorchRLLearner:
                 v.counter = int(st.meta["counters"][k])
             _keepaway_env(collector).load_state(st.arrays)
             restore_streams(st)
-        except (KeyError, ValueError, TypeError, RuntimeError) as e:
-            raise ConfigError(f"resume: the checkpoint's training state does not fit this {self.KIND} run "
-                              f"({one_line(e)})") from None
 
     @classmethod
     def load(cls, folder: Path, task: TaskSpec, config: Any) -> "_TorchRLLearner":
