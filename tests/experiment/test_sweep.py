@@ -167,7 +167,7 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
     assert main([command, "-m", f"+study={study}", *extra, f"hydra.sweep.dir={sweep}"]) == 0
     jobs = _jobs(sweep)
     assert jobs and all(j["status"] == "complete" and j["command"] == command for j in jobs)
-    expected = {"vision": 3, "field_size": 3, "scaling": 6, "learners": 5, "compare": 5, "benchmarks": 9, "state_vars": 11,
+    expected = {"vision": 3, "field_size": 3, "scaling": 6, "learners": 7, "compare": 7, "benchmarks": 9, "state_vars": 11,
                 "handcoded_tuning": 3, "pretrained_teammates": 2, "transfer": 2}[study]
     assert len(jobs) == expected
     capsys.readouterr()
@@ -184,9 +184,9 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
     if study == "field_size":
         assert sorted(board["task"].str.split("/").str[0]) == ["3v2-15x15", "3v2-20x20", "3v2-25x25"]
     if study == "learners":
-        assert sorted(board["algorithm"]) == ["dqn", "ppo", "sarsa", "torchrl_dqn", "torchrl_ppo"]
+        assert sorted(board["algorithm"]) == ["dqn", "ippo", "mappo", "ppo", "sarsa", "torchrl_dqn", "torchrl_ppo"]
     if study == "compare":
-        learners = ["dqn", "ppo", "sarsa", "torchrl_dqn", "torchrl_ppo"]
+        learners = ["dqn", "ippo", "mappo", "ppo", "sarsa", "torchrl_dqn", "torchrl_ppo"]
         assert sorted(board["algorithm"]) == sorted(learners + [f"{x} (frozen eval)" for x in learners])
         assert (board.loc[board["kind"] == "eval", "fields"] == 4).all()
     if study == "state_vars":  # one row per input set, named by it
