@@ -110,6 +110,20 @@ def keeper_nets(n_in: int, n_out: int, n: int, net_arch: list, shared: bool) -> 
     return KeeperNets()
 
 
+def sample_actions(actor: Any, x: np.ndarray, keepers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Actions drawn from the actor's distribution for observations ``x`` of ``keepers``, and their
+    log-probabilities. Drawn, not the most likely: a ProbabilisticActor called outside a collector takes
+    its distribution's mode unless the exploration type says otherwise."""
+    import torch
+    from tensordict import TensorDict
+    from tensordict.nn import InteractionType, set_interaction_type
+
+    with torch.no_grad(), set_interaction_type(InteractionType.RANDOM):
+        td = actor(TensorDict({"observation": torch.from_numpy(x), "keeper": torch.from_numpy(keepers)},
+                              batch_size=[len(keepers)]))
+    return td["action"].numpy(), td["action_log_prob"].numpy()
+
+
 class _Rollout:
     """The decisions of one rollout and how their transitions ended.
 
@@ -226,7 +240,6 @@ class _MARLPPO:
     @classmethod
     def _learn(cls, task: TaskSpec, c: IPPOConfig, seed: int, session: Any) -> "_MARLPPO":
         import torch
-        from tensordict import TensorDict
         from tensordict.nn import TensorDictModule
         from torchrl.data import Categorical as CategoricalSpec
         from torchrl.modules import ProbabilisticActor, ValueOperator
@@ -284,10 +297,7 @@ class _MARLPPO:
             for _ in range(c.n_steps):
                 fields, keepers = np.nonzero(deciding)
                 x = obs[fields, keepers]
-                with torch.no_grad():
-                    td = actor(TensorDict({"observation": torch.from_numpy(x), "keeper": torch.from_numpy(keepers)},
-                                          batch_size=[len(keepers)]))
-                acts, logps = td["action"].numpy(), td["action_log_prob"].numpy()
+                acts, logps = sample_actions(actor, x, keepers)
                 for j, (b, k) in enumerate(zip(fields, keepers)):
                     i = roll.add(x[j], critic_input(b, x[j]), int(k), int(acts[j]), float(logps[j]))
                     if ended_at[b, k] >= 0:

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from keepaway_bench.algorithms.marl import IPPO, MAPPO, _Rollout
+from keepaway_bench.algorithms.marl import IPPO, MAPPO, _Rollout, keeper_nets, sample_actions
 from keepaway_bench.cli import main
 from keepaway_bench.envs.pettingzoo_env import KeepawayParallelEnv
 from keepaway_bench.task import TaskSpec
@@ -89,3 +89,25 @@ def test_bad_mappo_settings_are_one_line_and_write_nothing(tmp_path, capsys, ext
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1, err
     assert not out.exists()
+
+
+def test_training_draws_its_actions_from_the_policy_not_its_mode():
+    """The collection draws each action (a ProbabilisticActor called outside a collector would take the
+    mode: an untrained actor then holds or passes the same way every time), with its log-probability."""
+    import torch
+    from tensordict.nn import TensorDictModule
+    from torchrl.data import Categorical
+    from torchrl.modules import ProbabilisticActor
+
+    torch.manual_seed(0)
+    net = keeper_nets(13, 3, 3, [16], shared=True)
+    actor = ProbabilisticActor(TensorDictModule(net, in_keys=["observation", "keeper"], out_keys=["logits"]),
+                               in_keys=["logits"], spec=Categorical(3), return_log_prob=True,
+                               distribution_class=torch.distributions.Categorical)
+    x = np.full((600, 13), 0.3, dtype=np.float32)
+    keepers = np.zeros(600, dtype=np.int64)
+    acts, logps = sample_actions(actor, x, keepers)
+    probs = torch.softmax(net(torch.from_numpy(x[:1]), torch.tensor([0])), -1)[0].detach().numpy()
+    counts = np.bincount(acts, minlength=3) / 600
+    assert np.all(np.abs(counts - probs) < 0.07), (counts, probs)
+    assert np.allclose(logps, np.log(probs[acts]), atol=1e-5)
