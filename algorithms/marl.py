@@ -60,19 +60,19 @@ from .torchrl import training_context
 class IPPOConfig(AlgorithmConfig):
     """IPPO / MAPPO settings (configs/algorithm/{ippo,mappo}.yaml say where each default comes from)."""
 
-    n_envs: int = 10
-    n_steps: int = 600  # env steps (decision cycles) per field per rollout
-    learning_rate: float = 5e-5
-    adam_eps: float = 1e-6
-    minibatch_size: int = 400
-    minibatch_iters: int = 45  # minibatches per rollout, drawn without replacement pass after pass
+    n_envs: int = 32
+    n_steps: int = 200  # env steps (decision cycles) per field per rollout
+    learning_rate: float = 5e-4
+    adam_eps: float = 1e-5
+    minibatch_size: int = 6400
+    minibatch_iters: int = 15  # minibatches per rollout, drawn without replacement pass after pass
     gamma: float = 1.0
-    gae_lambda: float = 0.9
+    gae_lambda: float = 0.95
     clip_epsilon: float = 0.2
-    entropy_coeff: float = 0.0
+    entropy_coeff: float = 0.01
     critic_coeff: float = 1.0
-    max_grad_norm: float = 5.0
-    net_arch: list = field(default_factory=lambda: [256, 256])
+    max_grad_norm: float = 10.0
+    net_arch: list = field(default_factory=lambda: [64, 64])
 
     def check(self) -> None:
         check_fields(self, positive=("learning_rate", "adam_eps", "clip_epsilon", "max_grad_norm"),
