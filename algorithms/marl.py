@@ -9,8 +9,10 @@ default, ``share_policy_params``) one network for all, with the keeper's one-hot
 
 - ``ippo``: each keeper's critic sees its own state vector (the actor's input).
 - ``mappo``: one centralised critic sees the global state (``KeepawayParallelEnv.state()``: the true
-  positions of every player and the ball's position and velocity, in the region's fixed frame) with the
-  deciding keeper's one-hot index; only in training, the saved agent is the actor alone.
+  positions of every player and the ball's position and velocity, in the region's fixed frame), by
+  default with the deciding keeper's own state vector beside it (``critic_obs``: Yu et al. 2022's
+  agent-specific global state), and the keeper's one-hot index; only in training, the saved agent is the
+  actor alone.
 
 SMDP-correct (§9.2, §13): a keeper's transition runs from one of its decisions to its next one (or to the
 episode end), and its reward is the time between them (the PettingZoo env's per-keeper reward, in
@@ -82,7 +84,14 @@ class IPPOConfig(AlgorithmConfig):
 
 @dataclass
 class MAPPOConfig(IPPOConfig):
-    """MAPPO settings: IPPO's (the critic's input is what differs)."""
+    """MAPPO settings: IPPO's, and what the centralised critic sees beside the global state."""
+
+    critic_obs: bool = True  # the deciding keeper's state vector too (Yu et al. 2022's agent-specific global state)
+
+    def check(self) -> None:
+        super().check()
+        if not isinstance(self.critic_obs, bool):
+            raise ConfigError(f"algorithm.critic_obs: {self.critic_obs!r} is not allowed; allowed: true, false")
 
 
 def keeper_nets(n_in: int, n_out: int, n: int, net_arch: list, shared: bool) -> Any:
@@ -251,7 +260,8 @@ class _MARLPPO:
         shared = session.sharing == "shared"
         envs = [KeepawayParallelEnv(task, on_episode_end=session.record, field=b) for b in range(B)]
         scale = feature_scale(task)
-        n_critic = envs[0].state_space.shape[0] if cls.CRITIC == "global" else task.n_features
+        with_obs = cls.CRITIC == "local" or c.critic_obs
+        n_critic = (envs[0].state_space.shape[0] if cls.CRITIC == "global" else 0) + (task.n_features if with_obs else 0)
         actor_net = keeper_nets(task.n_features, n, n, c.net_arch, shared)
         # MAPPO's critic is one for all keepers (it sees the whole field); IPPO's follows agents=
         critic_net = keeper_nets(n_critic, 1, n, c.net_arch, shared or cls.CRITIC == "global")
@@ -269,7 +279,9 @@ class _MARLPPO:
             return (o / scale).astype(np.float32)
 
         def critic_input(b: int, x: np.ndarray) -> np.ndarray:
-            return envs[b].state() if cls.CRITIC == "global" else x
+            if cls.CRITIC == "local":
+                return x
+            return np.concatenate([envs[b].state(), x]) if with_obs else envs[b].state()
 
         # per field: the keepers' observations and who decides in the current cycle
         obs = np.zeros((B, n, task.n_features), dtype=np.float32)

@@ -21,3 +21,5 @@ entropy_coeff: 0.01     # on-policy entropy_coef
 critic_coeff: 1.0       # on-policy value_loss_coef (an l2 loss here)
 max_grad_norm: 10.0     # on-policy max_grad_norm
 net_arch: [64, 64]      # on-policy hidden_size 64, layer_N 1 (two hidden layers)
+critic_obs: true        # the critic sees the deciding keeper's state vector beside the global state: on-policy's
+                        # agent-specific global state (Yu et al. 2022); false: the global state alone

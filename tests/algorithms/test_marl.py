@@ -111,3 +111,12 @@ def test_training_draws_its_actions_from_the_policy_not_its_mode():
     counts = np.bincount(acts, minlength=3) / 600
     assert np.all(np.abs(counts - probs) < 0.07), (counts, probs)
     assert np.allclose(logps, np.log(probs[acts]), atol=1e-5)
+
+
+def test_mappo_critic_obs_must_be_a_flag(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "algorithm=mappo", "algorithm.critic_obs=maybe", "budget.sim_hours=0.01", "progress=false",
+                 f"out={out}"]) == 2
+    err = capsys.readouterr().err
+    assert "algorithm.critic_obs: 'maybe' is not allowed; allowed: true, false" in err and err.count("\n") == 1
+    assert not out.exists()
