@@ -236,8 +236,8 @@ class TrainState:
             raise ConfigError(f"resume: {folder / TRAIN_META} is the training state of {meta.get('algorithm')!r}, "
                               f"not of this {algorithm!r} run")
         state = cls(tensors, arrays, {k: v for k, v in meta.items() if k != "layout"})
-        if state.layout() != meta["layout"]:
-            found, recorded = state.layout(), meta["layout"]
+        found, recorded = state.layout(), meta["layout"]
+        if found != recorded:
             what = next(f"{kind} {name}" for kind in ("arrays", "tensors")
                         for name in sorted(set(found[kind]) | set(recorded[kind]))
                         if found[kind].get(name) != recorded[kind].get(name))

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from ..game import saved_array
 from ..task import ConfigError, TaskSpec
 from .base import AlgorithmConfig
 from .common import (
@@ -238,7 +239,7 @@ class SB3DQN(_SB3Learner):
     def _restore_own(self, model: Any, st: TrainState) -> None:
         buf = model.replay_buffer
         for k in self.BUFFER:
-            _copy_array(getattr(buf, k), st.arrays[f"buffer_{k}"], f"buffer_{k}")
+            getattr(buf, k)[...] = saved_array(st.arrays, f"buffer_{k}", getattr(buf, k))
         buf.pos, buf.full = int(st.meta["buffer"]["pos"]), bool(st.meta["buffer"]["full"])
         monitor = model.env.envs[0]
         monitor.rewards = list(st.meta["monitor_rewards"])
@@ -279,8 +280,8 @@ class SB3PPO(_SB3Learner):
 
     def _restore_own(self, model: Any, st: TrainState) -> None:
         adapter = model.env.venv
-        _copy_array(adapter._returns, st.arrays["sb3_returns"], "sb3_returns")
-        _copy_array(adapter._lengths, st.arrays["sb3_lengths"], "sb3_lengths")
+        adapter._returns[...] = saved_array(st.arrays, "sb3_returns", adapter._returns)
+        adapter._lengths[...] = saved_array(st.arrays, "sb3_lengths", adapter._lengths)
         adapter._reset_seeds()  # the first reset, which seeds, is behind the saved run
 
     @classmethod
@@ -299,13 +300,6 @@ class SB3PPO(_SB3Learner):
                     ent_coef=c.ent_coef, vf_coef=c.vf_coef, max_grad_norm=c.max_grad_norm,
                     policy_kwargs=cls._policy_kwargs(c), seed=seed, device="cpu", verbose=0)
         return cls._learn(model, task, c, session)
-
-
-def _copy_array(dst: np.ndarray, src: np.ndarray, name: str) -> None:
-    """dst[...] = src for a saved array of dst's shape and dtype (ValueError naming it otherwise)."""
-    if src.shape != dst.shape or src.dtype != dst.dtype:
-        raise ValueError(f"{name}: shape {src.shape} {src.dtype}, expected {dst.shape} {dst.dtype}")
-    dst[...] = src
 
 
 def scaled_vec_env(venv: Any, scale: np.ndarray) -> Any:

@@ -21,7 +21,7 @@ PettingZoo and vector environments in ``keepaway_bench.envs`` are thin adapters 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 from numba import njit
@@ -128,9 +128,7 @@ class Game:
             optional = name == "game_decisions" or name.removeprefix("game_") in self._ADVANCE_OUTPUTS
             if optional and name not in arrays:
                 continue
-            src = np.asarray(arrays[name])
-            if src.shape != dst.shape or src.dtype != dst.dtype:
-                raise ValueError(f"{name}: shape {src.shape} {src.dtype}, expected {dst.shape} {dst.dtype}")
+            src = saved_array(arrays, name, dst)
             if name == "game_decisions":
                 self.decisions = int(src)
             else:
@@ -248,6 +246,15 @@ class Game:
                     a = agent.start_episode(d.obs[i]) if d.first[i] else agent.step(float(d.keeper_reward[i]), d.obs[i])
                     acts[i] = as_action(a, n, int(k))
                 self.act(d.fields, d.keeper, acts)
+
+
+def saved_array(arrays: Mapping[str, Any], name: str, like: Any) -> np.ndarray:
+    """``arrays[name]``, an array of a saved state, checked against ``like`` (the array or value it
+    restores): KeyError if it is missing, ValueError naming it if its shape or dtype differ."""
+    src, like = np.asarray(arrays[name]), np.asarray(like)
+    if src.shape != like.shape or src.dtype != like.dtype:
+        raise ValueError(f"{name}: shape {src.shape} {src.dtype}, expected {like.shape} {like.dtype}")
+    return src
 
 
 def ended_episode(world: World, b: int) -> Episode:

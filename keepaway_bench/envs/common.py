@@ -11,7 +11,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..algorithms import base, registry
-from ..game import Episode
+from ..game import Episode, saved_array
 from ..task import ConfigError, TaskSpec
 
 REWARD_UNITS = {"seconds": 0.1, "cycles": 1.0}  # one cycle is 100 ms (§3.2)
@@ -175,10 +175,7 @@ def load_env_state(env: Any, arrays: Any, own: tuple[str, ...], new_game: Any) -
     ValueError naming it; then nothing of the env's own attributes has changed."""
     values = {}
     for name in own:
-        key, old = f"env_{name.lstrip('_')}", np.array(getattr(env, name))
-        src = np.asarray(arrays[key])
-        if src.shape != old.shape or src.dtype != old.dtype:
-            raise ValueError(f"{key}: shape {src.shape} {src.dtype}, expected {old.shape} {old.dtype}")
+        src = saved_array(arrays, f"env_{name.lstrip('_')}", getattr(env, name))
         values[name] = src.copy() if src.ndim else src.item()
     if env.game is None:
         env.game = new_game()

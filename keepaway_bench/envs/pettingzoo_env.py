@@ -30,7 +30,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import AECEnv, ParallelEnv
 
-from ..game import Episode, Game
+from ..game import Episode, Game, saved_array
 from ..sim.world import REASON_CHARS
 from ..task import TaskSpec
 from .common import check_action, check_render_mode, check_seed, make_task, observation_space, reward_scale
@@ -250,12 +250,9 @@ class KeepawayParallelEnv(_Keepers, ParallelEnv):
     def load_state(self, arrays: Any) -> None:
         """Continue from :meth:`state_arrays` (KeyError or ValueError naming a missing or mis-shaped array)."""
         f = self._field
-        own = {k: np.asarray(arrays[k]) for k in ("env_obs", "env_reward", "env_deciders", "env_ended")}
-        for k, v in (("env_obs", f.obs), ("env_reward", f.reward)):
-            if own[k].shape != v.shape:
-                raise ValueError(f"{k}: shape {own[k].shape}, expected {v.shape}")
-        if own["env_deciders"].shape != (self.task.keepers,):
-            raise ValueError(f"env_deciders: shape {own['env_deciders'].shape}, expected ({self.task.keepers},)")
+        own = {k: saved_array(arrays, k, like) for k, like in (
+            ("env_obs", f.obs), ("env_reward", f.reward), ("env_deciders", np.zeros(self.task.keepers, dtype=np.bool_)),
+            ("env_ended", np.array(self._ended)))}
         if f.game is None:
             f.game = Game(self.task, 0, first_field=f.field, on_episode_end=f.on_episode_end)
         f.game.load_state(arrays)
