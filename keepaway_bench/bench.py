@@ -4,7 +4,10 @@
   * B = 1 field on one core;
   * a batch of B fields spread over all cores (numba prange);
   * the cost of one cycle relative to `full` perception (B = 1);
-  * the first-call compile time, measured in a fresh process with an empty numba cache.
+  * the first-call compile time, measured in a fresh process with an empty numba cache;
+  * with physics=pymunk (in the default list), the same for the pymunk backend (task.physics=pymunk,
+    docs/physics.md), over ``pymunk_cycles`` cycles: its pymunk step runs in Python, one field after
+    another, so a batch gains only in the compiled part.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from .options import parse_options
 from .sim import engine
 from .sim.native_policy import POLICY_HANDCODED
 from .sim.world import CYCLE, World, field_seeds
-from .task import PERCEPTIONS, ConfigError, TaskSpec
+from .task import PERCEPTIONS, PHYSICS_BACKENDS, ConfigError, TaskSpec
 
 _COMPILE_SNIPPET = (
     "import time; t0 = time.time();"
@@ -58,17 +61,26 @@ def cycles_per_second(task: TaskSpec, batch: int, cycles: int, parallel: bool, s
 
 def main(args: list[str]) -> int:
     opts = parse_options(args, {"cycles": "300000", "batch": "64", "compile": "true",
-                                "perception": ",".join(PERCEPTIONS)}, "bench")
-    try:
-        cycles, batch = int(opts["cycles"]), int(opts["batch"])
-    except ValueError:
-        raise ConfigError("bench: cycles and batch must be integers") from None
-    if cycles < 1 or batch < 1:
-        raise ConfigError("bench: cycles and batch must be >= 1")
+                                "perception": ",".join(PERCEPTIONS), "physics": ",".join(PHYSICS_BACKENDS),
+                                "pymunk_cycles": "60000"}, "bench")
+    counts = {}
+    for name in ("cycles", "batch", "pymunk_cycles"):
+        try:
+            counts[name] = int(opts[name])
+        except ValueError:
+            counts[name] = 0
+        if counts[name] < 1:
+            raise ConfigError(f"bench: {name}: {opts[name]!r} is not allowed; allowed: integers >= 1")
+    batch = counts["batch"]
     modes = opts["perception"].split(",")
     for mode in modes:
         if mode not in PERCEPTIONS:
             raise ConfigError(f"bench: perception={mode!r} is unknown; allowed: {', '.join(PERCEPTIONS)} "
+                              "(comma-separated)")
+    backends = opts["physics"].split(",")
+    for physics in backends:
+        if physics not in PHYSICS_BACKENDS:
+            raise ConfigError(f"bench: physics={physics!r} is unknown; allowed: {', '.join(PHYSICS_BACKENDS)} "
                               "(comma-separated)")
     base = TaskSpec()
     threads = numba.config.NUMBA_NUM_THREADS
@@ -77,14 +89,18 @@ def main(args: list[str]) -> int:
           f"numba {numba.__version__} ({threads} threads), numpy {np.__version__}")
     if opts["compile"].lower() in ("1", "true", "yes"):
         print(f"first call (import + compile, empty cache): {compile_seconds():.1f} s")
-    one: dict[str, float] = {}
-    for mode in modes:
-        task = TaskSpec(perception=mode)
-        one[mode] = cycles_per_second(task, 1, cycles, parallel=False)
-        many = cycles_per_second(task, batch, cycles * 2, parallel=True)
-        line = (f"{task.name}: B=1, one core {one[mode]:,.0f} cycles/s; "
-                f"B={batch}, {threads} threads {many:,.0f} cycles/s")
-        if "full" in one and mode != "full":
-            line += f"; {one['full'] / one[mode]:.2f}x the cost of a full-perception cycle"
-        print(line)
+    one: dict[tuple[str, str], float] = {}
+    for physics in backends:
+        cycles = counts["pymunk_cycles" if physics == "pymunk" else "cycles"]
+        for mode in modes:
+            task = TaskSpec(perception=mode, physics=physics)
+            one[physics, mode] = cycles_per_second(task, 1, cycles, parallel=False)
+            many = cycles_per_second(task, batch, cycles * 2, parallel=True)
+            line = (f"{task.name}: B=1, one core {one[physics, mode]:,.0f} cycles/s; "
+                    f"B={batch}, {threads} threads {many:,.0f} cycles/s")
+            if (physics, "full") in one and mode != "full":
+                line += f"; {one[physics, 'full'] / one[physics, mode]:.2f}x the cost of a full-perception cycle"
+            if physics != "rcss" and ("rcss", mode) in one:
+                line += f"; {one['rcss', mode] / one[physics, mode]:.1f}x the cost of an rcss cycle"
+            print(line)
     return 0

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from importlib import resources
 from typing import Any
 
@@ -16,6 +16,10 @@ PROFILES = ("classic", "modern")
 PERCEPTIONS = ("full", "unrestricted", "narrow")
 SEE_PHASES = ("random", "aligned")
 VERSIONS = (0, 1)  # the dynamics (TaskSpec.version)
+PHYSICS_BACKENDS = ("rcss", "pymunk")
+# pymunk's rigid contacts (docs/physics.md): the restitution and the Coulomb friction of every contact
+# between two objects; modelling choices, not measurements
+CONTACT_DEFAULTS = {"contact_elasticity": 0.1, "contact_friction": 0.5}
 CYCLES_PER_SECOND = 10  # one server cycle is 100 ms (§2.3): an episode of d cycles lasts d / CYCLES_PER_SECOND s
 CYCLES_PER_HOUR = 36000  # one simulated hour (§3.2)
 # the pitch (spec §2.1: |x| <= 52.5, |y| <= 34): a larger region has play the skills cannot follow off the
@@ -59,6 +63,13 @@ class TaskSpec:
         each change and its evidence; version 1 may still change until issue 16 is closed). 0: as the spec
         gives them, before the comparison with the real server (every result committed before the default
         changed, the `-v0` env ids). The configuration name ends in `/v1` for version 1.
+    physics: the step that moves the objects. `rcss` (default): the soccer server's (§5: decay, noise,
+        overlaps pushed apart and velocities times -0.1). `pymunk`: the same commands, speed caps, noise
+        and decay, but objects move in a pymunk (Chipmunk) space and overlaps are rigid contacts between
+        circles with the server's sizes and masses in proportion to their areas (docs/physics.md). The
+        players' skills still predict with the server's model. The configuration name ends in `/pymunk`.
+    contact_elasticity, contact_friction: the restitution and the friction of pymunk's contacts, null
+        for the defaults (0.1 and 0.5; docs/physics.md); only with physics=pymunk.
     """
 
     keepers: int = 3
@@ -75,6 +86,9 @@ class TaskSpec:
     communication: bool = True
     see_phase: str = "random"
     version: int = 1
+    physics: str = "rcss"
+    contact_elasticity: float | None = None
+    contact_friction: float | None = None
 
     def __post_init__(self) -> None:
         _check_int("task.keepers", self.keepers, 3, 11)
@@ -94,6 +108,19 @@ class TaskSpec:
             raise ConfigError(f"task.see_phase: {self.see_phase!r} is unknown; allowed: {', '.join(SEE_PHASES)}")
         if isinstance(self.version, bool) or self.version not in VERSIONS:
             raise ConfigError(f"task.version: {self.version!r} is unknown; allowed: {', '.join(map(str, VERSIONS))}")
+        if self.physics not in PHYSICS_BACKENDS:
+            raise ConfigError(f"task.physics: {self.physics!r} is unknown; allowed: {', '.join(PHYSICS_BACKENDS)}")
+        for name, (lo, hi) in (("contact_elasticity", (0.0, 1.0)), ("contact_friction", (0.0, 10.0))):
+            v = getattr(self, name)
+            if v is None:
+                continue
+            if self.physics != "pymunk":
+                raise ConfigError(f"task.{name}: {v!r} acts only with task.physics=pymunk (the server's collisions "
+                                  f"push overlaps apart, §5.7); this task has {self.physics!r}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
+                raise ConfigError(f"task.{name}: {v!r} is not allowed; allowed: a number in [{lo:g}, {hi:g}], "
+                                  f"or null ({CONTACT_DEFAULTS[name]:g})")
+            object.__setattr__(self, name, float(v))
         _check_int("task.turnover_cycles", self.turnover_cycles, 1, 1000)
         r = self.possession_radius
         if isinstance(r, bool) or not isinstance(r, (int, float)) or not (0 < r <= 10):
@@ -141,8 +168,25 @@ class TaskSpec:
     @property
     def name(self) -> str:
         """Full configuration name of §3.1, e.g. `3v2-20x20/classic/unrestricted` (version 0); `/v1`
-        appended for version 1 of the dynamics (the default: `3v2-20x20/modern/unrestricted/v1`)."""
-        return f"{self.task_id}/{self.profile}/{self.perception}" + (f"/v{self.version}" if self.version else "")
+        appended for version 1 of the dynamics (the default: `3v2-20x20/modern/unrestricted/v1`), and
+        `/pymunk` for the pymunk backend."""
+        return (f"{self.task_id}/{self.profile}/{self.perception}" + (f"/v{self.version}" if self.version else "")
+                + (f"/{self.physics}" if self.physics != "rcss" else ""))
+
+    def with_physics(self, physics: str) -> "TaskSpec":
+        """The same task under another physics backend (a trained policy evaluated under the other one):
+        the contact fields are dropped when leaving pymunk, and take their defaults when entering it."""
+        if physics not in PHYSICS_BACKENDS:
+            raise ConfigError(f"physics: {physics!r} is unknown; allowed: {', '.join(PHYSICS_BACKENDS)}")
+        if physics == self.physics:
+            return self
+        return replace(self, physics=physics, contact_elasticity=None, contact_friction=None)
+
+    def contact(self, name: str) -> float:
+        """The acting value of a contact field (``contact_elasticity``, ``contact_friction``) under pymunk:
+        the explicit one, or its default (CONTACT_DEFAULTS)."""
+        v = getattr(self, name)
+        return CONTACT_DEFAULTS[name] if v is None else v
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -103,6 +103,8 @@ def train_fused(game: Game, agents: list[SarsaAgent], stacked: dict[str, np.ndar
     """Episodes of one fused run (see _run); the game must be at an episode boundary (nothing pending)."""
     if game.B != 1 or game.pending.any():
         raise RuntimeError("train_fused: needs one field at an episode boundary")
+    if game.world.pymunk is not None:
+        raise RuntimeError("train_fused: the fused loop runs the server's physics only (task.physics=rcss)")
     w = game.world
     out = np.zeros((max_episodes, 4), dtype=np.int64)
     a0 = agents[0]

@@ -78,7 +78,13 @@ class Run:
     def __post_init__(self) -> None:
         self.kind = "train" if self.meta["command"] == "train" and not self.final_eval else "eval"
         frozen = self.final_eval or (self.kind == "eval" and isinstance(self.meta.get("trained"), dict))
-        self.algorithm = str(self.meta["algorithm"]) + (FROZEN if frozen else "")
+        self.algorithm = str(self.meta["algorithm"])
+        if frozen:  # a policy evaluated under another physics backend than it was trained under (eval physics=)
+            trained_under = self.meta["trained"].get("physics")
+            task_cfg = (self.meta.get("config") or {}).get("task") or {}
+            if trained_under is not None and trained_under != task_cfg.get("physics", "rcss"):
+                self.algorithm += f" (trained under {trained_under})"
+            self.algorithm += FROZEN
         if self.meta["command"] == "tune":  # the final evaluation of a tuning sweep (spec §11, step 4)
             chosen = self.meta.get("selected") or {}
             order = ["hold_distance", "dist_weight", "hold_score"]  # spec §11's order

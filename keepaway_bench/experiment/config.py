@@ -35,6 +35,7 @@ class EvalConfig:
     seed: int = 0  # the run's seed (its fields and learners follow from it)
     out: Optional[str] = None  # run folder; default outputs/eval/<task>/<algorithm>/<time>
     run: Optional[str] = None  # a train run folder: evaluate its saved agents (its own task and algorithm)
+    physics: Optional[str] = None  # with run: evaluate them under this physics backend (rcss | pymunk); null: the run's
     progress: bool = True  # a progress bar on stderr
     native: bool = True  # use the compiled policy path when the algorithm has one
 

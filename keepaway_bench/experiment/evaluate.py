@@ -139,7 +139,10 @@ def merged_rows(per_field: list[list[Episode]], wall_s: dict[tuple[int, int], fl
 
 
 def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, AlgorithmEntry, Any]:
-    """The task and the benchmark policy of an eval config (run_eval checks the counts first)."""
+    """The task and the benchmark policy of an eval config without ``run`` (run_eval checks the counts first)."""
+    if cfg.get("physics") is not None:
+        raise ConfigError(f"physics: {cfg['physics']!r} acts only with run=<train run folder> (a trained "
+                          "policy under another backend); for a benchmark policy set task.physics")
     task = TaskSpec.from_mapping(cfg["task"])
     entry, agent_cfg = resolve_algorithm(cfg, learner=False, task=task)
     return task, entry, agent_cfg
@@ -149,7 +152,9 @@ def check_eval(cfg: dict[str, Any]) -> None:
     """What run_eval checks before a run folder is made (with ``run``: the saved agents load)."""
     check_counts(cfg)
     if cfg.get("run"):
-        load_agents(Path(cfg["run"]))
+        task = load_agents(Path(cfg["run"]))[0]
+        if cfg.get("physics") is not None:
+            task.with_physics(cfg["physics"])
     else:
         validate(cfg)
 
@@ -221,7 +226,13 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
             print(f"warning: run: {cfg['run']} is {trained['status']}, not complete; evaluating its "
                   f"{trained['checkpoint']}/ at {trained['sim_hours']:.4g} simulated hours "
                   f"({trained['episodes']} episodes)", file=sys.stderr)
-        cfg = {**cfg, "task": trained.pop("task"), "algorithm": trained.pop("algorithm")}
+        task_cfg = trained.pop("task")
+        trained["physics"] = task.physics  # the backend it was trained under (the leaderboard's label)
+        if cfg.get("physics") is not None:  # the policy trained under one backend, evaluated under another
+            task = task.with_physics(cfg["physics"])
+            task_cfg = {**task_cfg, "physics": task.physics, "contact_elasticity": task.contact_elasticity,
+                        "contact_friction": task.contact_friction}
+        cfg = {**cfg, "task": task_cfg, "algorithm": trained.pop("algorithm")}
         first_field = EVAL_FIELD
         policy, prm, source = POLICY_EXTERNAL, None, {"trained": trained}
     else:

@@ -404,7 +404,7 @@ class Trainer:
     def _fusable(self) -> bool:
         """The fused loop runs keepers of one Sarsa input set and tiling (frozen teammates of the same
         config included); other teams take the generic path."""
-        if not self.entry.fused:
+        if not self.entry.fused or self.task.physics != "rcss":  # pymunk steps in Python (sim/pymunk_physics.py)
             return False
         a0 = self.agents[0]
         return all(type(a) is type(a0) and np.array_equal(a.inputs, a0.inputs) and np.array_equal(a.widths, a0.widths)

@@ -7,6 +7,10 @@ it stops with an event (``world.fi[b, EVENT]``):
   vectors, computed from their own beliefs (§10), are in ``world.obs[b]``. Write their actions with :func:`set_actions` before the next call.
 * ``EV_END``: the episode ended (the ``LAST_*`` columns of ``world.fi[b]``) and the field was reset.
 
+Under ``task.physics=pymunk`` the compiled loop stops every field once per cycle (``EV_PHYSICS``) after
+the commands are applied, :func:`advance` moves it in its pymunk space (sim/pymunk_physics.py) and the
+loop finishes the cycle (decay, referees); the events a caller sees are the same.
+
 ``world.fi[b, ELAPSED]`` holds the cycles field b advanced in the call.
 
 With a native policy (POLICY_RANDOM, POLICY_ALWAYS_HOLD, POLICY_HANDCODED) the keepers' decisions
@@ -27,6 +31,8 @@ from .params import (
     N_KEEPERS,
     N_TAKERS,
     PERCEPTION,
+    PHYSICS,
+    PHYSICS_PYMUNK,
     PERCEPTION_FULL,
     VERSION,
 )
@@ -44,6 +50,7 @@ from .world import (
     EV_DECISION,
     EV_END,
     EV_NONE,
+    EV_PHYSICS,
     EVENT,
     PENDING,
     World,
@@ -90,8 +97,14 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
     bl = ball[b]
     kb = kbook[b]
     mb = mem[b]
+    external = prm[PHYSICS] == PHYSICS_PYMUNK
     t_start = fi[b, CYCLE]
     while True:
+        if fi[b, EVENT] == EV_PHYSICS:  # another backend moved the field (module docstring): end the cycle
+            fi[b, EVENT] = EV_NONE
+            physics.decay_velocities(pl, bl)
+            if end_cycle(b, prm, players, ball, fi, ff, kbook, mem, rng, bpl, bball, bage, kpred, msg, seen, t_start):
+                return
         t = fi[b, CYCLE]
         fi[b, ELAPSED] = t - t_start
         if until > 0 and t >= until and fi[b, PENDING] == 0:
@@ -164,17 +177,30 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
             cmds[q, 1] = c[1]
             cmds[q, 2] = c[2]
             cmds[q, 3] = neck
-        physics.step(rng, b, prm, pl, bl, cmds, scratch)
-        fi[b, CYCLE] = t + 1
-        if referee.ball_stuck_enabled(prm):
-            referee.ball_stuck_referee(b, prm, players, ball, fi, ff)
-        reason = referee.judge(b, prm, players, ball, fi)
-        if reason != 0:
-            referee.end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason)
-            clear_beliefs(b, bpl, bball, bage, kpred, msg, seen, prm[VERSION] >= 1.0)
-            fi[b, EVENT] = EV_END
-            fi[b, ELAPSED] = fi[b, CYCLE] - t_start
+        if external:
+            physics.accelerate(rng, b, prm, pl, bl, cmds, scratch)
+            fi[b, EVENT] = EV_PHYSICS
             return
+        physics.step(rng, b, prm, pl, bl, cmds, scratch)
+        if end_cycle(b, prm, players, ball, fi, ff, kbook, mem, rng, bpl, bball, bage, kpred, msg, seen, t_start):
+            return
+
+
+@njit(cache=True, error_model="numpy")
+def end_cycle(b, prm, players, ball, fi, ff, kbook, mem, rng, bpl, bball, bage, kpred, msg, seen, t_start):
+    """After the objects moved (§5.2): the clock, the ball-stuck referee (§6.2) and the keepaway referee
+    (§6.1). True when the episode ended: the field is reset and its event is EV_END."""
+    fi[b, CYCLE] += 1
+    if referee.ball_stuck_enabled(prm):
+        referee.ball_stuck_referee(b, prm, players, ball, fi, ff)
+    reason = referee.judge(b, prm, players, ball, fi)
+    if reason == 0:
+        return False
+    referee.end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason)
+    clear_beliefs(b, bpl, bball, bage, kpred, msg, seen, prm[VERSION] >= 1.0)
+    fi[b, EVENT] = EV_END
+    fi[b, ELAPSED] = fi[b, CYCLE] - t_start
+    return True
 
 
 @njit(cache=True, error_model="numpy")
@@ -216,6 +242,7 @@ def reset(world: World) -> None:
     w = world
     _reset_all(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.bpl, w.bball, w.bage, w.kpred,
                w.msg, w.seen, w.phase)
+    w.fresh_contacts()
 
 
 @njit(cache=True, error_model="numpy")
@@ -235,6 +262,7 @@ def restart_episode(world: World, b: int) -> None:
     w = world
     _restart_episode(b, w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.bpl, w.bball, w.bage,
                      w.kpred, w.msg, w.seen, w.decide)
+    w.fresh_contacts(b)
 
 
 def set_actions(world: World, actions: np.ndarray) -> None:
@@ -272,5 +300,18 @@ def advance(world: World, policy: int = POLICY_EXTERNAL, parallel: bool = False,
     if active.shape != (w.B,):
         raise ValueError(f"fields: shape {active.shape} is not allowed; expected ({w.B},)")
     fn = _advance_parallel if parallel else _advance_serial
-    fn(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, policy, int(until),
-       w.bpl, w.bball, w.bage, w.kpred, w.msg, w.seen, w.phase, active)
+    start = None if w.pymunk is None else w.fi[:, CYCLE].copy()
+    moving = active
+    while True:
+        fn(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, policy,
+           int(until), w.bpl, w.bball, w.bage, w.kpred, w.msg, w.seen, w.phase, moving)
+        if start is None:
+            return
+        moving = active & (w.fi[:, EVENT] == EV_PHYSICS)
+        if not moving.any():
+            break
+        for b in np.flatnonzero(moving):
+            w.pymunk.step(b, w.players[b], w.ball[b])
+    for b in np.flatnonzero(active & (w.fi[:, EVENT] == EV_END)):
+        w.fresh_contacts(b)  # every episode starts in fresh spaces (sim/pymunk_physics.py)
+    w.fi[active, ELAPSED] = w.fi[active, CYCLE] - start[active]

@@ -38,9 +38,12 @@ PERCEPTION = 19  # PERCEPTION_FULL, PERCEPTION_UNRESTRICTED or PERCEPTION_NARROW
 COMMUNICATION = 20  # 1.0: players say and hear messages (§7.6)
 SEE_ALIGNED = 21  # 1.0: every see phase is 0 (§7.2 option see_phase = "aligned")
 VERSION = 22  # the dynamics: 0 the spec's, 1 the real server's where measured (TaskSpec.version)
-N_PARAMS = 23
+PHYSICS = 23  # PHYSICS_RCSS (the server's step, physics.py) or PHYSICS_PYMUNK (pymunk_physics.py)
+N_PARAMS = 24
 
 PERCEPTION_FULL, PERCEPTION_UNRESTRICTED, PERCEPTION_NARROW = 0, 1, 2
+PHYSICS_RCSS, PHYSICS_PYMUNK = 0, 1
+PHYSICS_CODES = {"rcss": PHYSICS_RCSS, "pymunk": PHYSICS_PYMUNK}
 PERCEPTION_CODES = {"full": PERCEPTION_FULL, "unrestricted": PERCEPTION_UNRESTRICTED, "narrow": PERCEPTION_NARROW}
 
 # --- constants shared by both profiles (§4.1) -------------------------------------------------
@@ -122,4 +125,5 @@ def build(
     prm[COMMUNICATION] = 1.0 if task.communication else 0.0
     prm[SEE_ALIGNED] = 1.0 if task.see_phase == "aligned" else 0.0
     prm[VERSION] = task.version
+    prm[PHYSICS] = PHYSICS_CODES[task.physics]
     return prm

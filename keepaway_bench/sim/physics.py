@@ -94,8 +94,10 @@ def turn_result(rng, b, prm, body, speed, moment):
 
 
 @njit(cache=True, error_model="numpy")
-def move_object(rng, b, prm, state, ax, ay, accel_max, speed_max, rand, decay):
-    """MOVE of §5.6 on state = [x, y, vx, vy, ...] in place (acceleration given separately)."""
+def accelerate_object(rng, b, prm, state, ax, ay, accel_max, speed_max, rand):
+    """The first half of MOVE (§5.6) on state = [x, y, vx, vy, ...] in place: the acceleration (given
+    separately, clipped to accel_max), the speed cap and the velocity noise. The velocity left is the one
+    the object moves with this cycle."""
     if ax != 0.0 or ay != 0.0:
         a = norm(ax, ay)
         if a > accel_max:
@@ -116,17 +118,25 @@ def move_object(rng, b, prm, state, ax, ay, accel_max, speed_max, rand, decay):
     else:
         state[2] += uniform(rng, b, RNG_PHYSICS, -r, r)
         state[3] += uniform(rng, b, RNG_PHYSICS, -r, r)
-    state[0] += state[2]
-    state[1] += state[3]
-    state[2] *= decay
-    state[3] *= decay
 
 
 @njit(cache=True, error_model="numpy")
-def step(rng, b, prm, players, ball, cmds, scratch):
-    """Apply one cycle of commands and move everything (§5.2, kicks -> turns -> dashes -> move).
+def decay_velocities(players, ball):
+    """The decay that ends MOVE (§5.6): every velocity times its decay, once per cycle."""
+    ball[BVX] *= BALL_DECAY
+    ball[BVY] *= BALL_DECAY
+    for p in range(players.shape[0]):
+        players[p, PVX] *= PLAYER_DECAY
+        players[p, PVY] *= PLAYER_DECAY
 
-    players: (P, 6) of field b; ball: (4,); cmds: (P, 3); scratch: (P + 1, 5) work space.
+
+@njit(cache=True, error_model="numpy")
+def accelerate(rng, b, prm, players, ball, cmds, scratch):
+    """The commands of one cycle (§5.2, kicks -> turns -> dashes): the accelerations, turns and neck
+    moments, and with them, speed caps and noise, each object's velocity of this cycle (accelerate_object).
+    The objects have not moved yet: move_and_collide (or another physics backend) moves them.
+
+    players: (P, 6) of field b; ball: (4,); cmds: (P, 3) or (P, 4); scratch: (P + 1, 5) work space.
     """
     P = players.shape[0]
     bax = 0.0
@@ -159,13 +169,35 @@ def step(rng, b, prm, players, ball, cmds, scratch):
         for p in range(P):
             players[p, PNECK] = clip(players[p, PNECK] + clip(cmds[p, 3], -MOMENT_MAX, MOMENT_MAX),
                                      -NECK_MAX, NECK_MAX)
-    move_object(rng, b, prm, ball, bax, bay, BALL_ACCEL_MAX, prm[BALL_SPEED_MAX], BALL_RAND, BALL_DECAY)
+    accelerate_object(rng, b, prm, ball, bax, bay, BALL_ACCEL_MAX, prm[BALL_SPEED_MAX], BALL_RAND)
     for p in range(P):
         if scratch[p, 0] > 0.5:  # the turn is committed during the step (§5.6)
             players[p, PBODY] = scratch[p, 1]
-        move_object(rng, b, prm, players[p], scratch[p, 2], scratch[p, 3], PLAYER_ACCEL_MAX,
-                    prm[PLAYER_SPEED_MAX], PLAYER_RAND, PLAYER_DECAY)
+        accelerate_object(rng, b, prm, players[p], scratch[p, 2], scratch[p, 3], PLAYER_ACCEL_MAX,
+                          prm[PLAYER_SPEED_MAX], PLAYER_RAND)
+
+
+@njit(cache=True, error_model="numpy")
+def move_and_collide(rng, b, players, ball, scratch):
+    """The second half of the server's step (§5.6, §5.7): every object moves by its velocity, the
+    velocities decay, then overlapping objects are pushed apart."""
+    ball[BX] += ball[BVX]
+    ball[BY] += ball[BVY]
+    for p in range(players.shape[0]):
+        players[p, PX] += players[p, PVX]
+        players[p, PY] += players[p, PVY]
+    decay_velocities(players, ball)
     resolve_collisions(rng, b, players, ball, scratch)
+
+
+@njit(cache=True, error_model="numpy")
+def step(rng, b, prm, players, ball, cmds, scratch):
+    """Apply one cycle of commands and move everything (§5.2, kicks -> turns -> dashes -> move).
+
+    players: (P, 6) of field b; ball: (4,); cmds: (P, 3); scratch: (P + 1, 5) work space.
+    """
+    accelerate(rng, b, prm, players, ball, cmds, scratch)
+    move_and_collide(rng, b, players, ball, scratch)
 
 
 @njit(cache=True, error_model="numpy")

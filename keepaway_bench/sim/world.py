@@ -71,8 +71,9 @@ N_KPRED = 10
 RNG_PHYSICS, RNG_REFEREE, RNG_PERCEPTION, RNG_POLICY = range(4)
 N_STREAMS = 4
 
-# events
-EV_NONE, EV_DECISION, EV_END = 0, 1, 2
+# events (EV_PHYSICS: the field's commands are applied and it waits for another physics backend to move
+# it; engine.advance does that before it returns, so a caller never sees it)
+EV_NONE, EV_DECISION, EV_END, EV_PHYSICS = 0, 1, 2, 3
 # episode end reasons (§6.1, §3.2)
 REASON_OUT, REASON_TAKEN, REASON_TRUNCATED = 1, 2, 3
 REASON_CHARS = {REASON_OUT: "o", REASON_TAKEN: "t", REASON_TRUNCATED: "x"}
@@ -173,10 +174,24 @@ class World:
         self.seen = np.full((B, P, N_SEEN), np.inf)
         self.phase = np.zeros((B, P), dtype=np.int64)  # see phase of each player, drawn at reset (§7.2)
         self.all_fields = np.ones(B, dtype=np.bool_)
+        self.pymunk = None  # task.physics=pymunk: the fields' pymunk spaces (pymunk_physics.py)
+        if task.physics == "pymunk":
+            from .pymunk_physics import PymunkFields
+
+            self.pymunk = PymunkFields(B, P, task.contact("contact_elasticity"), task.contact("contact_friction"))
+
+    def fresh_contacts(self, b: int | None = None) -> None:
+        """Under pymunk, a new space for field b (all fields with None): nothing of Chipmunk's contact
+        cache or spatial index goes on (pymunk_physics.py). Nothing to do under `rcss`."""
+        if self.pymunk is not None:
+            for f in range(self.B) if b is None else (b,):
+                self.pymunk.rebuild(f)
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Every array that holds the fields' state, by attribute name: what a checkpoint saves and
         restores for an exact continuation. A new array is in it without a change here; the parameter
-        array and the constant all-fields mask are not state."""
+        array and the constant all-fields mask are not state. Under pymunk the spaces start afresh
+        (fresh_contacts), both where a state is saved and where it is restored, so the two go on alike."""
+        self.fresh_contacts()
         return {name: v for name, v in vars(self).items()
                 if isinstance(v, np.ndarray) and name not in ("prm", "all_fields")}

@@ -26,27 +26,31 @@ def _same(a, b):
         assert all(np.array_equal(u, v) for u, v in zip(x, y))
 
 
-@pytest.mark.parametrize("perception", ["full", "unrestricted"])
-def test_a_restored_gym_env_plays_on_as_the_saved_one(perception):
+@pytest.mark.parametrize("perception, physics", [("full", "rcss"), ("unrestricted", "rcss"), ("full", "pymunk"),
+                                                 ("unrestricted", "pymunk")])
+def test_a_restored_gym_env_plays_on_as_the_saved_one(perception, physics):
+    """Under pymunk too, where the saved state holds no pymunk space (sim/pymunk_physics.py)."""
     rng = np.random.default_rng(0)
-    env = KeepawayEnv(perception=perception)
+    env = KeepawayEnv(perception=perception, physics=physics)
     env.reset(seed=5)
     _play(env, rng.integers(0, 3, 37))
+    assert env.unwrapped.game.world.fi[0, 0] > env.unwrapped.game.world.fi[0, 1] + 3  # mid-episode
     saved = {k: v.copy() for k, v in env.state_arrays().items()}
     later = rng.integers(0, 3, 200)
-    fresh = KeepawayEnv(perception=perception)
+    fresh = KeepawayEnv(perception=perception, physics=physics)
     fresh.load_state(saved)
     _same(_play(env, later), _play(fresh, later))
 
 
-def test_a_restored_vector_env_plays_on_as_the_saved_one():
+@pytest.mark.parametrize("physics", ["rcss", "pymunk"])
+def test_a_restored_vector_env_plays_on_as_the_saved_one(physics):
     rng = np.random.default_rng(1)
-    env = KeepawayVectorEnv(4, parallel=False)
+    env = KeepawayVectorEnv(4, parallel=False, physics=physics)
     env.reset(seed=2)
     _play(env, rng.integers(0, 3, (23, 4)))
     saved = {k: v.copy() for k, v in env.state_arrays().items()}
     later = rng.integers(0, 3, (150, 4))
-    fresh = KeepawayVectorEnv(4, parallel=False)
+    fresh = KeepawayVectorEnv(4, parallel=False, physics=physics)
     fresh.load_state(saved)
     _same(_play(env, later), _play(fresh, later))
 
