@@ -18,7 +18,7 @@ from keepaway_bench.render import capture, scene
 from keepaway_bench.task import ConfigError
 
 CHROMIUM = "/usr/bin/chromium"
-EVAL_RUNS = ("handcoded_full", "random_unrestricted", "handcoded_full_python", "sarsa_trained")
+EVAL_RUNS = ("handcoded_full", "random_unrestricted", "handcoded_full_python", "sarsa_trained", "handcoded_pymunk")
 
 
 @pytest.fixture(scope="module")
@@ -29,6 +29,7 @@ def runs(tmp_path_factory):
         "handcoded_full": ["eval", "algorithm=handcoded", "task.perception=full"],
         "random_unrestricted": ["eval", "algorithm=random", "task.perception=unrestricted"],  # native path
         "handcoded_full_python": ["eval", "algorithm=handcoded", "task.perception=full", "native=false"],
+        "handcoded_pymunk": ["eval", "algorithm=handcoded", "task.perception=unrestricted", "task.physics=pymunk"],
     }
     for name, args in out.items():
         assert main([*args, *common, f"out={d / name}"]) == 0
