@@ -684,6 +684,21 @@ def test_one_action_sequence_gives_the_same_play_in_every_interface(perception):
         assert e.elapsed == round(e.final * 10)
 
 
+@pytest.mark.parametrize("perception", ["full", "unrestricted"])
+def test_every_interface_plays_the_same_episodes_under_pymunk(perception):
+    """The alignment above under the pymunk backend (task.physics=pymunk, docs/physics.md): the same decision
+    points, observations, episode ends and rewards in every interface over 6 episodes."""
+    traces = {kind: replay(make_driver(kind, perception, physics="pymunk"), 5, random_policy(5), n_episodes=6)
+              for kind in KINDS}
+    for kind in ("aec", "parallel", "vector", "vector_next"):
+        assert_same_play(traces["gym"], traces[kind])
+    assert len(traces["gym"].ends) == 6  # episodes without a decision are played, not shown (gym env docstring)
+    assert_same_rewards(traces["gym"], traces["vector"])
+    assert_same_rewards(traces["gym"], traces["vector_next"])
+    assert_same_rewards(traces["aec"], traces["parallel"])
+    assert_team_rewards(traces["gym"])
+
+
 def test_truncation_is_aligned_across_interfaces():
     """§3.2, §13: with max_episode_cycles an episode that reaches the limit is truncated ('x'),
     identically in every interface, with the same reward conventions as a terminated one."""
@@ -712,11 +727,12 @@ def test_same_seed_same_episodes_different_seed_differs(kind):
     assert play(7)[0] != play(8)[0]
 
 
-@pytest.mark.parametrize("index", [0, 2])
-def test_vector_field_equals_the_game_run_alone(index):
+@pytest.mark.parametrize("index, physics", [(0, "rcss"), (2, "rcss"), (2, "pymunk")])
+def test_vector_field_equals_the_game_run_alone(index, physics):
     """Vector env docstring: field i gives the episodes of that seed's field i run alone
-    (Game(first_field=i); KeepawayEnv itself has no first_field and equals field 0)."""
-    task = TaskSpec(perception="unrestricted")
+    (Game(first_field=i); KeepawayEnv itself has no first_field and equals field 0); under pymunk each
+    field has its own space."""
+    task = TaskSpec(perception="unrestricted", physics=physics)
     vec = replay(VectorDriver(KeepawayVectorEnv(3, task=task, parallel=False), index), 21, random_policy(1),
                  n_episodes=4)
     alone = replay(GameDriver(task, first_field=index), 21, random_policy(1), n_episodes=4)
