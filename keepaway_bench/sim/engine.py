@@ -103,104 +103,95 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
         if fi[b, EVENT] == EV_PHYSICS:  # another backend moved the field (module docstring): end the cycle
             fi[b, EVENT] = EV_NONE
             physics.decay_velocities(pl, bl)
-            if end_cycle(b, prm, players, ball, fi, ff, kbook, mem, rng, bpl, bball, bage, kpred, msg, seen, t_start):
+        else:
+            t = fi[b, CYCLE]
+            fi[b, ELAPSED] = t - t_start
+            if until > 0 and t >= until and fi[b, PENDING] == 0:
+                fi[b, EVENT] = EV_NONE
                 return
-        t = fi[b, CYCLE]
-        fi[b, ELAPSED] = t - t_start
-        if until > 0 and t >= until and fi[b, PENDING] == 0:
-            fi[b, EVENT] = EV_NONE
-            return
-        if fi[b, PENDING] == 0:
-            if noisy:
-                update_world_models(b, prm, players, ball, t, rng, bpl, bball, bage, kpred, msg, seen, phase,
-                                    rep, matched, memo[0])
-            waiting = False
-            for k in range(n):
-                decide[b, k] = DECIDE_NONE
-                plk, blk, agek = (bpl[b, k], bball[b, k], bage[b, k]) if noisy else (pl, bl, age)
-                if agek[P, 0] > BALL_USABLE_AGE or not ball_kickable(plk, blk, k):  # §9.1: a lost ball is searched
-                    continue
-                if follows_through(kb, k, t):
-                    # version 1: keepaway-0.6 follows a pass through only with a state vector, else it
-                    # holds (KeepawayPlayer::keeperWithBall, KeepawayPlayer.cc:354-374; docs/fidelity.md 5.5)
-                    if prm[VERSION] >= 1.0 and not state_vector(plk, agek, k, n, m, obs[b, k], order):
-                        decide[b, k] = DECIDE_CLUELESS
-                    continue
-                if state_vector(plk, agek, k, n, m, obs[b, k], order):
-                    decide[b, k] = DECIDE_POLICY
-                    waiting = True
-                    # float32 precision, the observation dtype of every interface: native and Python
-                    # policies then decide on the same numbers, also where quantised beliefs put a
-                    # variable exactly on a threshold (e.g. d(K1, T1) = 5.0 for the hand-coded policy)
-                    for i in range(obs.shape[2]):
-                        obs[b, k, i] = np.float32(obs[b, k, i])
-            if waiting:
-                if policy == POLICY_EXTERNAL:
-                    fi[b, PENDING] = 1
-                    fi[b, EVENT] = EV_DECISION
-                    return
+            if fi[b, PENDING] == 0:
+                if noisy:
+                    update_world_models(b, prm, players, ball, t, rng, bpl, bball, bage, kpred, msg, seen, phase,
+                                        rep, matched, memo[0])
+                waiting = False
                 for k in range(n):
-                    if decide[b, k] == DECIDE_POLICY:
-                        actions[b, k] = native_action(prm, policy, rng, b, obs[b, k], n, m)
-        fi[b, PENDING] = 0
-        # ball views (`full`, project rule, see ball_view): 0 the true ball, 1 the ball stopped
-        keeper_ctrl = False
-        taker_ctrl = False
-        if not noisy:
-            views[0, :] = bl
-            views[1, :] = bl
-            views[1, 2] = 0.0
-            views[1, 3] = 0.0
-            if prm[CONTROLLED_BALL_STOPS] > 0.5:
-                for q in range(P):
-                    if ball_kickable(pl, bl, q):
-                        if q < n:
-                            keeper_ctrl = True
-                        else:
-                            taker_ctrl = True
-            memo[:] = MEMO_EMPTY  # beliefs are shared in `full` mode: one memo per ball view serves all
-        for q in range(P):
-            if noisy:  # every player has its own beliefs, so its own memo
-                memo[0, :, :] = MEMO_EMPTY
-                plq, blq, ageq, mq = bpl[b, q], bball[b, q], bage[b, q], memo[0]
-            else:
-                v = ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl)
-                plq, blq, ageq, mq = pl, views[v], age, memo[v]
-            if q < n:
-                c, neck = keeper_command(prm, plq, blq, ageq, mb, kb, q, t, decide[b, q], actions[b, q], mq, order)
-                decide[b, q] = DECIDE_NONE
-            else:
-                c, neck = taker_command(prm, plq, blq, ageq, mb, q, t, mq)
-            if noisy:
-                after_command(b, prm, q, c, bpl, bball, bage, kpred, msg, seen)
-            cmds[q, 0] = c[0]
-            cmds[q, 1] = c[1]
-            cmds[q, 2] = c[2]
-            cmds[q, 3] = neck
-        if external:
-            physics.accelerate(rng, b, prm, pl, bl, cmds, scratch)
-            fi[b, EVENT] = EV_PHYSICS
+                    decide[b, k] = DECIDE_NONE
+                    plk, blk, agek = (bpl[b, k], bball[b, k], bage[b, k]) if noisy else (pl, bl, age)
+                    if agek[P, 0] > BALL_USABLE_AGE or not ball_kickable(plk, blk, k):  # §9.1: a lost ball is searched
+                        continue
+                    if follows_through(kb, k, t):
+                        # version 1: keepaway-0.6 follows a pass through only with a state vector, else it
+                        # holds (KeepawayPlayer::keeperWithBall, KeepawayPlayer.cc:354-374; docs/fidelity.md 5.5)
+                        if prm[VERSION] >= 1.0 and not state_vector(plk, agek, k, n, m, obs[b, k], order):
+                            decide[b, k] = DECIDE_CLUELESS
+                        continue
+                    if state_vector(plk, agek, k, n, m, obs[b, k], order):
+                        decide[b, k] = DECIDE_POLICY
+                        waiting = True
+                        # float32 precision, the observation dtype of every interface: native and Python
+                        # policies then decide on the same numbers, also where quantised beliefs put a
+                        # variable exactly on a threshold (e.g. d(K1, T1) = 5.0 for the hand-coded policy)
+                        for i in range(obs.shape[2]):
+                            obs[b, k, i] = np.float32(obs[b, k, i])
+                if waiting:
+                    if policy == POLICY_EXTERNAL:
+                        fi[b, PENDING] = 1
+                        fi[b, EVENT] = EV_DECISION
+                        return
+                    for k in range(n):
+                        if decide[b, k] == DECIDE_POLICY:
+                            actions[b, k] = native_action(prm, policy, rng, b, obs[b, k], n, m)
+            fi[b, PENDING] = 0
+            # ball views (`full`, project rule, see ball_view): 0 the true ball, 1 the ball stopped
+            keeper_ctrl = False
+            taker_ctrl = False
+            if not noisy:
+                views[0, :] = bl
+                views[1, :] = bl
+                views[1, 2] = 0.0
+                views[1, 3] = 0.0
+                if prm[CONTROLLED_BALL_STOPS] > 0.5:
+                    for q in range(P):
+                        if ball_kickable(pl, bl, q):
+                            if q < n:
+                                keeper_ctrl = True
+                            else:
+                                taker_ctrl = True
+                memo[:] = MEMO_EMPTY  # beliefs are shared in `full` mode: one memo per ball view serves all
+            for q in range(P):
+                if noisy:  # every player has its own beliefs, so its own memo
+                    memo[0, :, :] = MEMO_EMPTY
+                    plq, blq, ageq, mq = bpl[b, q], bball[b, q], bage[b, q], memo[0]
+                else:
+                    v = ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl)
+                    plq, blq, ageq, mq = pl, views[v], age, memo[v]
+                if q < n:
+                    c, neck = keeper_command(prm, plq, blq, ageq, mb, kb, q, t, decide[b, q], actions[b, q], mq, order)
+                    decide[b, q] = DECIDE_NONE
+                else:
+                    c, neck = taker_command(prm, plq, blq, ageq, mb, q, t, mq)
+                if noisy:
+                    after_command(b, prm, q, c, bpl, bball, bage, kpred, msg, seen)
+                cmds[q, 0] = c[0]
+                cmds[q, 1] = c[1]
+                cmds[q, 2] = c[2]
+                cmds[q, 3] = neck
+            if external:
+                physics.accelerate(rng, b, prm, pl, bl, cmds, scratch)
+                fi[b, EVENT] = EV_PHYSICS
+                return
+            physics.step(rng, b, prm, pl, bl, cmds, scratch)
+        # the cycle after the objects moved (§5.2): the clock, the ball-stuck referee (§6.2), the keepaway referee (§6.1)
+        fi[b, CYCLE] += 1
+        if referee.ball_stuck_enabled(prm):
+            referee.ball_stuck_referee(b, prm, players, ball, fi, ff)
+        reason = referee.judge(b, prm, players, ball, fi)
+        if reason != 0:
+            referee.end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason)
+            clear_beliefs(b, bpl, bball, bage, kpred, msg, seen, prm[VERSION] >= 1.0)
+            fi[b, EVENT] = EV_END
+            fi[b, ELAPSED] = fi[b, CYCLE] - t_start
             return
-        physics.step(rng, b, prm, pl, bl, cmds, scratch)
-        if end_cycle(b, prm, players, ball, fi, ff, kbook, mem, rng, bpl, bball, bage, kpred, msg, seen, t_start):
-            return
-
-
-@njit(cache=True, error_model="numpy")
-def end_cycle(b, prm, players, ball, fi, ff, kbook, mem, rng, bpl, bball, bage, kpred, msg, seen, t_start):
-    """After the objects moved (§5.2): the clock, the ball-stuck referee (§6.2) and the keepaway referee
-    (§6.1). True when the episode ended: the field is reset and its event is EV_END."""
-    fi[b, CYCLE] += 1
-    if referee.ball_stuck_enabled(prm):
-        referee.ball_stuck_referee(b, prm, players, ball, fi, ff)
-    reason = referee.judge(b, prm, players, ball, fi)
-    if reason == 0:
-        return False
-    referee.end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason)
-    clear_beliefs(b, bpl, bball, bage, kpred, msg, seen, prm[VERSION] >= 1.0)
-    fi[b, EVENT] = EV_END
-    fi[b, ELAPSED] = fi[b, CYCLE] - t_start
-    return True
 
 
 @njit(cache=True, error_model="numpy")
