@@ -20,7 +20,7 @@ out: null           # run folder; default outputs/train/<task id>/<algorithm>/<d
 progress: true
 checkpoint_every_sim_hours: 5.0
 resume: null        # a train run folder: continue from its checkpoint (its own config is used)
-fused: true         # sarsa: simulator and learners in one numba loop (same episodes and weights as false)
+fused: null         # sarsa: simulator and learners in one numba loop where it runs (task.physics=rcss; same episodes and weights as false); true requires it
 eval_every_sim_hours: null  # e.g. 5: frozen evaluation (greedy, no learning) every 5 simulated hours
 eval_episodes: 100  # episodes per evaluation, always on the same evaluation fields (evaluations.parquet)
 eval_fields: null   # ... split over this many fields (see-phase draws; null: 20, or eval_episodes if fewer);

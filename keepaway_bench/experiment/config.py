@@ -63,7 +63,7 @@ class TrainConfig:
     progress: bool = True  # a progress bar on stderr
     checkpoint_every_sim_hours: float = 5.0  # save the learners into checkpoint/ every N simulated hours (resume= goes on from there)
     resume: Optional[str] = None  # a train run folder to continue from its checkpoint
-    fused: bool = True  # a learner with a fused numba path (sarsa) trains without Python per decision
+    fused: Optional[bool] = None  # the fused numba path (sarsa, no Python per decision): null where it runs (task.physics=rcss), true: required, false: off
     eval_every_sim_hours: Optional[float] = None  # frozen evaluation (no learning, greedy) every N simulated hours
     eval_episodes: int = 100  # episodes per frozen evaluation, on fixed evaluation fields
     eval_fields: Optional[int] = None  # fields a frozen evaluation's episodes are split over; null: 20 or fewer

@@ -81,6 +81,9 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, AlgorithmEntry, Any]:
     _check_hours("budget.sim_hours", hours, "")
     if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1):
         raise ConfigError(f"budget.episodes: {episodes!r} is not allowed; allowed: integers >= 1")
+    if cfg.get("fused") is True and task.physics != "rcss":
+        raise ConfigError(f"fused: true runs only the server's step (task.physics=rcss), not "
+                          f"task.physics={task.physics}; leave it null (the Python path) or set it false")
     _check_hours("checkpoint_every_sim_hours", cfg["checkpoint_every_sim_hours"], None)
     _check_hours("eval_every_sim_hours", cfg.get("eval_every_sim_hours"), " or null")
     n_ev = cfg.get("eval_episodes", 100)
@@ -395,7 +398,7 @@ class Trainer:
             return self.schedule.run_due(self.sim_hours, rec, self.evaluate, checkpoint)
 
         if not budget_spent(self.cfg, rec):
-            if self.cfg.get("fused", True) and self._fusable():
+            if self.cfg.get("fused") is not False and self._fusable():
                 self._run_fused(on_episode)
             else:
                 self.game.run([self.agents], POLICY_EXTERNAL, on_episode)
@@ -691,7 +694,8 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         cfg = {**cfg, "out": str(out)}
         run = RunFolder(out, {"command": "train", "config": cfg, **task_fields(task),
                               "algorithm": entry.name, "seed": cfg["seed"]})
-        fused = entry.fused and cfg.get("fused", True) and cfg.get("teammates") is None
+        fused = (entry.fused and cfg.get("fused") is not False and cfg.get("teammates") is None
+                 and cfg["task"].get("physics", "rcss") == "rcss")
         compile_notice(progress, ["engine._reset_all"] + (["fused._run"] if fused else []))
     with run.guard():
         if not resume:  # with teammates=pretrained:<hours> this trains the teammates first

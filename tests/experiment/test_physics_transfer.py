@@ -57,3 +57,15 @@ def test_bad_physics_option_of_eval(tmp_path, sarsa_rcss, capsys, args, message)
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
     assert not (tmp_path / "x").exists()
+
+
+def test_fused_true_under_pymunk_is_refused_and_null_takes_the_python_path(tmp_path, capsys, train_tiny):
+    """The fused Sarsa loop runs only the server's step: fused=true under pymunk is an option the backend
+    cannot honour (one line, exit 2, no folder); the default (null) trains through the Python path."""
+    assert main(["train", "algorithm=sarsa", "task.physics=pymunk", "fused=true", "budget.sim_hours=0.01",
+                 "progress=false", f"out={tmp_path / 'x'}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "fused: true runs only the server's step (task.physics=rcss)" in err[0]
+    assert not (tmp_path / "x").exists()
+    out = train_tiny(tmp_path / "null", "sarsa", "task.physics=pymunk")
+    assert json.loads((out / "run.json").read_text())["config"]["fused"] is None
