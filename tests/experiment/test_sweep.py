@@ -21,7 +21,10 @@ TINY = {  # one seed and a few minutes of simulated time per job (benchmarks is 
 }
 TINY["transfer"] = ["budget.sim_hours=0.003", "seed=0", "init_from=null,3v2:0.003"]  # the study's source: 40 h
 TINY["compare"] = ["budget.sim_hours=0.003", "seed=0", "eval_every_sim_hours=0.003", "eval_episodes=4"]
-COMMAND = {"benchmarks": "eval", "handcoded_tuning": "tune"}
+# the frozen half of physics_transfer on two of its committed trials (sarsa under rcss, torchrl_ppo under pymunk)
+_TRAINED = Path(__file__).parents[2] / "results" / "v1" / "study" / "physics_transfer" / "train"
+TINY["physics_transfer_eval"] = [f"run={_TRAINED / '0'},{_TRAINED / '15'}", "episodes=2"]
+COMMAND = {"benchmarks": "eval", "handcoded_tuning": "tune", "physics_transfer_eval": "eval"}
 
 
 def _jobs(sweep: Path) -> list[dict]:
@@ -168,7 +171,8 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
     jobs = _jobs(sweep)
     assert jobs and all(j["status"] == "complete" and j["command"] == command for j in jobs)
     expected = {"vision": 3, "field_size": 3, "scaling": 6, "learners": 7, "compare": 7, "benchmarks": 9, "state_vars": 11,
-                "handcoded_tuning": 3, "pretrained_teammates": 2, "transfer": 2}[study]
+                "handcoded_tuning": 3, "pretrained_teammates": 2, "transfer": 2, "physics_transfer": 4,
+                "physics_transfer_eval": 4}[study]
     assert len(jobs) == expected
     capsys.readouterr()
     assert main(["leaderboard", str(sweep), f"out={tmp_path / 'lb'}"]) == 0
@@ -197,6 +201,13 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
     if study == "transfer":
         rows = sorted(board["task"].str[:3] + " " + board["algorithm"].str.split(" after").str[0])
         assert rows == ["3v2 sarsa", "4v3 sarsa", "4v3 sarsa (init=3v2-20x20 sarsa"]
+    if study == "physics_transfer":  # each learner under each backend
+        assert sorted(board["algorithm"] + " " + board["task"].str.split("/").str[-1]) == [
+            "sarsa pymunk", "sarsa v1", "torchrl_ppo pymunk", "torchrl_ppo v1"]
+    if study == "physics_transfer_eval":  # each trained run frozen under both backends
+        assert sorted(board["algorithm"] + " " + board["task"].str.split("/").str[-1]) == [
+            "sarsa (frozen eval) v1", "sarsa (trained under rcss) (frozen eval) pymunk",
+            "torchrl_ppo (frozen eval) pymunk", "torchrl_ppo (trained under pymunk) (frozen eval) v1"]
     if study == "handcoded_tuning":
         assert len(board) == 3 and board["algorithm"].str.startswith("handcoded_tuned (hold_distance=").all()
         assert all(len(pd.read_parquet(sweep / str(k) / "episodes.parquet")) == 6 for k in range(3))
