@@ -281,3 +281,11 @@ def restore_streams(state: TrainState) -> None:
     np.random.set_state(("MT19937", state.arrays["numpy_rng_keys"], pos, has_gauss, gauss))
     version, internal, gauss_next = state.meta["streams"]["python"]
     random.setstate((version, tuple(internal), gauss_next))
+
+
+def log_losses(session: Any, losses: dict[str, Any]) -> None:
+    """The last optimisation step's losses as ``train/<name>`` scalars (train logger=tensorboard; nothing
+    with logger=none)."""
+    if session.logging:
+        for name, value in losses.items():
+            session.log_scalar(f"train/{name}", float(value))

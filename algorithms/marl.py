@@ -49,6 +49,7 @@ from .common import (
     check_fields,
     feature_scale,
     load_weights,
+    log_losses,
     read_policy_meta,
     restore_streams,
     restoring,
@@ -338,13 +339,14 @@ class _MARLPPO:
                 roll.bootstrap(int(ended_at[b, k]), critic_input(int(b), obs[b, k]), int(k))
             carried = {(int(b), int(k)): tuple(roll.rows[col][running[b, k]] for col in _Rollout.COLUMNS)
                        for b, k in zip(*np.nonzero(running >= 0))}
-            learner._update(roll, loss, optim, params, c)
+            log_losses(session, learner._update(roll, loss, optim, params, c))
             session.safe_point(learner, lambda: learner._train_state(envs, loss, optim, carried))
 
     @staticmethod
-    def _update(roll: _Rollout, loss: Any, optim: Any, params: list, c: IPPOConfig) -> None:
+    def _update(roll: _Rollout, loss: Any, optim: Any, params: list, c: IPPOConfig) -> dict[str, Any]:
         """PPO on the rollout's ended transitions: values from the critic before the update, GAE per keeper,
-        ``minibatch_iters`` minibatches of ``minibatch_size`` drawn without replacement pass after pass."""
+        ``minibatch_iters`` minibatches of ``minibatch_size`` drawn without replacement pass after pass.
+        Returns the last minibatch's losses (none without an ended transition)."""
         import torch
         from tensordict import TensorDict
 
@@ -360,7 +362,7 @@ class _MARLPPO:
                 boot_values = critic(boot)["state_value"].squeeze(-1).numpy()
         idx, adv = roll.advantages(values.astype(np.float64), boot_values.astype(np.float64), c.gamma, c.gae_lambda)
         if len(idx) == 0:
-            return
+            return {}
         t = torch.as_tensor(idx)
         data = TensorDict({"observation": rows["obs"][t], "keeper": rows["keeper"][t], "critic": rows["critic"][t],
                            "action": rows["action"][t], "action_log_prob": rows["logp"][t].float(),
@@ -380,6 +382,7 @@ class _MARLPPO:
             total.backward()
             torch.nn.utils.clip_grad_norm_(params, c.max_grad_norm)
             optim.step()
+        return {k: out[k].detach() for k in ("loss_objective", "loss_critic", "loss_entropy")}
 
     # -- training state (a resume's; docs/training.md "Resume") ---------------------------------------
     def _train_state(self, envs: list, loss: Any, optim: Any, carried: dict) -> TrainState:

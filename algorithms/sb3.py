@@ -140,11 +140,13 @@ class _SB3Learner:
     @classmethod
     def _learn(cls, model: Any, task: TaskSpec, config: Any, session: Any) -> "_SB3Learner":
         """Train until the session's budget is spent; a resumed run first restores the session's
-        resume_state. SB3's logger writes nowhere (by default it makes a folder under /tmp for every run);
-        the run folder is the record."""
-        from stable_baselines3.common.logger import Logger
+        resume_state. SB3's logger writes nowhere (by default it makes a folder under /tmp for every run;
+        the run folder is the record), or with logger=tensorboard its own scalars into the run's
+        tensorboard/ folder, at its num_timesteps (the decisions so far)."""
+        from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
 
-        model.set_logger(Logger(folder=None, output_formats=[]))
+        formats = [TensorBoardOutputFormat(str(session.log_folder))] if session.logging else []
+        model.set_logger(Logger(folder=None, output_formats=formats))
         learner = cls(model.policy, task, config.net_arch)
         if session.resume_state is not None:
             learner.restore(model, session.resume_state)

@@ -47,6 +47,7 @@ from .common import (
     check_fields,
     feature_scale,
     load_weights,
+    log_losses,
     read_policy_meta,
     restore_streams,
     restoring,
@@ -330,6 +331,7 @@ class TorchRLDQN(_TorchRLLearner):
                         torch.nn.utils.clip_grad_norm_(params, c.max_grad_norm)
                         optim.step()
                         target.step()
+                    log_losses(session, {"loss": loss_value.detach()})
                     collector.update_policy_weights_()
                 session.safe_point(learner, lambda: learner.train_state(collector, parts, counters))
         finally:
@@ -396,6 +398,7 @@ class TorchRLPPO(_TorchRLLearner):
                         total.backward()
                         torch.nn.utils.clip_grad_norm_(params, c.max_grad_norm)
                         optim.step()
+                log_losses(session, {k: out[k].detach() for k in ("loss_objective", "loss_critic", "loss_entropy")})
                 collector.update_policy_weights_()
                 session.safe_point(learner, lambda: learner.train_state(collector, parts, {}))
         finally:

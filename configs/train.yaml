@@ -25,3 +25,4 @@ eval_every_sim_hours: null  # e.g. 5: frozen evaluation (greedy, no learning) ev
 eval_episodes: 100  # episodes per evaluation, always on the same evaluation fields (evaluations.parquet)
 eval_fields: null   # ... split over this many fields (see-phase draws; null: 20, or eval_episodes if fewer);
                     # training itself is one field
+logger: none        # none | tensorboard: live curves (episode durations, window mean, frozen evaluations, cycles/s, the learner's own losses) into <run>/tensorboard/

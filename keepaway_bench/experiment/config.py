@@ -67,6 +67,7 @@ class TrainConfig:
     eval_every_sim_hours: Optional[float] = None  # frozen evaluation (no learning, greedy) every N simulated hours
     eval_episodes: int = 100  # episodes per frozen evaluation, on fixed evaluation fields
     eval_fields: Optional[int] = None  # fields a frozen evaluation's episodes are split over; null: 20 or fewer
+    logger: str = "none"  # none | tensorboard: live curves into <run>/tensorboard/ (docs/training.md)
 
 
 @dataclass

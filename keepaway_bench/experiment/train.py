@@ -49,6 +49,8 @@ from .checkpoint import (
     write_checkpoint,
 )
 from .evaluate import EVAL_FIELD, check_fields, compile_notice, eval_fields, play_fields, restart_clock
+from .logger import FOLDER as LOG_FOLDER
+from .logger import ScalarLogger, check_logger, make_logger
 from .records import KwyWriter, Summary, episodes_frame, write_parquet_atomic
 from .run_folder import (
     RunFolder,
@@ -81,6 +83,7 @@ def validate(cfg: dict[str, Any]) -> tuple[TaskSpec, AlgorithmEntry, Any]:
     _check_hours("budget.sim_hours", hours, "")
     if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1):
         raise ConfigError(f"budget.episodes: {episodes!r} is not allowed; allowed: integers >= 1")
+    check_logger(cfg.get("logger", "none"))
     if cfg.get("fused") is True and task.physics != "rcss":
         raise ConfigError(f"fused: true runs only the server's step (task.physics=rcss), not "
                           f"task.physics={task.physics}; leave it null (the Python path) or set it false")
@@ -232,12 +235,14 @@ class Records:
     is the field's clock for a learner on one field (episodes follow each other without a gap, §3.2)."""
 
     def __init__(self, kwy: KwyWriter, bar: tqdm, rows: list[tuple] | None = None, cycles: int = 0,
-                 wall_before: float = 0.0) -> None:
+                 wall_before: float = 0.0, logger: ScalarLogger | None = None) -> None:
         self.kwy, self.bar = kwy, bar
         self.rows: list[tuple] = rows if rows is not None else []  # episodes_frame rows
         self.cycles = cycles
         self.t0 = time.time() - wall_before
         self.timed = False  # the bar's clock restarted (restart_clock)
+        self.logger = logger if logger is not None else ScalarLogger()  # live curves (logger.py)
+        self._window = sum(r[3] for r in self.rows[-WINDOW:])  # cycles of the last WINDOW episodes
 
     @property
     def sim_hours(self) -> float:
@@ -252,6 +257,14 @@ class Records:
         self.cycles += ep.duration
         self.kwy.write(number, start, self.cycles, ep.reason)
         self.rows.append((number, start, self.cycles, ep.duration, ep.reason, self.sim_hours, self.wall_s))
+        self._window += ep.duration - (self.rows[-WINDOW - 1][3] if len(self.rows) > WINDOW else 0)
+        if self.logger.active:
+            self.logger.scalar("episode/duration_s", ep.duration / CYCLES_PER_SECOND, number)
+            self.logger.scalar("episode/window_mean_s", self._window / min(len(self.rows), WINDOW) / CYCLES_PER_SECOND,
+                               number)
+            self.logger.scalar("time/sim_hours", self.sim_hours, number)
+            if number % 50 == 0:
+                self.logger.scalar("time/cycles_per_s", self.cycles / max(self.wall_s, 1e-9), number)
         if not self.timed:  # the first episode of this session: the kernels are compiled
             restart_clock(self.bar)
             self.timed = True
@@ -261,6 +274,13 @@ class Records:
             d = np.array([r[3] for r in self.rows[-WINDOW:]]) / CYCLES_PER_SECOND
             self.bar.set_postfix(episodes=len(self.rows), window_mean_s=f"{d.mean():.2f}",
                                  cyc_s=f"{self.cycles / max(self.wall_s, 1e-9):,.0f}")
+
+
+    def log_evaluation(self, eps: list[Episode]) -> None:
+        """A frozen evaluation's mean episode duration, at the episodes trained so far."""
+        if self.logger.active and eps:
+            self.logger.scalar("eval/mean_s", float(np.mean([e.duration for e in eps])) / CYCLES_PER_SECOND,
+                               len(self.rows))
 
 
 def due(hours: float, point: float) -> bool:
@@ -384,7 +404,9 @@ class Trainer:
     def run(self, kwy: KwyWriter, bar: tqdm) -> None:
         """Play and learn until the budget is spent; the fused path when the learner has one and
         ``fused`` is on (same episodes and weights, no Python call per decision)."""
-        rec = Records(kwy, bar, self.rows, self.cycles, self.wall_before)
+        rec = Records(kwy, bar, self.rows, self.cycles, self.wall_before,
+                      make_logger(self.cfg.get("logger", "none"), self.out))
+        self.records = rec
 
         def checkpoint() -> None:
             self.wall_before = rec.wall_s
@@ -397,11 +419,14 @@ class Trainer:
             self.cycles = rec.cycles
             return self.schedule.run_due(self.sim_hours, rec, self.evaluate, checkpoint)
 
-        if not budget_spent(self.cfg, rec):
-            if self.cfg.get("fused") is not False and self._fusable():
-                self._run_fused(on_episode)
-            else:
-                self.game.run([self.agents], POLICY_EXTERNAL, on_episode)
+        try:
+            if not budget_spent(self.cfg, rec):
+                if self.cfg.get("fused") is not False and self._fusable():
+                    self._run_fused(on_episode)
+                else:
+                    self.game.run([self.agents], POLICY_EXTERNAL, on_episode)
+        finally:
+            rec.logger.close()
         self.wall_before = rec.wall_s
 
     def _fusable(self) -> bool:
@@ -441,6 +466,7 @@ class Trainer:
             for a, f in zip(self.learners, files):
                 a.load(f)
         add_evaluation(self.eval_rows, self.sim_hours, eps)
+        self.records.log_evaluation(eps)
 
     # -- checkpoints --------------------------------------------------------------------------
     def checkpoint(self) -> None:
@@ -509,11 +535,15 @@ class FrameworkTrainer:
         return self.session.decisions if self.session is not None else self.decisions_before
 
     def run(self, kwy: KwyWriter, bar: tqdm) -> None:
-        records = Records(kwy, bar, self.rows, self.cycles, self.wall_before)
+        records = Records(kwy, bar, self.rows, self.cycles, self.wall_before,
+                          make_logger(self.cfg.get("logger", "none"), self.out))
         self.session = Session(self.cfg, self.task, self.out, records, self.schedule, self.eval_rows,
                                self.decisions_before, self.resume_state)
-        with torch_threads(self.entry):
-            self.learner = self.entry.agent_cls.learn(self.task, self.agent_cfg, int(self.cfg["seed"]), self.session)
+        try:
+            with torch_threads(self.entry):
+                self.learner = self.entry.agent_cls.learn(self.task, self.agent_cfg, int(self.cfg["seed"]), self.session)
+        finally:
+            records.logger.close()
         self.cycles = records.cycles
         self.wall_before = records.wall_s
 
@@ -589,6 +619,21 @@ class Session:
         n_eps = int(self.cfg.get("eval_episodes", 100))
         eps = evaluate_agents(self.task, self.seed, self.learner.agents(), n_eps, eval_fields(self.cfg))
         add_evaluation(self.eval_rows, self.sim_hours, eps)
+        self.records.log_evaluation(eps)
+
+    def log_scalar(self, tag: str, value: float) -> None:
+        """One of the learner's own training scalars (``train/<name>``), at the decisions so far (logger.py)."""
+        self.records.logger.scalar(tag, value, self.decisions)
+
+    @property
+    def logging(self) -> bool:
+        """Whether scalars go anywhere (logger=tensorboard): a learner skips computing them otherwise."""
+        return self.records.logger.active
+
+    @property
+    def log_folder(self) -> Path:
+        """Where logger=tensorboard writes (a learner's own logger, SB3's, writes there too)."""
+        return self.out / LOG_FOLDER
 
     def _checkpoint_due(self) -> None:
         self.checkpoint_due = True
