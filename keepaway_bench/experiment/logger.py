@@ -16,6 +16,7 @@ The event files are TensorBoard's own format, written with the tensorboard packa
 
 from __future__ import annotations
 
+import importlib.util
 import time
 from pathlib import Path
 
@@ -29,12 +30,9 @@ def check_logger(kind: object) -> None:
     """A known logger whose package is installed; else ConfigError naming ``logger``."""
     if kind not in LOGGERS:
         raise ConfigError(f"logger: {kind!r} is unknown; allowed: {', '.join(LOGGERS)}")
-    if kind == "tensorboard":
-        try:
-            import tensorboard  # noqa: F401
-        except ImportError:
-            raise ConfigError("logger: 'tensorboard' needs the tensorboard package (pip install tensorboard; "
-                              "it is in the rl extra)") from None
+    if kind == "tensorboard" and importlib.util.find_spec("tensorboard") is None:
+        raise ConfigError("logger: 'tensorboard' needs the tensorboard package (pip install tensorboard; "
+                          "it is in the rl extra)")
 
 
 class ScalarLogger:
