@@ -392,6 +392,7 @@ class Trainer:
         self.wall_before = 0.0  # wall seconds of earlier sessions of a resumed run
         self.schedule = Schedule(cfg)
         self.eval_rows: list[tuple] = []  # EVAL_COLUMNS rows
+        self.records: Records | None = None  # the running session's (run), which logs the evaluations
 
     @property
     def sim_hours(self) -> float:
@@ -466,7 +467,8 @@ class Trainer:
             for a, f in zip(self.learners, files):
                 a.load(f)
         add_evaluation(self.eval_rows, self.sim_hours, eps)
-        self.records.log_evaluation(eps)
+        if self.records is not None:
+            self.records.log_evaluation(eps)
 
     # -- checkpoints --------------------------------------------------------------------------
     def checkpoint(self) -> None:

@@ -205,6 +205,7 @@ class _Session:
         return self.left > 0
 
     resume_state = None  # a new run
+    logging = False  # train logger=none: no scalars (Session.logging)
 
     def safe_point(self, learner, train_state) -> None:
         return None  # no checkpoints
