@@ -35,17 +35,18 @@ def test_tune_screens_selects_and_evaluates(tmp_path, capsys):
     assert line in printed and line.startswith("  3v2-20x20/classic/full: {hold_distance: ")
 
 
-def test_screening_uses_common_random_numbers_and_equals_eval(tmp_path):
+@pytest.mark.parametrize("physics", ["rcss", "pymunk"])
+def test_screening_uses_common_random_numbers_and_equals_eval(tmp_path, physics):
     """Step 2: every setting plays the same fields (seed, fields 0..F-1), which are the fields of
     `keepaway-bench eval seed=<seed> fields=<F>`: a setting's screen episodes are that eval's; the final
-    evaluation plays other fields."""
-    task = TaskSpec(perception="unrestricted")
+    evaluation plays other fields. Under either physics backend (docs/physics.md)."""
+    task = TaskSpec(perception="unrestricted", physics=physics)
     a = tune.play(task, (5.0, 4.0, 90.0), 0, tune.SCREEN_FIELD, 12, 4)
     assert (tune.play(task, (5.0, 4.0, 90.0), 0, tune.SCREEN_FIELD, 12, 4) == a).all()
     assert a[:, 2].tolist() == [0, 0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3]
     out = tmp_path / "eval"
-    assert main(["eval", "task.perception=unrestricted", "algorithm=handcoded", "episodes=12", "fields=4", "seed=0",
-                 "progress=false", f"out={out}"]) == 0
+    assert main(["eval", "task.perception=unrestricted", f"task.physics={physics}", "algorithm=handcoded", "episodes=12",
+                 "fields=4", "seed=0", "progress=false", f"out={out}"]) == 0
     df = pd.read_parquet(out / "episodes.parquet")
     assert df["duration"].tolist() == a[:, 0].tolist() and df["field"].tolist() == a[:, 2].tolist()
     assert (tune.play(task, (5.0, 4.0, 90.0), 0, tune.FINAL_FIELD, 12, 4)[:, 0] != a[:, 0]).any()
