@@ -230,8 +230,7 @@ def run_eval(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         trained["physics"] = task.physics  # the backend it was trained under (the leaderboard's label)
         if cfg.get("physics") is not None:  # the policy trained under one backend, evaluated under another
             task = task.with_physics(cfg["physics"])
-            task_cfg = {**task_cfg, "physics": task.physics, "contact_elasticity": task.contact_elasticity,
-                        "contact_friction": task.contact_friction}
+            task_cfg = task.to_dict()
         cfg = {**cfg, "task": task_cfg, "algorithm": trained.pop("algorithm")}
         first_field = EVAL_FIELD
         policy, prm, source = POLICY_EXTERNAL, None, {"trained": trained}

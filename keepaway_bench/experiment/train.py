@@ -260,8 +260,7 @@ class Records:
         self._window += ep.duration - (self.rows[-WINDOW - 1][3] if len(self.rows) > WINDOW else 0)
         if self.logger.active:
             self.logger.scalar("episode/duration_s", ep.duration / CYCLES_PER_SECOND, number)
-            self.logger.scalar("episode/window_mean_s", self._window / min(len(self.rows), WINDOW) / CYCLES_PER_SECOND,
-                               number)
+            self.logger.scalar("episode/window_mean_s", self.window_mean_s, number)
             self.logger.scalar("time/sim_hours", self.sim_hours, number)
             if number % 50 == 0:
                 self.logger.scalar("time/cycles_per_s", self.cycles / max(self.wall_s, 1e-9), number)
@@ -271,10 +270,14 @@ class Records:
         total = self.bar.total  # the budget's hours; the last episode ends past them
         self.bar.update((min(self.sim_hours, total) if total else self.sim_hours) - self.bar.n)
         if len(self.rows) % 50 == 0:
-            d = np.array([r[3] for r in self.rows[-WINDOW:]]) / CYCLES_PER_SECOND
-            self.bar.set_postfix(episodes=len(self.rows), window_mean_s=f"{d.mean():.2f}",
+            self.bar.set_postfix(episodes=len(self.rows), window_mean_s=f"{self.window_mean_s:.2f}",
                                  cyc_s=f"{self.cycles / max(self.wall_s, 1e-9):,.0f}")
 
+
+    @property
+    def window_mean_s(self) -> float:
+        """Mean duration (s) of the last WINDOW episodes (§14.2), from a running sum."""
+        return self._window / max(min(len(self.rows), WINDOW), 1) / CYCLES_PER_SECOND
 
     def log_evaluation(self, eps: list[Episode]) -> None:
         """A frozen evaluation's mean episode duration, at the episodes trained so far."""

@@ -291,16 +291,16 @@ def advance(world: World, policy: int = POLICY_EXTERNAL, parallel: bool = False,
     if active.shape != (w.B,):
         raise ValueError(f"fields: shape {active.shape} is not allowed; expected ({w.B},)")
     fn = _advance_parallel if parallel else _advance_serial
-    start = None if w.pymunk is None else w.fi[:, CYCLE].copy()
+    args = (w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, policy, int(until),
+            w.bpl, w.bball, w.bage, w.kpred, w.msg, w.seen, w.phase)
+    if w.pymunk is None:
+        fn(*args, active)
+        return
+    start = w.fi[:, CYCLE].copy()
     moving = active
-    while True:
-        fn(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, policy,
-           int(until), w.bpl, w.bball, w.bage, w.kpred, w.msg, w.seen, w.phase, moving)
-        if start is None:
-            return
+    while moving.any():  # pymunk: every field stops once per cycle to be moved (module docstring)
+        fn(*args, moving)
         moving = active & (w.fi[:, EVENT] == EV_PHYSICS)
-        if not moving.any():
-            break
         for b in np.flatnonzero(moving):
             w.pymunk.step(b, w.players[b], w.ball[b])
     for b in np.flatnonzero(active & (w.fi[:, EVENT] == EV_END)):

@@ -26,6 +26,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pymunk
+import pymunk.batch
 
 from .params import BALL_SIZE, PLAYER_SIZE
 
@@ -33,16 +35,6 @@ SUBSTEPS = 10  # Chipmunk steps per cycle: a ball at its top speed (3 m) moves 0
 COLLISION_SLOP = 1e-3  # m of overlap Chipmunk leaves uncorrected (its default, 0.1, is a third of a player)
 PLAYER_MASS = 1.0
 BALL_MASS = PLAYER_MASS * (BALL_SIZE / PLAYER_SIZE) ** 2  # the same density as a player
-
-
-def _pymunk():
-    try:
-        import pymunk
-        import pymunk.batch
-    except ImportError as e:  # a clear line instead of a traceback from deep inside a run
-        raise RuntimeError("task.physics: 'pymunk' needs the pymunk package (pip install pymunk; "
-                           "it is in the project's dependencies)") from e
-    return pymunk
 
 
 class PymunkFields:
@@ -55,34 +47,31 @@ class PymunkFields:
     """
 
     def __init__(self, B: int, P: int, elasticity: float, friction: float, collisions: bool = True) -> None:
-        pm = _pymunk()
-        self._pm = pm
         self.P = P
         self.elasticity = float(elasticity)
         self.friction = float(friction)
         self.collisions = collisions
-        self._fields = pm.batch.BodyFields.POSITION | pm.batch.BodyFields.VELOCITY
+        self._fields = pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY
         self._io = np.zeros((B, P + 1, 4))  # per field: ball, then players; x, y, vx, vy
         self._put = []  # per field: a pymunk batch buffer over its row of _io (written into the space)
         for b in range(B):
-            buf = pm.batch.Buffer()
+            buf = pymunk.batch.Buffer()
             buf.set_float_buf(self._io[b].reshape(-1))
             self._put.append(buf)
-        self._get = pm.batch.Buffer()  # read back into a buffer of its own (pymunk reallocates it)
+        self._get = pymunk.batch.Buffer()  # read back into a buffer of its own (pymunk reallocates it)
         self.spaces = [self._new_space() for _ in range(B)]
 
     def _new_space(self):
-        pm = self._pm
-        space = pm.Space()
+        space = pymunk.Space()
         space.collision_slop = COLLISION_SLOP
         e, f = math.sqrt(self.elasticity), math.sqrt(self.friction)
         for i in range(self.P + 1):
-            body = pm.Body(BALL_MASS if i == 0 else PLAYER_MASS, math.inf)
-            shape = pm.Circle(body, BALL_SIZE if i == 0 else PLAYER_SIZE)
+            body = pymunk.Body(BALL_MASS if i == 0 else PLAYER_MASS, math.inf)
+            shape = pymunk.Circle(body, BALL_SIZE if i == 0 else PLAYER_SIZE)
             shape.elasticity = e
             shape.friction = f
             if not self.collisions:
-                shape.filter = pm.ShapeFilter(group=i + 1, categories=0, mask=0)
+                shape.filter = pymunk.ShapeFilter(group=i + 1, categories=0, mask=0)
             space.add(body, shape)
         return space
 
@@ -96,15 +85,14 @@ class PymunkFields:
         io = self._io[b]
         io[0] = ball[:4]
         io[1:] = players[:, :4]
-        batch = self._pm.batch
         space = self.spaces[b]
-        batch.set_space_bodies(space, self._fields, self._put[b])
+        pymunk.batch.set_space_bodies(space, self._fields, self._put[b])
         dt = 1.0 / SUBSTEPS
         for _ in range(SUBSTEPS):
             space.step(dt)
         get = self._get
         get.clear()
-        batch.get_space_bodies(space, self._fields, get)
+        pymunk.batch.get_space_bodies(space, self._fields, get)
         out = np.frombuffer(get.float_buf()).reshape(self.P + 1, 4)
         ball[:4] = out[0]
         players[:, :4] = out[1:]
