@@ -4,12 +4,13 @@
     keepaway-bench eval run=<train run folder> episodes=1000
     keepaway-bench train task=3v2 algorithm=sarsa budget.sim_hours=40 seed=0
     keepaway-bench tune task.perception=full
+    keepaway-bench optimize algorithm=dqn trials=16 budget.sim_hours=10
     keepaway-bench bench [cycles=300000] [batch=64] [compile=true]
     keepaway-bench leaderboard results/ [threshold=handcoded] [last_hours=5] [nested=true] [out=results/leaderboard]
     keepaway-bench plot results/ out=results/plots [kind=all] [window=1000]
     keepaway-bench render run=<run folder> [episode=1] out=<file.gif|file.html> [fps=10]
     keepaway-bench <command> --help | keepaway-bench --version | keepaway-bench --completion bash
-    keepaway-bench eval|train|tune --cfg job [key=value ...]   the resolved config; nothing runs
+    keepaway-bench eval|train|tune|optimize --cfg job [key=value ...]   the resolved config; nothing runs
 """
 
 from __future__ import annotations
@@ -45,6 +46,12 @@ ABOUT: dict[str, tuple[str, list[str]]] = {
              "episodes, the 5 best x 5000, the selected one x 10000); writes a tune folder and prints the line for "
              "configs/algorithm/handcoded_tuned.yaml",
              ["keepaway-bench tune task=3v2 task.perception=unrestricted"]),
+    "optimize": ("an Optuna search over a learner's settings (TPE sampler, median pruner on the frozen evaluations): "
+                 "trials=N train runs of budget.sim_hours each from configs/search_space/<algorithm>.yaml, in a search "
+                 "folder with study.db (SQLite; the same out= goes on with a killed search); prints the best "
+                 "settings as the train command that uses them",
+                 ["keepaway-bench optimize algorithm=dqn task.perception=full trials=16 budget.sim_hours=10",
+                  "keepaway-bench optimize out=outputs/optimize/3v2-20x20/dqn/<time> trials=24"]),
     "bench": ("print simulated cycles per second per perception mode (3v2, hand-coded keepers)",
               ["keepaway-bench bench cycles=300000 batch=64"]),
     "leaderboard": ("a table per task x algorithm from run folders (Markdown on stdout; out=<prefix> also writes "
@@ -108,6 +115,8 @@ FOLDERS = ("FOLDER", "a run folder, or a folder of run folders (one or more)")
 GROUPS = {"task": "the task (configs/task/)", "algorithm": "the keepers' policy or learner (configs/algorithm/, plugins)"}
 HELP_FLAGS = ("-h", "--help")
 HYDRA_FLAGS = (*MULTIRUN_FLAGS, "--cfg", "--hydra-help", *HELP_FLAGS)
+NO_SWEEP = {"optimize"}  # Hydra-composed commands without -m (a search runs its trials one after another)
+NO_SWEEP_FLAGS = ("--cfg", *HELP_FLAGS)
 HELP_ROW = ("-h, --help", "this help")
 FLAG_ROWS = [
     ("-m, --multirun", "a sweep (Hydra multirun): a,b and range(a,b) values, one run folder per job in the sweep folder"),
@@ -142,7 +151,7 @@ commands:
 {"".join(_about(name) for name in ABOUT)}  eval -m, train -m, tune -m  a sweep (Hydra multirun): one run folder per job in the sweep folder
           e.g. keepaway-bench train -m seed=0,1,2 task.perception=full,unrestricted
                keepaway-bench train -m +study=vision
-  eval|train|tune --cfg job [key=value ...]  print the resolved config and run nothing
+  eval|train|tune|optimize --cfg job [key=value ...]  print the resolved config and run nothing
 """
 
 
@@ -207,8 +216,9 @@ def _hydra_options(name: str) -> str:
         rows.append((f"{g}={choices[g]}", f"{GROUPS[g]}: {', '.join(options[g])}; then {g}.<key>=<value>, "
                                           f"{choices[g]}'s: {settings}"))
     fields = [(f"{k}={show_value(_value(cfg, k))}", meaning) for k, meaning in _fields(schema)]
+    flags = [FLAG_ROWS[1], HELP_ROW] if name in NO_SWEEP else [*FLAG_ROWS, HELP_ROW]
     return (f"config groups (group=default):\n{_table(rows)}\noptions (key=default):\n{_table(fields)}\n"
-            f"flags:\n{_table([*FLAG_ROWS, HELP_ROW])}")
+            f"flags:\n{_table(flags)}")
 
 
 def _tool_defaults(name: str) -> dict[str, str]:
@@ -227,7 +237,7 @@ def command_help(name: str) -> str:
     """``keepaway-bench <name> --help``: what it does, its options with their defaults and meanings, examples."""
     what, examples = ABOUT[name]
     options = _tool_options(name) if name in TOOLS else _hydra_options(name)
-    args = TOOLS[name][0] if name in TOOLS else HYDRA_ARGS
+    args = TOOLS[name][0] if name in TOOLS else "[--cfg job] [key=value ...]" if name in NO_SWEEP else HYDRA_ARGS
     return f"usage: keepaway-bench {name} {args}\n\n{textwrap.fill(what, WIDTH)}\n\n{options}\n{_examples(examples)}"
 
 
@@ -285,7 +295,8 @@ def completion(shell: str) -> str:
 
     _, _, options = _composed("eval", tuple(GROUPS))
     keys = {name: [*(f"{f.name}=" for f in dataclasses.fields(schema) if f.name in GROUPS),
-                   *(f"{k}=" for k, _ in _fields(schema)), *HYDRA_FLAGS] for name, schema in SCHEMAS.items()}
+                   *(f"{k}=" for k, _ in _fields(schema)), *(NO_SWEEP_FLAGS if name in NO_SWEEP else HYDRA_FLAGS)]
+            for name, schema in SCHEMAS.items()}
     keys |= {name: [*(f"{k}=" for k in _tool_defaults(name)), *HELP_FLAGS] for name in TOOLS}
     return COMPLETION % {
         "commands": " ".join([*COMMANDS, *HELP_FLAGS, "--version", "--completion"]),
@@ -298,7 +309,7 @@ def completion(shell: str) -> str:
 def _flags(name: str, args: list[str]) -> tuple[dict[str, str], list[str]]:
     """The flags of ``args`` (--cfg with its value) and the other arguments; -m stays among them (the sweep
     code reads it). A flag the command does not have is a ConfigError naming the allowed ones."""
-    allowed = HELP_FLAGS if name in TOOLS else HYDRA_FLAGS
+    allowed = HELP_FLAGS if name in TOOLS else NO_SWEEP_FLAGS if name in NO_SWEEP else HYDRA_FLAGS
     flags: dict[str, str] = {}
     rest: list[str] = []
     split = iter([p for a in args for p in (a.split("=", 1) if a.startswith("--cfg=") else [a])])
@@ -414,6 +425,26 @@ def cmd_tune(args: list[str]) -> int:
     return 0
 
 
+def cmd_optimize(args: list[str]) -> int:
+    from .experiment.config import compose_config, to_container
+    from .experiment.optimize import run_optimize
+
+    out, summary = run_optimize(to_container(compose_config("optimize", args)))
+    n = summary["trials"]
+    print(f"{summary['config']['algorithm']['name']} search: {n['complete']} complete, {n['pruned']} pruned, "
+          f"{n['fail']} failed trials")
+    best = summary["best"]
+    if best is None:
+        print("no trial completed; nothing to recommend")
+    else:
+        hours = summary["config"]["budget"]["sim_hours"]
+        print(f"best: trial {best['k']}, {best['value']:.2f} s (frozen evaluation after {hours:g} simulated hours, "
+              f"seed {summary['config']['seed']}), run folder {best['run']}")
+        print(best["train"])
+    print(f"search folder: {out}")
+    return 0
+
+
 def cmd_bench(args: list[str]) -> int:
     from .bench import main as bench_main
 
@@ -444,7 +475,7 @@ def cmd_validate(args: list[str]) -> int:
     return validate_main(args)
 
 
-COMMANDS = {"eval": cmd_eval, "train": cmd_train, "tune": cmd_tune, "bench": cmd_bench, "leaderboard": cmd_leaderboard,
+COMMANDS = {"eval": cmd_eval, "train": cmd_train, "tune": cmd_tune, "optimize": cmd_optimize, "bench": cmd_bench, "leaderboard": cmd_leaderboard,
             "plot": cmd_plot, "render": cmd_render, "validate": cmd_validate}
 
 

@@ -95,17 +95,52 @@ class TuneConfig:
     progress: bool = True  # a progress bar on stderr
 
 
+@dataclass
+class SamplerConfig:
+    """Optuna's TPE sampler (keepaway-bench optimize)."""
+
+    startup_trials: int = 5  # random trials before TPE models the finished ones (TPESampler n_startup_trials)
+
+
+@dataclass
+class PrunerConfig:
+    """Optuna's median pruner on the frozen evaluations (keepaway-bench optimize)."""
+
+    startup_trials: int = 5  # no pruning before this many trials have finished (MedianPruner n_startup_trials)
+    warmup_evals: int = 1  # no pruning within a trial's first N frozen evaluations (n_warmup_steps)
+
+
+@dataclass
+class OptimizeConfig:
+    """`keepaway-bench optimize`: an Optuna search over one learner's settings (docs/training.md)."""
+
+    task: TaskConfig = field(default_factory=TaskConfig)
+    algorithm: Any = None
+    trials: int = 20  # trials in all; a resumed search runs the missing ones
+    search: Optional[str] = None  # the search space file; null: configs/search_space/<algorithm>.yaml
+    budget: BudgetConfig = field(default_factory=lambda: BudgetConfig(sim_hours=10.0))  # each trial's training budget
+    seed: int = 100  # every trial's training seed and evaluation fields
+    eval_every_sim_hours: float = 2.0  # frozen evaluations (the pruner's steps); the last one is the trial's value
+    eval_episodes: int = 100  # episodes per frozen evaluation
+    eval_fields: Optional[int] = None  # fields a frozen evaluation's episodes are split over; null: 20 or fewer
+    sampler: SamplerConfig = field(default_factory=SamplerConfig)
+    pruner: PrunerConfig = field(default_factory=PrunerConfig)
+    out: Optional[str] = None  # the search folder; default outputs/optimize/<task>/<algorithm>/<time>; an existing one goes on
+    progress: bool = True  # a progress bar over the trials on stderr
+
+
 def store_schemas() -> None:
     """The structured configs (schemas) in Hydra's ConfigStore."""
     cs = ConfigStore.instance()
     cs.store(name="eval_schema", node=EvalConfig)
     cs.store(name="train_schema", node=TrainConfig)
     cs.store(name="tune_schema", node=TuneConfig)
+    cs.store(name="optimize_schema", node=OptimizeConfig)
     cs.store(group="task", name="task_schema", node=TaskConfig)
 
 
 CONFIG_GROUPS = ("task", "algorithm")
-SCHEMAS = {"eval": EvalConfig, "train": TrainConfig, "tune": TuneConfig}
+SCHEMAS = {"eval": EvalConfig, "train": TrainConfig, "tune": TuneConfig, "optimize": OptimizeConfig}
 
 
 def check_keys(cfg: Any, schema: type, prefix: str = "") -> None:

@@ -235,8 +235,13 @@ class Records:
     is the field's clock for a learner on one field (episodes follow each other without a gap, §3.2)."""
 
     def __init__(self, kwy: KwyWriter, bar: tqdm, rows: list[tuple] | None = None, cycles: int = 0,
-                 wall_before: float = 0.0, logger: ScalarLogger | None = None) -> None:
+                 wall_before: float = 0.0, logger: ScalarLogger | None = None,
+                 on_evaluation: Callable[[float, float], bool] | None = None) -> None:
         self.kwy, self.bar = kwy, bar
+        # called with (sim_hours, mean seconds) after every frozen evaluation; True stops the run there
+        # (keepaway-bench optimize's pruner), and stopped_at records the hours
+        self.on_evaluation = on_evaluation
+        self.stopped_at: float | None = None
         self.rows: list[tuple] = rows if rows is not None else []  # episodes_frame rows
         self.cycles = cycles
         self.t0 = time.time() - wall_before
@@ -280,10 +285,15 @@ class Records:
         return self._window / max(min(len(self.rows), WINDOW), 1) / CYCLES_PER_SECOND
 
     def log_evaluation(self, eps: list[Episode]) -> None:
-        """A frozen evaluation's mean episode duration, at the episodes trained so far."""
-        if self.logger.active and eps:
-            self.logger.scalar("eval/mean_s", float(np.mean([e.duration for e in eps])) / CYCLES_PER_SECOND,
-                               len(self.rows))
+        """A frozen evaluation's mean episode duration, at the episodes trained so far; the run stops
+        after it when ``on_evaluation`` says so."""
+        if not eps:
+            return
+        mean_s = float(np.mean([e.duration for e in eps])) / CYCLES_PER_SECOND
+        if self.logger.active:
+            self.logger.scalar("eval/mean_s", mean_s, len(self.rows))
+        if self.on_evaluation is not None and self.on_evaluation(self.sim_hours, mean_s):
+            self.stopped_at = self.sim_hours
 
 
 def due(hours: float, point: float) -> bool:
@@ -349,10 +359,12 @@ class Schedule:
                 checkpoint: Callable[[], None]) -> bool:
         """At an episode end (Trainer) or an env step (Session), run what is due at ``hours``
         (``checkpoint`` sees the next checkpoint hour already moved on: the state a resume goes on from);
-        False once the budget is spent (the run stops)."""
+        False once the budget is spent or the records' ``on_evaluation`` stopped the run."""
         if due(hours, self.next_eval):
             evaluate()
             self.next_eval += float(self.cfg["eval_every_sim_hours"])
+            if records.stopped_at is not None:
+                return False
         if budget_spent(self.cfg, records):
             return False
         if due(hours, self.next_checkpoint):
@@ -396,6 +408,8 @@ class Trainer:
         self.schedule = Schedule(cfg)
         self.eval_rows: list[tuple] = []  # EVAL_COLUMNS rows
         self.records: Records | None = None  # the running session's (run), which logs the evaluations
+        self.on_evaluation: Callable[[float, float], bool] | None = None  # Records' stop hook (run_train)
+        self.stopped_at: float | None = None  # the hours the hook stopped the run at
 
     @property
     def sim_hours(self) -> float:
@@ -409,7 +423,7 @@ class Trainer:
         """Play and learn until the budget is spent; the fused path when the learner has one and
         ``fused`` is on (same episodes and weights, no Python call per decision)."""
         rec = Records(kwy, bar, self.rows, self.cycles, self.wall_before,
-                      make_logger(self.cfg.get("logger", "none"), self.out))
+                      make_logger(self.cfg.get("logger", "none"), self.out), self.on_evaluation)
         self.records = rec
 
         def checkpoint() -> None:
@@ -432,6 +446,7 @@ class Trainer:
         finally:
             rec.logger.close()
         self.wall_before = rec.wall_s
+        self.stopped_at = rec.stopped_at
 
     def _fusable(self) -> bool:
         """The fused loop runs keepers of one Sarsa input set and tiling (frozen teammates of the same
@@ -530,6 +545,8 @@ class FrameworkTrainer:
         self.decisions_before = 0
         self.schedule = Schedule(cfg)
         self.resume_state: Any = None  # the TrainState a resumed run goes on from
+        self.on_evaluation: Callable[[float, float], bool] | None = None  # as Trainer's
+        self.stopped_at: float | None = None
 
     @property
     def sim_hours(self) -> float:
@@ -541,7 +558,7 @@ class FrameworkTrainer:
 
     def run(self, kwy: KwyWriter, bar: tqdm) -> None:
         records = Records(kwy, bar, self.rows, self.cycles, self.wall_before,
-                          make_logger(self.cfg.get("logger", "none"), self.out))
+                          make_logger(self.cfg.get("logger", "none"), self.out), self.on_evaluation)
         self.session = Session(self.cfg, self.task, self.out, records, self.schedule, self.eval_rows,
                                self.decisions_before, self.resume_state)
         try:
@@ -551,6 +568,7 @@ class FrameworkTrainer:
             records.logger.close()
         self.cycles = records.cycles
         self.wall_before = records.wall_s
+        self.stopped_at = records.stopped_at
 
     def checkpoint(self) -> None:
         """The final checkpoint: the trained agent (a finished run is not resumed)."""
@@ -729,8 +747,12 @@ def resume_run(out: Path) -> tuple[RunFolder, Trainer | FrameworkTrainer, KwyWri
 
 
 @sigterm_interrupts()
-def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
-    """Train (or, with cfg['resume'], continue) and write the run folder, locked while this runs."""
+def run_train(cfg: dict[str, Any], on_evaluation: Callable[[float, float], bool] | None = None) -> tuple[Path, Summary]:
+    """Train (or, with cfg['resume'], continue) and write the run folder, locked while this runs.
+
+    ``on_evaluation(sim_hours, mean_s)``, called after each frozen evaluation, may stop the run there
+    by returning True (keepaway-bench optimize's pruner): run.json's status is then ``pruned``, with
+    ``pruned_at_sim_hours``."""
     progress = bool(cfg.get("progress", True))  # a resumed run's own config keeps the value it started with
     resume = cfg.get("resume")
     if resume:
@@ -751,6 +773,7 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
         if not resume:  # with teammates=pretrained:<hours> this trains the teammates first
             trainer = FrameworkTrainer(cfg, out) if entry.owns_loop else Trainer(cfg, out)
             kwy = KwyWriter(out / "episodes.kwy", trainer.task)
+        trainer.on_evaluation = on_evaluation
         total = cfg["budget"].get("sim_hours")
         bar = tqdm(total=total, initial=trainer.sim_hours if total else 0, unit="sim h",
                    desc=f"train {trainer.entry.name} {trainer.task.name}", disable=not progress, file=sys.stderr,
@@ -775,7 +798,9 @@ def run_train(cfg: dict[str, Any]) -> tuple[Path, Summary]:
             es = Summary.of(trainer.task.name, e["duration"].to_numpy(), e["reason"].to_numpy(), e["field"].to_numpy())
             last_eval = {**dataclasses.asdict(es), "sim_hours": float(e["sim_hours"].iloc[0]),
                          "eval_sim_hours": es.sim_hours}  # (the summary's own sim_hours had hidden the first)
-        run.finish("complete", summary_last_window=dataclasses.asdict(s), episodes=len(df), cycles=trainer.cycles,
+        pruned = {} if trainer.stopped_at is None else {"pruned_at_sim_hours": trainer.stopped_at}
+        run.finish("complete" if trainer.stopped_at is None else "pruned", **pruned,
+                   summary_last_window=dataclasses.asdict(s), episodes=len(df), cycles=trainer.cycles,
                    last_evaluation=last_eval, **trainer.labels,
                    sim_hours=trainer.sim_hours, cycles_per_s=round(trainer.cycles / max(trainer.wall_before, 1e-9), 1),
                    decisions=trainer.decisions,

@@ -1,0 +1,17 @@
+# keepaway-bench optimize: the search space of ppo (SB3 PPO, configs/algorithm/ppo.yaml).
+# Source: rl-baselines3-zoo's sample_ppo_params (rl_zoo3/hyperparams_opt.py, DLR-RM/rl-baselines3-zoo at
+# 0a9df50): learning_rate, ent_coef, clip_range, n_epochs, max_grad_norm and net_arch as there;
+# batch_size and n_steps without the sizes below 64 (n_steps is per field: n_envs 16 fields make 1024-8192
+# decisions per update); gamma and gae_lambda as choices near rl-zoo's 1 - (1e-4..0.03) and
+# 1 - (1e-4..0.1), with the paper's undiscounted 1.0 (§12.2); rl-zoo's activation_fn is not a setting here.
+# Each entry: float: [low, high] | int: [low, high] (with log: true for a log scale) | choices: [...].
+learning_rate: {float: [1.0e-5, 2.0e-3], log: true}
+n_steps: {choices: [64, 128, 256, 512]}
+batch_size: {choices: [64, 128, 256, 512]}
+n_epochs: {choices: [1, 5, 10, 20]}
+gamma: {choices: [0.97, 0.99, 0.995, 0.999, 1.0]}
+gae_lambda: {choices: [0.9, 0.95, 0.98, 0.99, 1.0]}
+clip_range: {choices: [0.1, 0.2, 0.3, 0.4]}
+ent_coef: {float: [1.0e-8, 0.1], log: true}
+max_grad_norm: {float: [0.3, 2.0]}
+net_arch: {choices: [[64], [64, 64], [256, 256]]}
