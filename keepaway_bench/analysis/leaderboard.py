@@ -25,14 +25,22 @@ simulated hours; eval, the mean duration of all its episodes. Columns: ``seeds``
 plays many), ``start`` (train rows: mean over runs of the mean duration of the first 1000 episodes, the jumpstart
 of a transferred learner, §15.2 S7), ``final`` (mean score over runs), ``ci_low``/``ci_high`` (95% percentile bootstrap interval of that mean
 over runs; for an eval row of one run, the t interval over its fields' means that ``eval`` prints),
-``iqm`` (interquartile mean of the scores), ``hours_to_threshold`` (train rows: median over the runs that
+``iqm`` (interquartile mean of the scores), ``normalised`` (the mean over runs of (score - random) /
+(handcoded - random), the finals of the task's ``random`` and ``handcoded`` eval rows: 0 = random, 1 = the
+hand-coded keepers of the same task; empty for a task without both), ``hours_to_threshold`` (train rows: median over the runs that
 reach it of the first simulated hour at which the 1000-episode window mean reaches the threshold) with
 ``reached`` ("k/n" runs), ``wall_s`` and ``cycles_per_s`` (means), ``version`` (keepaway_bench version),
 ``env`` (the env version of the row's dynamics, "v0" or "v1" as in the gymnasium ids: run.json's
 ``env_version``; rows of different env versions are never merged).
 ``threshold=handcoded`` takes, per task, the ``final`` of the task's ``handcoded`` eval row.
 
-The table goes to stdout; with ``out=<prefix>`` also to ``<prefix>.md`` and ``<prefix>.csv``.
+Below the table, the aggregates over the tasks with both references (``analysis.aggregate``, rliable):
+per algorithm the IQM, median, mean and optimality gap of the normalised scores with stratified bootstrap
+intervals (``bootstrap`` resamples, ``seed``), and the probability of improvement of every pair of
+algorithms with the same tasks.
+
+The text goes to stdout; with ``out=<prefix>`` also to ``<prefix>.md``, the table to ``<prefix>.csv``, the
+aggregates to ``<prefix>_aggregates.csv`` and the probabilities to ``<prefix>_improvement.csv``.
 """
 
 from __future__ import annotations
@@ -53,13 +61,16 @@ from ..atomic import write_atomic
 from ..options import parse_options
 from ..stats import mean_ci
 from ..task import CYCLES_PER_SECOND, ConfigError, env_version
+from .aggregate import aggregates, improvement
 from .curves import WINDOW, learning_curve
 
 DEFAULTS = {"threshold": "handcoded", "last_hours": "5", "bootstrap": "10000", "seed": "0", "out": "", "nested": "true"}
 REQUIRED_KEYS = ("command", "status", "task", "algorithm", "seed")
-COLUMNS = ["task", "algorithm", "kind", "budget", "seeds", "fields", "start", "final", "ci_low", "ci_high", "iqm", "hours_to_threshold",
-           "reached", "wall_s", "cycles_per_s", "version", "env"]
+COLUMNS = ["task", "algorithm", "kind", "budget", "seeds", "fields", "start", "final", "ci_low", "ci_high", "iqm", "normalised",
+           "hours_to_threshold", "reached", "wall_s", "cycles_per_s", "version", "env"]
 FROZEN = " (frozen eval)"
+REFERENCES = ("random", "handcoded")  # a task's normalised score: 0 at its random eval row's final, 1 at its handcoded one
+BENCHMARKS = ("random", "handcoded", "always_hold")  # the benchmark policies' eval rows
 
 
 @dataclass
@@ -342,7 +353,10 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
     task without one). Warnings (mixed versions, no handcoded row, a seed twice in a row, a train run
     shorter than ``last_hours``) are in ``df.attrs["warnings"]``; ``df.attrs["thresholds"]`` maps each
     task to the threshold used (seconds or None; a task name with rows of two env versions appears once per
-    env, as ``<task> (<env>)``)."""
+    env, as ``<task> (<env>)``). ``df.attrs["references"]`` maps each task with both a random and a
+    handcoded eval row (of different finals) to (random final, handcoded final), and
+    ``df.attrs["normalised_runs"]`` each row of such a task, keyed (task, algorithm, kind, budget), to its
+    runs' normalised scores in folder order (what ``analysis.aggregate`` aggregates)."""
     warnings: list[str] = []
     groups: dict[tuple[str, str, str, str, str], list[Run]] = {}
     for r in runs:  # runs of different dynamics (env) are different rows even under one task name
@@ -375,7 +389,7 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
                      "ci_low": lo, "ci_high": hi, "iqm": trim_mean(scores, 0.25),
                      "wall_s": _mean(r.meta.get("wall_s") for r in rs),
                      "cycles_per_s": _mean(r.meta.get("cycles_per_s") for r in rs), "version": version,
-                     "env": env, "_runs": rs})
+                     "env": env, "_runs": rs, "_scores": scores})
     # a task's threshold is its handcoded row of the same dynamics; a task is named with its env only where
     # one task name has rows of two env versions (the names of version 1 end in /v1, so only for run.json
     # files that disagree with their task name)
@@ -396,6 +410,30 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
         if not hc and any(row["kind"] == "train" for row in same):
             warnings.append(f"task {name}: no handcoded eval run among the folders; hours_to_threshold is empty "
                             "(add one, or give threshold=<seconds>)")
+    references: dict[str, tuple[float, float]] = {}
+    for key in tasks:
+        name = label[key]
+        same = [row for row in rows if (row["task"], row["env"]) == key]
+        ref = {a: next((row["final"] for row in same if row["kind"] == "eval" and row["algorithm"] == a), None)
+               for a in REFERENCES}
+        missing = [a for a in REFERENCES if ref[a] is None]
+        others = any(row["kind"] == "train" or row["algorithm"] not in BENCHMARKS for row in same)
+        if missing and others:
+            warnings.append(f"task {name}: no {' and no '.join(missing)} eval run among the folders; normalised is "
+                            "empty (0 = random, 1 = hand-coded keepers of the same task)")
+        elif not missing and ref["handcoded"] == ref["random"]:
+            warnings.append(f"task {name}: its random and handcoded eval rows have the same final "
+                            f"({ref['random']:.2f} s); normalised is empty")
+        elif not missing:
+            references[name] = (ref["random"], ref["handcoded"])
+    normalised_runs: dict[tuple[str, str, str, str], list[float]] = {}
+    for row in rows:
+        name, scores = label[row["task"], row["env"]], row.pop("_scores")
+        row["normalised"] = float("nan")
+        if name in references:
+            lo, hi = references[name]
+            normalised_runs[name, row["algorithm"], row["kind"], row["budget"]] = [(s - lo) / (hi - lo) for s in scores]
+            row["normalised"] = float(np.mean(normalised_runs[name, row["algorithm"], row["kind"], row["budget"]]))
     for row in rows:
         rs, thr = row.pop("_runs"), thresholds[label[row["task"], row["env"]]]
         row["hours_to_threshold"], row["reached"] = float("nan"), ""
@@ -409,6 +447,8 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
     df.attrs["warnings"] = warnings
     df.attrs["thresholds"] = thresholds
     df.attrs["threshold_ci"] = threshold_ci
+    df.attrs["references"] = references
+    df.attrs["normalised_runs"] = normalised_runs
     return df
 
 
@@ -491,12 +531,50 @@ def _notes(df: pd.DataFrame, last_hours: float, bootstrap: int, seed: int, thres
             f"{last_hours:g} simulated hours; eval: over all its episodes); ci_low/ci_high: 95% percentile "
             f"bootstrap interval over runs (B={bootstrap}, seed={seed}), for an eval row of one run a t interval "
             f"over its fields' means (each field its own see-phase draw); iqm: interquartile mean of the run "
-            f"scores; hours_to_threshold: median over the runs that reach it (reached: k/n) of the first "
+            f"scores; normalised: 0 = random, 1 = hand-coded keepers of the same task (the mean over runs of (score - "
+            f"random) / (handcoded - random), the finals of the task's random and handcoded eval rows; empty "
+            f"without both); hours_to_threshold: median over the runs that reach it (reached: k/n) of the first "
             f"simulated hour at which the {WINDOW}-episode window mean reaches the threshold ({where}; "
             f"{per_task or 'no tasks'}). env: the env version of the row's dynamics (v0, v1: the suffix of the "
             f"gymnasium ids, run.json's env_version)."
             + (" handcoded_tuned: hand-coded, tuned by keepaway-bench sweep (spec §11), with the selected "
                "parameters." if df["algorithm"].str.startswith("handcoded_tuned").any() else "") + "\n")
+
+
+def aggregate_sections(df: pd.DataFrame, bootstrap: int, seed: int) -> tuple[str, pd.DataFrame, pd.DataFrame, list[str]]:
+    """The Markdown sections of the aggregates over tasks and of the probabilities of improvement ('' when
+    no task has both references or no algorithm besides them has normalised scores), their tables and
+    warnings."""
+    refs = df.attrs.get("references", {})
+    agg = aggregates(df, bootstrap, seed)
+    imp = improvement(df, bootstrap, seed, order=agg["algorithm"].tolist())
+    warnings = list(agg.attrs["warnings"])
+    if not refs:
+        return "", agg, imp, warnings + ["no task has both a random and a handcoded eval row; the aggregates over "
+                                         "tasks (normalised scores) are left out"]
+    if agg.empty:
+        return "", agg, imp, warnings + ["no algorithm besides random and handcoded on the tasks with both; the "
+                                         "aggregates over tasks are left out"]
+    runs = ", ".join(f"{a}: {n}" for a, n in zip(agg["algorithm"], agg["runs"]))
+    text = ("\n## Aggregate over tasks (normalised scores)\n\n" + to_markdown(agg) + "\n"
+            f"Normalised scores: per task 0 = random, 1 = hand-coded keepers of the same task ((score - random) / "
+            f"(handcoded - random), the finals of its random and handcoded eval rows), over the {len(refs)} "
+            f"task(s) with both ({', '.join(refs)}); tasks: the tasks an algorithm is aggregated over; runs: its "
+            f"runs per task ({runs}). iqm, median, mean: rliable's aggregate_iqm (interquartile mean of all runs "
+            f"x tasks), aggregate_median and aggregate_mean (of the per-task means); optimality_gap: "
+            f"aggregate_optimality_gap with gamma=1 (the hand-coded level: the mean shortfall below 1). "
+            f"_low/_high: 95% stratified bootstrap interval (rliable get_interval_estimates, runs resampled "
+            f"within each task, B={bootstrap}, seed={seed}).\n")
+    text += "\n## Probability of improvement\n\n"
+    if imp.empty:
+        text += "No two algorithms are aggregated over the same tasks.\n"
+    else:
+        text += (to_markdown(imp) + "\nprobability: P(X > Y), rliable's probability_of_improvement: per task the "
+                 "probability that a run of x has a higher normalised score than a run of y (ties half), averaged "
+                 f"over the tasks; only pairs with the same tasks. ci_low/ci_high: 95% stratified independent "
+                 f"bootstrap interval (B={bootstrap}, seed={seed}; the runs of x and of y resampled apart within each "
+                 "task); a pair and its reverse share their resamples (P(Y > X) = 1 - P(X > Y)).\n")
+    return text, agg, imp, warnings
 
 
 def main(args: list[str]) -> int:
@@ -508,17 +586,20 @@ def main(args: list[str]) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     df = leaderboard(runs, last_hours=last_hours, threshold=threshold, bootstrap=bootstrap, seed=seed)
-    for w in warnings + df.attrs["warnings"]:
+    sections, agg, imp, agg_warnings = aggregate_sections(df, bootstrap, seed)
+    for w in warnings + df.attrs["warnings"] + (agg_warnings if runs else []):
         print(f"warning: {w}", file=sys.stderr)
     if not runs:
         print("warning: no complete run among the folders; the table is empty", file=sys.stderr)
-    text = to_markdown(df) + "\n" + _notes(df, last_hours, bootstrap, seed, threshold)
+    text = to_markdown(df) + "\n" + _notes(df, last_hours, bootstrap, seed, threshold) + sections
     if excluded:
         text += "\nExcluded runs (not averaged in):\n\n" + "".join(f"- `{p}`: {why}\n" for p, why in excluded)
     print(text, end="")
     if out:
         _write_atomic(Path(out + ".md"), text)
         _write_atomic(Path(out + ".csv"), df.to_csv(index=False))
+        _write_atomic(Path(out + "_aggregates.csv"), agg.to_csv(index=False))  # header only without aggregates
+        _write_atomic(Path(out + "_improvement.csv"), imp.to_csv(index=False))
     return 0
 
 

@@ -12,6 +12,8 @@ from keepaway_bench.experiment.run_folder import task_fields
 from keepaway_bench.task import TaskSpec
 
 TASK = "3v2-20x20/classic/full"
+NO_REFERENCES = (f"task {TASK}: no random and no handcoded eval run among the folders; normalised is empty "
+                 "(0 = random, 1 = hand-coded keepers of the same task)")
 
 
 def make_run(folder, durations, command="train", status="complete", task=TASK, algorithm="sarsa", seed=0,
@@ -147,7 +149,7 @@ def test_frozen_evaluations_nested_in_train_runs_are_their_own_rows(tmp_path):
     other = make_run(tmp_path / "sarsa" / "seed1", [100] * 10, seed=1)
     make_run(other / "eval", [170] * 10, command="eval", trained={"run": str(other)})
     df3, _, _ = board(tmp_path, threshold=5.0, last_hours=0.01)
-    assert df3["seeds"].tolist() == [2, 2] and not df3.attrs["warnings"]
+    assert df3["seeds"].tolist() == [2, 2] and df3.attrs["warnings"] == [NO_REFERENCES]
 
 
 def _evaluations(folder, evaluations):
@@ -212,7 +214,7 @@ def test_cli_writes_markdown_and_csv_matching_the_table(tmp_path, capsys):
         assert np.allclose(got[c].to_numpy(float), expected[c].to_numpy(float), equal_nan=True), c
     assert got["reached"].fillna("").tolist() == expected["reached"].tolist() == ["", "", "3/3", ""]
     assert expected["budget"].tolist() == ["", "", "?", ""]  # synthetic train runs have no configured budget
-    table = [line for line in md.read_text().splitlines() if line.startswith("|")]
+    table = [line for line in md.read_text().split("\n## ")[0].splitlines() if line.startswith("|")]
     assert len(table) == 2 + len(expected)
     for line, (_, row) in zip(table[2:], expected.iterrows()):
         cells = [c.strip() for c in line.strip("|").split("|")]
@@ -229,7 +231,7 @@ def test_runs_of_different_budgets_are_different_rows(tmp_path):
         (run / "run.json").write_text(json.dumps(meta))
     df, _, _ = board(tmp_path, threshold=1.0, last_hours=0.1)
     assert df["budget"].tolist() == ["200 h", "40 h"] and df["seeds"].tolist() == [1, 2]
-    assert df["final"].tolist() == [30.0, 14.0] and not df.attrs["warnings"]  # no "seed twice" across budgets
+    assert df["final"].tolist() == [30.0, 14.0] and df.attrs["warnings"] == [NO_REFERENCES]  # no "seed twice"
 
 
 def test_runs_of_one_algorithm_with_different_settings_are_different_rows(tmp_path):
@@ -241,7 +243,7 @@ def test_runs_of_one_algorithm_with_different_settings_are_different_rows(tmp_pa
     df, _, _ = board(tmp_path, threshold=1.0, last_hours=0.01)
     assert sorted(zip(df["algorithm"], df["seeds"])) == [("sarsa", 2),  # keepaway06 is the default: not named
                                                          ("sarsa (tile_widths=linear)", 1)]
-    assert not df.attrs["warnings"]  # alpha is the same everywhere, so it is not in the names
+    assert df.attrs["warnings"] == [NO_REFERENCES]  # alpha is the same everywhere, so it is not in the names
 
 
 def test_start_is_the_mean_of_the_first_1000_episodes_of_train_rows(tmp_path):
@@ -339,3 +341,152 @@ def test_runs_differing_only_in_task_version_are_two_rows_with_their_own_thresho
     df, _, _ = board(tmp_path / "same_name")
     assert sorted(zip(df["env"], df["final"])) == [("v0", 60.0), ("v1", 70.0)]
     assert df.attrs["thresholds"] == {"4v3-30x30/classic/full (v0)": None, "4v3-30x30/classic/full (v1)": None}
+
+
+# ------------------------------------------------------------------ normalised scores and aggregates (rliable)
+
+OTHER = "3v2-20x20/classic/unrestricted"
+
+
+def study(root):
+    """Two tasks with references (TASK: random 10 s, handcoded 20 s; OTHER: random 5 s, handcoded 25 s) and
+    four sarsa runs per task whose normalised scores are 0, 0.5, 1, 1.5 (TASK) and 0, 0.25, 1, 2 (OTHER)."""
+    for task, (rand, hc), scores in ((TASK, (10, 20), (10, 15, 20, 25)), (OTHER, (5, 25), (5, 10, 25, 45))):
+        name = task.split("/")[-1]
+        make_run(root / name / "random", [10 * rand] * 20, command="eval", algorithm="random", task=task)
+        make_run(root / name / "handcoded", [10 * hc] * 20, command="eval", algorithm="handcoded", task=task)
+        for k, s in enumerate(scores):
+            make_run(root / name / "sarsa" / f"seed{k}", [10 * s] * 20, task=task, seed=k)
+    return root
+
+
+def test_a_run_halfway_between_the_references_normalises_to_a_half(tmp_path):
+    study(tmp_path)
+    make_run(tmp_path / "hold", [150] * 20, command="eval", algorithm="always_hold")  # 15 s on TASK
+    df, _, _ = board(tmp_path)
+    rows = df.set_index(["task", "algorithm"])["normalised"]
+    assert rows[TASK, "always_hold"] == pytest.approx(0.5)
+    assert rows[TASK, "random"] == 0.0 and rows[TASK, "handcoded"] == 1.0
+    assert rows[TASK, "sarsa"] == pytest.approx(0.75) and rows[OTHER, "sarsa"] == pytest.approx(0.8125)
+    assert df.attrs["references"] == {TASK: (10.0, 20.0), OTHER: (5.0, 25.0)}
+    assert df.attrs["normalised_runs"][OTHER, "sarsa", "train", "?"] == pytest.approx([0, 0.25, 1, 2])
+
+
+def test_a_task_without_a_reference_has_no_normalised_score_and_a_warning(tmp_path):
+    make_run(tmp_path / "sarsa", [100] * 20)
+    make_run(tmp_path / "random", [50] * 20, command="eval", algorithm="random")
+    df, _, _ = board(tmp_path)
+    assert df["normalised"].isna().all() and df.attrs["references"] == {}
+    assert (f"task {TASK}: no handcoded eval run among the folders; normalised is empty (0 = random, 1 = hand-coded "
+            "keepers of the same task)") in df.attrs["warnings"]
+
+
+def test_aggregates_are_rliables_on_the_normalised_matrix(tmp_path):
+    from keepaway_bench.analysis.aggregate import aggregates, matrices
+
+    df, _, _ = board(study(tmp_path))
+    ((tasks, scores),) = matrices(df).values()
+    assert tasks == (TASK, OTHER)
+    np.testing.assert_allclose(scores, [[0, 0], [0.5, 0.25], [1, 1], [1.5, 2]])
+    agg = aggregates(df, reps=1000, seed=0)
+    (row,) = agg.to_dict("records")
+    assert (row["algorithm"], row["tasks"], row["runs"]) == ("sarsa", 2, 4)
+    assert row["iqm"] == pytest.approx((0.25 + 0.5 + 1 + 1) / 4)  # the middle 4 of the 8 scores
+    assert row["mean"] == pytest.approx((0.75 + 0.8125) / 2) and row["median"] == pytest.approx((0.75 + 0.8125) / 2)
+    assert row["optimality_gap"] == pytest.approx(1 - (0 + 0 + 0.5 + 0.25 + 1 + 1 + 1 + 1) / 8)  # scores cut at 1
+    for m in ("iqm", "median", "mean", "optimality_gap"):
+        assert row[f"{m}_low"] <= row[m] <= row[f"{m}_high"] and row[f"{m}_low"] < row[f"{m}_high"], m
+    np.random.seed(7)
+    expected = np.random.rand()
+    np.random.seed(7)
+    again = aggregates(df, reps=1000, seed=0)
+    assert np.random.rand() == expected  # numpy's global state is put back
+    assert again.equals(agg)  # the same seed: the same intervals
+    assert not aggregates(df, reps=1000, seed=1).equals(agg)
+
+
+def test_probability_of_improvement(tmp_path):
+    from rliable import metrics
+
+    from keepaway_bench.analysis.aggregate import improvement, probability_of_improvement
+
+    study(tmp_path)
+    for task, scores in ((TASK, (5, 6, 7, 8)), (OTHER, (1, 2, 3, 4))):  # below every sarsa run of the task
+        for k, s in enumerate(scores):
+            make_run(tmp_path / task.split("/")[-1] / "dqn" / f"seed{k}", [10 * s] * 20, task=task, seed=k,
+                     algorithm="dqn")
+    for task, scores in ((TASK, (10, 15, 20, 25)), (OTHER, (5, 10, 25, 45))):  # sarsa's scores
+        for k, s in enumerate(scores):
+            make_run(tmp_path / task.split("/")[-1] / "ppo" / f"seed{k}", [10 * s] * 20, task=task, seed=k,
+                     algorithm="ppo")
+    df, _, _ = board(tmp_path)
+    imp = improvement(df, reps=500, seed=0, order=["sarsa", "ppo", "dqn"])
+    assert len(imp) == 6
+    p = {(x, y): (v, lo, hi) for x, y, v, lo, hi in imp.itertuples(index=False)}
+    assert p["sarsa", "dqn"] == (1.0, 1.0, 1.0) and p["dqn", "sarsa"] == (0.0, 0.0, 0.0)
+    assert p["sarsa", "ppo"][0] == 0.5 and p["ppo", "sarsa"][0] == 0.5
+    assert p["sarsa", "ppo"][1] < 0.5 < p["sarsa", "ppo"][2]
+    assert p["ppo", "sarsa"][1:] == pytest.approx((1 - p["sarsa", "ppo"][2], 1 - p["sarsa", "ppo"][1]))
+    assert improvement(df, reps=500, seed=0, order=["sarsa", "ppo", "dqn"]).equals(imp)
+    rng = np.random.default_rng(0)  # the vectorised form is rliable's, ties included
+    for _ in range(20):
+        x, y = rng.integers(0, 4, size=(5, 3)).astype(float), rng.integers(0, 4, size=(3, 3)).astype(float)
+        assert probability_of_improvement(x, y) == pytest.approx(metrics.probability_of_improvement(x, y))
+    assert probability_of_improvement(x, x) == metrics.probability_of_improvement(x, x) == 0.5
+
+
+def test_uneven_run_counts_use_the_smallest_with_a_warning(tmp_path):
+    from keepaway_bench.analysis.aggregate import aggregates
+
+    study(tmp_path)
+    make_run(tmp_path / "full" / "sarsa" / "seed9", [300] * 20, seed=9)  # a fifth run on TASK only (last in order)
+    df, _, _ = board(tmp_path)
+    agg = aggregates(df, reps=200, seed=0)
+    assert agg["runs"].tolist() == [4] and agg["mean"].iloc[0] == pytest.approx((0.75 + 0.8125) / 2)
+    assert agg.attrs["warnings"] == [f"aggregate of sarsa: its tasks have different run counts ({TASK}: 5, {OTHER}: 4); "
+                                     "the first 4 runs of each task are used"]
+
+
+def test_aggregates_over_different_task_sets_are_flagged(tmp_path):
+    from keepaway_bench.analysis.aggregate import aggregates, improvement
+
+    study(tmp_path)
+    make_run(tmp_path / "hold", [150] * 20, command="eval", algorithm="always_hold")  # TASK only
+    df, _, _ = board(tmp_path)
+    agg = aggregates(df, reps=200, seed=0)
+    assert dict(zip(agg["algorithm"], agg["tasks"])) == {"sarsa": 2, "always_hold": 1}
+    assert agg.attrs["warnings"] == [f"the aggregates are over different task sets: sarsa: 2 ({TASK}, {OTHER}); "
+                                     f"always_hold: 1 ({TASK})"]
+    assert improvement(df, reps=200, seed=0).empty  # no pair with the same tasks
+
+
+def test_cli_writes_the_aggregate_and_improvement_csvs(tmp_path, capsys):
+    from keepaway_bench.analysis.aggregate import aggregates, improvement
+
+    study(tmp_path / "runs")
+    for k, s in enumerate((12, 13, 14, 15)):
+        make_run(tmp_path / "runs" / "full" / "dqn" / f"seed{k}", [10 * s] * 20, algorithm="dqn", seed=k)
+        make_run(tmp_path / "runs" / "unrestricted" / "dqn" / f"seed{k}", [10 * s] * 20, algorithm="dqn", seed=k,
+                 task=OTHER)
+    prefix = tmp_path / "out" / "lb"
+    assert cli.main(["leaderboard", str(tmp_path / "runs"), f"out={prefix}", "bootstrap=300", "seed=3"]) == 0
+    out = capsys.readouterr().out
+    assert "\n## Aggregate over tasks (normalised scores)\n" in out and "\n## Probability of improvement\n" in out
+    assert "B=300, seed=3" in out and "gamma=1" in out and "0 = random, 1 = hand-coded keepers" in out
+    df, _, _ = board(tmp_path / "runs")
+    agg, imp = aggregates(df, 300, 3), improvement(df, 300, 3, order=["sarsa", "dqn"])
+    got_agg, got_imp = pd.read_csv(f"{prefix}_aggregates.csv"), pd.read_csv(f"{prefix}_improvement.csv")
+    assert got_agg["algorithm"].tolist() == agg["algorithm"].tolist() == ["sarsa", "dqn"]
+    np.testing.assert_allclose(got_agg.iloc[:, 1:].to_numpy(float), agg.iloc[:, 1:].to_numpy(float))
+    assert got_imp[["x", "y"]].values.tolist() == [["sarsa", "dqn"], ["dqn", "sarsa"]]
+    np.testing.assert_allclose(got_imp.iloc[:, 2:].to_numpy(float), imp.iloc[:, 2:].to_numpy(float))
+    assert "normalised" in pd.read_csv(f"{prefix}.csv").columns
+    assert sorted(p.name for p in prefix.parent.iterdir()) == ["lb.csv", "lb.md", "lb_aggregates.csv",
+                                                               "lb_improvement.csv"]  # no temp files
+    # without references: one warning line, no sections, header-only tables
+    make_run(tmp_path / "bare", [100] * 20, command="eval", algorithm="random")
+    assert cli.main(["leaderboard", str(tmp_path / "bare"), f"out={tmp_path / 'bare_out'}", "bootstrap=100"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ("warning: no task has both a random and a handcoded eval row; the aggregates over tasks "
+                            "(normalised scores) are left out\n") and "## " not in captured.out
+    assert pd.read_csv(tmp_path / "bare_out_aggregates.csv").empty
