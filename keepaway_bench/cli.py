@@ -47,11 +47,16 @@ ABOUT: dict[str, tuple[str, list[str]]] = {
              ["keepaway-bench tune task=3v2 task.perception=unrestricted"]),
     "bench": ("print simulated cycles per second per perception mode (3v2, hand-coded keepers)",
               ["keepaway-bench bench cycles=300000 batch=64"]),
-    "leaderboard": ("a table per task x algorithm from run folders (Markdown on stdout; out=<prefix> also writes "
-                    "<prefix>.md and <prefix>.csv; nested=false skips the runs inside a run)",
+    "leaderboard": ("a table per task x algorithm from run folders, with scores normalised per task (0 = random, "
+                    "1 = hand-coded), their aggregates over tasks (IQM, median, mean, optimality gap) and the "
+                    "probability of improvement between learners (rliable; Markdown on stdout; out=<prefix> also "
+                    "writes <prefix>.md, <prefix>.csv, <prefix>_aggregates.csv and <prefix>_improvement.csv; "
+                    "nested=false skips the runs inside a run)",
                     ["keepaway-bench leaderboard results/ threshold=handcoded last_hours=5 out=results/leaderboard"]),
     "plot": ("figures from run folders into out=<folder>: curves.png (learning curves), histograms.png (episode "
-             "durations of eval runs), summary.png (leaderboard scores); kind=all|curves|histograms|summary",
+             "durations of eval runs), summary.png (leaderboard scores), intervals.png (aggregates of normalised "
+             "scores over tasks), improvement.png (probability of improvement), profiles.png (performance "
+             "profiles); kind=all|curves|histograms|summary|intervals|improvement|profiles",
              ["keepaway-bench plot results/sarsa_3v2_200h results/fidelity out=results/plots window=1000"]),
     "render": ("replay an episode of an eval or train run folder (re-simulated) as an animated GIF, a "
                "self-contained HTML player or an rcssserver game log (.rcg)",
@@ -72,15 +77,17 @@ TOOLS: dict[str, tuple[str, str | None, dict[str, str]]] = {  # name -> (argumen
     "leaderboard": ("FOLDER ... [key=value ...]", "keepaway_bench.analysis.leaderboard", {
         "threshold": "the score hours_to_threshold counts to: handcoded (each task's handcoded eval row) or seconds",
         "last_hours": "a train run's score: its mean episode duration over its last N simulated hours",
-        "bootstrap": "bootstrap resamples of the 95% interval over runs (>= 100)",
+        "bootstrap": "bootstrap resamples of the 95% intervals over runs and of the aggregates over tasks (>= 100)",
         "seed": "the bootstrap's seed",
-        "out": "also write <prefix>.md and <prefix>.csv",
+        "out": "also write <prefix>.md, <prefix>.csv, <prefix>_aggregates.csv and <prefix>_improvement.csv",
         "nested": "false: leave out the runs inside a run (teammates/, source/)"}),
     "plot": ("FOLDER ... out=<folder> [key=value ...]", "keepaway_bench.analysis.plots", {
         "out": "the folder the figures are written to (required)",
-        "kind": "all | curves | histograms | summary",
+        "kind": "all | curves | histograms | summary | intervals | improvement | profiles",
         "window": "episodes in a learning curve's moving mean",
-        "last_hours": "a train run's score in summary.png: its last N simulated hours"}),
+        "last_hours": "a train run's score: its last N simulated hours",
+        "bootstrap": "bootstrap resamples of the intervals (>= 100; the profiles' bands use at most 2000)",
+        "seed": "the bootstrap's seed"}),
     "render": ("run=<run folder> out=<file.gif|file.html> [key=value ...]", "keepaway_bench.render", {
         "run": "the eval or train run folder (required)",
         "episode": "the episode to replay (1 = the first)",

@@ -1,7 +1,8 @@
 """Paper-style figures of run folders (PNG, matplotlib's Agg canvas).
 
-    keepaway-bench plot <folder> [<folder> ...] out=<folder> [kind=all|curves|histograms|summary]
-        [window=1000] [last_hours=5]
+    keepaway-bench plot <folder> [<folder> ...] out=<folder>
+        [kind=all|curves|histograms|summary|intervals|improvement|profiles] [window=1000] [last_hours=5]
+        [bootstrap=10000] [seed=0]
 
 Folders are found and read as by ``keepaway-bench leaderboard`` (``leaderboard.collect``: run folders or
 folders searched recursively for them; excluded and unreadable runs are warnings). Figures, each written
@@ -18,6 +19,14 @@ atomically into ``out``:
   bins shared by the task's policies; the last bin also holds the episodes longer than the x range.
 - ``summary.png``: every leaderboard row's ``final`` (s) as a horizontal bar with its bootstrap 95%
   interval, one panel per task, rows in the leaderboard's order (top to bottom).
+- ``intervals.png``: per algorithm the IQM, median, mean and optimality gap of its normalised scores over
+  the tasks with random and handcoded eval rows, with their 95% stratified bootstrap intervals
+  (``aggregate.aggregates``, ``bootstrap`` resamples, ``seed``; rliable's ``plot_interval_estimates``).
+- ``improvement.png``: P(X > Y) with its interval for each pair of algorithms with the same tasks, X the one
+  higher in the aggregate table (``aggregate.improvement``; rliable's ``plot_probability_of_improvement``).
+- ``profiles.png``: performance profiles, per algorithm the share of its runs (over its tasks) with a
+  normalised score above tau, with 95% bootstrap bands (``aggregate.profiles``, at most 2000 resamples;
+  rliable's ``plot_performance_profiles``); tau = 0 is random, 1 the hand-coded keepers.
 
 A kind without runs to show is skipped with a warning. The written paths go to stdout.
 """
@@ -37,11 +46,14 @@ from ..atomic import write_atomic
 from ..options import parse_options
 from ..stats import mean_ci
 from ..task import CYCLES_PER_SECOND, ConfigError
+from .aggregate import (IMPROVEMENT_COLUMNS, METRIC_NAMES, METRICS, PROFILE_REPS, aggregates, entries, improvement,
+                        profiles)
 from .curves import WINDOW, learning_curve
 from .leaderboard import FROZEN, Run, collect, leaderboard
 
-DEFAULTS = {"out": "", "kind": "all", "window": str(WINDOW), "last_hours": "5"}
-KINDS = ("curves", "histograms", "summary")
+DEFAULTS = {"out": "", "kind": "all", "window": str(WINDOW), "last_hours": "5", "bootstrap": "10000", "seed": "0"}
+KINDS = ("curves", "histograms", "summary", "intervals", "improvement", "profiles")
+TAUS = 101  # points of a performance profile's tau grid
 GRID_POINTS = 400  # points of the common hours grid of a curve group
 BENCHMARK_STYLES = {"handcoded": "--", "random": ":", "always_hold": "-."}
 BENCHMARK_COLOURS = {"handcoded": "black", "random": "tab:gray", "always_hold": "tab:brown"}
@@ -307,15 +319,106 @@ def summary_figure(board: pd.DataFrame, last_hours: float = 5.0):
     return fig, data
 
 
+# ------------------------------------------------------------------------- aggregates over tasks (rliable)
+
+NORMALISED = "normalised score (0 = random, 1 = hand-coded keepers of the task)"
+
+
+def _algorithm_colours(names: Sequence[str]) -> dict[str, str]:
+    return {n: PALETTE[k % len(PALETTE)] for k, n in enumerate(names)}
+
+
+def intervals_figure(agg: pd.DataFrame):
+    """rliable's ``plot_interval_estimates`` of the aggregate table (``aggregate.aggregates``): per algorithm
+    the four aggregates as a bar over their interval with a tick at the point estimate, the table's first
+    row on top; None for an empty table. rliable draws through pyplot: the figure is taken off pyplot's
+    list and drawn on matplotlib's Agg canvas."""
+    if agg.empty:
+        return None
+    from matplotlib import pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from rliable import plot_utils
+
+    names = agg["algorithm"].tolist()[::-1]  # rliable's first algorithm is the bottom row
+    rows = agg.set_index("algorithm")
+    point = {n: rows.loc[n, list(METRICS)].to_numpy(float) for n in names}
+    interval = {n: np.array([[rows.loc[n, f"{m}_low"] for m in METRICS], [rows.loc[n, f"{m}_high"] for m in METRICS]],
+                            dtype=float) for n in names}
+    fig, _ = plot_utils.plot_interval_estimates(point, interval, [METRIC_NAMES[m] for m in METRICS], algorithms=names,
+                                                colors=_algorithm_colours(names[::-1]), row_height=0.55,
+                                                xlabel=NORMALISED, xlabel_y_coordinate=-0.5 / (0.55 * len(names)))
+    plt.close(fig)
+    FigureCanvasAgg(fig)
+    fig.suptitle(f"Aggregates over tasks: point estimate and 95% stratified bootstrap interval "
+                 f"(runs per task: {', '.join(str(n) for n in sorted(set(agg['runs'])))})", y=1.08, fontsize=13)
+    return fig
+
+
+def improvement_figure(imp: pd.DataFrame, order: Sequence[str]):
+    """rliable's ``plot_probability_of_improvement``: one bar per pair (X the one earlier in ``order``, the
+    aggregate table's), P(X > Y) as a tick on its interval; None without pairs. Returns the figure and
+    the pairs drawn, top to bottom: (x, y, probability, ci_low, ci_high)."""
+    rank = {n: k for k, n in enumerate(order)}
+    pairs = [tuple(r) for r in imp[IMPROVEMENT_COLUMNS].itertuples(index=False) if rank[r.x] < rank[r.y]]
+    if not pairs:
+        return None, []
+    from rliable import plot_utils
+
+    drawn = pairs[::-1]  # rliable's first pair is the bottom bar
+    probs = {f"{x}\t{y}": p for x, y, p, _, _ in drawn}
+    cis = {f"{x}\t{y}": np.array([lo, hi]) for x, y, _, lo, hi in drawn}
+    width = 7.0 + 0.08 * max(len(n) for n in order)
+    fig = _new_figure(width, 1.2 + 0.45 * len(pairs))
+    ax = fig.subplots()
+    plot_utils.plot_probability_of_improvement(probs, cis, pair_separator="\t", ax=ax, xticks=[0, 0.25, 0.5, 0.75, 1],
+                                               colors=[PALETTE[k % len(PALETTE)] for k in range(len(drawn))],
+                                               xlabel="P(X > Y): a run of X scores above a run of Y (normalised)",
+                                               ticklabelsize="medium", labelsize="medium")
+    ax.set_xlim(-0.02, 1.02)
+    ax.axvline(0.5, color="black", lw=0.8, ls=":")
+    fig.suptitle("Probability of improvement, 95% stratified independent bootstrap interval", fontsize=11)
+    return fig, pairs
+
+
+def profiles_figure(board: pd.DataFrame, agg: pd.DataFrame, reps: int = 10000, seed: int = 0):
+    """rliable's performance profiles (``aggregate.profiles``) on a grid of ``TAUS`` taus from
+    min(0, lowest score) to max(1, highest score), with their bootstrap bands; None without aggregates.
+    Returns the figure, the taus and the profiles."""
+    if agg.empty:
+        return None, np.array([]), {}
+    from rliable import plot_utils
+
+    scores = np.concatenate([np.ravel(v) for per_task in entries(board).values() for v in per_task.values()])
+    taus = np.linspace(min(0.0, float(scores.min())), max(1.0, float(scores.max())) * 1.02, TAUS)
+    curves, bands = profiles(board, taus, reps, seed)
+    names = agg["algorithm"].tolist()
+    fig = _new_figure(9.0, 5.5)
+    ax = fig.subplots()
+    plot_utils.plot_performance_profiles({n: curves[n] for n in names}, taus, {n: bands[n] for n in names}, ax=ax,
+                                         colors=_algorithm_colours(names), xlabel=r"normalised score $\tau$ "
+                                         "(0 = random, 1 = hand-coded keepers of the task)",
+                                         ylabel=r"fraction of runs with score $> \tau$", labelsize="medium",
+                                         ticklabelsize="medium")
+    for x, text in ((0.0, "random"), (1.0, "hand-coded")):
+        ax.axvline(x, color="black", lw=0.8, ls="--" if x else ":")
+        ax.text(x, 1.02, text, ha="center", fontsize=8, transform=ax.get_xaxis_transform())
+    ax.legend(fontsize=8, loc="upper right", framealpha=0.9)
+    fig.suptitle(f"Performance profiles over the tasks with both references; 95% stratified bootstrap bands "
+                 f"(B={min(reps, PROFILE_REPS)})", fontsize=11)
+    return fig, taus, curves
+
+
 # ---------------------------------------------------------------------------------------------- output
 
-def save_png(fig, path: Path) -> Path:
-    """Write ``fig`` as a PNG at ``path`` atomically (a temporary file in the same folder, then rename)."""
+def save_png(fig, path: Path, tight: bool = False) -> Path:
+    """Write ``fig`` as a PNG at ``path`` atomically (a temporary file in the same folder, then rename);
+    ``tight``: cropped to what is drawn (rliable's interval figure draws outside its canvas)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    return write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
+    crop = {"bbox_inches": "tight"} if tight else {}
+    return write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120, **crop))
 
 
-def _options(args: list[str]) -> tuple[list[str], Path, list[str], int, float]:
+def _options(args: list[str]) -> tuple[list[str], Path, list[str], int, float, int, int]:
     folders = [a for a in args if "=" not in a]
     opts = parse_options([a for a in args if "=" in a], DEFAULTS, "plot")
     if not folders:
@@ -340,10 +443,18 @@ def _options(args: list[str]) -> tuple[list[str], Path, list[str], int, float]:
         last_hours = float("nan")
     if not (math.isfinite(last_hours) and last_hours > 0):
         raise ConfigError(f"plot: last_hours={opts['last_hours']!r} is not allowed; allowed: a number > 0")
+    try:
+        bootstrap, seed = int(opts["bootstrap"]), int(opts["seed"])
+    except ValueError:
+        raise ConfigError("plot: bootstrap and seed must be integers") from None
+    if bootstrap < 100:
+        raise ConfigError(f"plot: bootstrap={bootstrap} is not allowed; allowed: integers >= 100")
+    if seed < 0:
+        raise ConfigError(f"plot: seed={seed} is not allowed; allowed: integers >= 0")
     out = Path(opts["out"])
     if out.exists() and not out.is_dir():
         raise ConfigError(f"plot: out={opts['out']} is not a folder")
-    return folders, out, kinds, window, last_hours
+    return folders, out, kinds, window, last_hours, bootstrap, seed
 
 
 def make_plots(folders: Sequence[str], out: Path, kinds: Sequence[str] = KINDS, window: int = WINDOW,
@@ -359,6 +470,10 @@ def make_plots(folders: Sequence[str], out: Path, kinds: Sequence[str] = KINDS, 
     if not runs:
         raise ConfigError("plot: no complete run among the folders; nothing to plot")
     board = leaderboard(runs, last_hours=last_hours, bootstrap=bootstrap, seed=seed)
+    agg = aggregates(board, bootstrap, seed) if set(kinds) & {"intervals", "improvement", "profiles"} else None
+    warnings += agg.attrs["warnings"] if agg is not None else []
+    no_aggregates = ("no task with both a random and a handcoded eval row" if not board.attrs["references"] else
+                     "no algorithm besides random and handcoded on the tasks with both")
     written = []
     for kind in kinds:
         if kind == "curves":
@@ -367,21 +482,30 @@ def make_plots(folders: Sequence[str], out: Path, kinds: Sequence[str] = KINDS, 
         elif kind == "histograms":
             fig, _ = histograms_figure(runs)
             why = "no eval run"
-        else:
+        elif kind == "summary":
             fig, _ = summary_figure(board, last_hours)
             why = "no leaderboard row"
+        elif kind == "intervals":
+            fig, why = intervals_figure(agg), no_aggregates
+        elif kind == "improvement":
+            order = agg["algorithm"].tolist()
+            fig, _ = improvement_figure(improvement(board, bootstrap, seed, order=order), order)
+            why = no_aggregates if agg.empty else "no two algorithms with the same tasks"
+        else:
+            fig, _, _ = profiles_figure(board, agg, bootstrap, seed)
+            why = no_aggregates
         if fig is None:
             warnings.append(f"{kind}: {why} among the folders; {kind}.png not written")
             continue
-        written.append(save_png(fig, out / f"{kind}.png"))
+        written.append(save_png(fig, out / f"{kind}.png", tight=kind in ("intervals", "improvement")))
     return written, warnings
 
 
 def main(args: list[str]) -> int:
     """The command: 0 on success, 2 (one line on stderr) for bad options or folders."""
     try:
-        folders, out, kinds, window, last_hours = _options(args)
-        written, warnings = make_plots(folders, out, kinds, window, last_hours)
+        folders, out, kinds, window, last_hours, bootstrap, seed = _options(args)
+        written, warnings = make_plots(folders, out, kinds, window, last_hours, bootstrap, seed)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

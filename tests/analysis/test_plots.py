@@ -150,7 +150,8 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys):
     cases = [[], [out], [str(tmp_path / "empty"), out], [str(tmp_path / "missing"), out],
              [str(tmp_path / "runs")], [str(tmp_path / "runs"), out, "kind=bars"],
              [str(tmp_path / "runs"), out, "window=0"], [str(tmp_path / "runs"), out, "window=x"],
-             [str(tmp_path / "runs"), out, "colour=red"]]
+             [str(tmp_path / "runs"), out, "colour=red"], [str(tmp_path / "runs"), out, "bootstrap=99"],
+             [str(tmp_path / "runs"), out, "bootstrap=x"], [str(tmp_path / "runs"), out, "seed=-1"]]
     for args in cases:
         assert cli.main(["plot", *args]) == 2, args
         err = capsys.readouterr().err
@@ -161,22 +162,35 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys):
 def test_a_kind_without_runs_is_skipped_with_a_warning(tmp_path, capsys):
     two_train_runs(tmp_path / "runs")
     out = tmp_path / "fig"
-    assert main([str(tmp_path / "runs"), f"out={out}", "window=5"]) == 0
+    assert main([str(tmp_path / "runs"), f"out={out}", "window=5", "bootstrap=100"]) == 0
     captured = capsys.readouterr()
-    assert captured.err == "warning: histograms: no eval run among the folders; histograms.png not written\n"
+    no_refs = "no task with both a random and a handcoded eval row among the folders"
+    assert captured.err == ("warning: histograms: no eval run among the folders; histograms.png not written\n"
+                            + "".join(f"warning: {k}: {no_refs}; {k}.png not written\n"
+                                      for k in ("intervals", "improvement", "profiles")))
     assert sorted(p.name for p in out.iterdir()) == ["curves.png", "summary.png"]
     assert captured.out.split() == [str(out / "curves.png"), str(out / "summary.png")]
     assert main([str(tmp_path / "runs"), f"out={out}", "kind=histograms"]) == 0
     assert "histograms.png not written" in capsys.readouterr().err
 
 
-def test_cli_writes_the_three_pngs(tmp_path, capsys):
+KINDS = ("curves", "histograms", "summary", "intervals", "improvement", "profiles")
+
+
+def test_cli_writes_the_six_pngs(tmp_path, capsys):
     two_train_runs(tmp_path / "runs")
+    for k in range(2):  # a second learner: a pair for improvement.png
+        make_run(tmp_path / "runs" / "dqn" / f"seed{k}", [300 + 20 * k] * 20, algorithm="dqn", seed=k)
     eval_runs(tmp_path / "runs" / "policies")
     out = tmp_path / "fig"
-    assert cli.main(["plot", str(tmp_path / "runs"), f"out={out}", "window=5"]) == 0
-    assert capsys.readouterr().out.split() == [str(out / f"{k}.png") for k in ("curves", "histograms", "summary")]
-    for name in ("curves.png", "histograms.png", "summary.png"):
-        data = (out / name).read_bytes()
-        assert data[:8] == PNG and 10_000 < len(data) < 2_000_000, (name, len(data))
-    assert sorted(p.name for p in out.iterdir()) == ["curves.png", "histograms.png", "summary.png"]  # no temp files
+    assert cli.main(["plot", str(tmp_path / "runs"), f"out={out}", "window=5", "bootstrap=200"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.split() == [str(out / f"{k}.png") for k in KINDS] and captured.err == ""
+    for kind in KINDS:
+        data = (out / f"{kind}.png").read_bytes()
+        assert data[:8] == PNG and 10_000 < len(data) < 2_000_000, (kind, len(data))
+    assert sorted(p.name for p in out.iterdir()) == sorted(f"{k}.png" for k in KINDS)  # no temp files
+    for kind in ("intervals", "improvement", "profiles"):  # one kind alone writes only its figure
+        assert cli.main(["plot", str(tmp_path / "runs"), f"out={tmp_path / kind}", f"kind={kind}",
+                         "bootstrap=100"]) == 0
+        assert capsys.readouterr().out.split() == [str(tmp_path / kind / f"{kind}.png")]
