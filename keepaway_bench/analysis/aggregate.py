@@ -2,8 +2,8 @@
 
 Scores are the leaderboard's normalised run scores (``leaderboard.leaderboard``'s
 ``df.attrs["normalised_runs"]``): per task, 0 = the final of its ``random`` eval row, 1 = that of its
-``handcoded`` eval row. Only tasks with both count. An entry is a leaderboard algorithm (its variant and
-frozen-eval labels included; ``random`` and ``handcoded`` themselves are not entries); an algorithm with
+``handcoded`` eval row. Only tasks with both count. An entry is a learner's leaderboard algorithm (a train
+row or a frozen evaluation, its variant labels included; the benchmark policies are not entries); one with
 rows of more than one kind or budget is one entry per (kind, budget), ``sarsa (train, 40 h)``.
 
 rliable takes a (runs x tasks) matrix per entry: an entry whose tasks have different run counts keeps the
@@ -60,7 +60,7 @@ def _aggregate(scores: np.ndarray) -> np.ndarray:
 def entries(board: pd.DataFrame) -> dict[str, dict[str, list[float]]]:
     """Per entry, per task with both references (in the board's task order), its runs' normalised scores."""
     runs: Mapping[tuple[str, str, str, str], list[float]] = board.attrs.get("normalised_runs", {})
-    keys = [k for k in runs if not (k[2] == "eval" and k[1] in ("random", "handcoded"))]
+    keys = list(board.attrs.get("learner_rows", []))
     shapes: dict[str, set[tuple[str, str]]] = {}
     for _, alg, kind, budget in keys:
         shapes.setdefault(alg, set()).add((kind, budget))

@@ -356,7 +356,8 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
     env, as ``<task> (<env>)``). ``df.attrs["references"]`` maps each task with both a random and a
     handcoded eval row (of different finals) to (random final, handcoded final), and
     ``df.attrs["normalised_runs"]`` each row of such a task, keyed (task, algorithm, kind, budget), to its
-    runs' normalised scores in folder order (what ``analysis.aggregate`` aggregates)."""
+    runs' normalised scores in folder order; ``df.attrs["learner_rows"]`` the keys of those that are
+    learners (train rows and frozen evaluations: what ``analysis.aggregate`` aggregates)."""
     warnings: list[str] = []
     groups: dict[tuple[str, str, str, str, str], list[Run]] = {}
     for r in runs:  # runs of different dynamics (env) are different rows even under one task name
@@ -449,6 +450,9 @@ def leaderboard(runs: Sequence[Run], last_hours: float = 5.0, threshold: float |
     df.attrs["threshold_ci"] = threshold_ci
     df.attrs["references"] = references
     df.attrs["normalised_runs"] = normalised_runs
+    # the learners' rows (train runs and frozen evaluations of them), which analysis.aggregate compares; the
+    # benchmark policies' eval rows are the references and their siblings
+    df.attrs["learner_rows"] = [k for k in normalised_runs if k[2] == "train" or k[1].endswith(FROZEN)]
     return df
 
 

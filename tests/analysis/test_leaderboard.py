@@ -451,12 +451,14 @@ def test_aggregates_over_different_task_sets_are_flagged(tmp_path):
     from keepaway_bench.analysis.aggregate import aggregates, improvement
 
     study(tmp_path)
-    make_run(tmp_path / "hold", [150] * 20, command="eval", algorithm="always_hold")  # TASK only
+    make_run(tmp_path / "hold", [150] * 20, command="eval", algorithm="always_hold")  # a benchmark: not aggregated
+    for k in range(4):  # a learner on TASK only
+        make_run(tmp_path / "ppo" / f"seed{k}", [150] * 20, algorithm="ppo", seed=k)
     df, _, _ = board(tmp_path)
     agg = aggregates(df, reps=200, seed=0)
-    assert dict(zip(agg["algorithm"], agg["tasks"])) == {"sarsa": 2, "always_hold": 1}
+    assert dict(zip(agg["algorithm"], agg["tasks"])) == {"sarsa": 2, "ppo": 1}
     assert agg.attrs["warnings"] == [f"the aggregates are over different task sets: sarsa: 2 ({TASK}, {OTHER}); "
-                                     f"always_hold: 1 ({TASK})"]
+                                     f"ppo: 1 ({TASK})"]
     assert improvement(df, reps=200, seed=0).empty  # no pair with the same tasks
 
 
