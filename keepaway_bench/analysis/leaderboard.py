@@ -547,7 +547,7 @@ def _notes(df: pd.DataFrame, last_hours: float, bootstrap: int, seed: int, thres
 
 def aggregate_sections(df: pd.DataFrame, bootstrap: int, seed: int) -> tuple[str, pd.DataFrame, pd.DataFrame, list[str]]:
     """The Markdown sections of the aggregates over tasks and of the probabilities of improvement ('' when
-    no task has both references or no algorithm besides them has normalised scores), their tables and
+    no task has both references or no learner has normalised scores), their tables and
     warnings."""
     refs = df.attrs.get("references", {})
     agg = aggregates(df, bootstrap, seed)
@@ -557,7 +557,7 @@ def aggregate_sections(df: pd.DataFrame, bootstrap: int, seed: int) -> tuple[str
         return "", agg, imp, warnings + ["no task has both a random and a handcoded eval row; the aggregates over "
                                          "tasks (normalised scores) are left out"]
     if agg.empty:
-        return "", agg, imp, warnings + ["no algorithm besides random and handcoded on the tasks with both; the "
+        return "", agg, imp, warnings + ["no learner (train run or frozen evaluation) on the tasks with both references; the "
                                          "aggregates over tasks are left out"]
     runs = ", ".join(f"{a}: {n}" for a, n in zip(agg["algorithm"], agg["runs"]))
     text = ("\n## Aggregate over tasks (normalised scores)\n\n" + to_markdown(agg) + "\n"

@@ -473,7 +473,7 @@ def make_plots(folders: Sequence[str], out: Path, kinds: Sequence[str] = KINDS, 
     agg = aggregates(board, bootstrap, seed) if set(kinds) & {"intervals", "improvement", "profiles"} else None
     warnings += agg.attrs["warnings"] if agg is not None else []
     no_aggregates = ("no task with both a random and a handcoded eval row" if not board.attrs["references"] else
-                     "no algorithm besides random and handcoded on the tasks with both")
+                     "no learner (train run or frozen evaluation) on the tasks with both references")
     written = []
     for kind in kinds:
         if kind == "curves":
