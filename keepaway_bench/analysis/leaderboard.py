@@ -485,6 +485,26 @@ def _write_atomic(path: Path, text: str) -> None:
     write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
+def score_options(tool: str, opts: dict[str, str]) -> tuple[float, int, int]:
+    """The options of a run's score and its intervals, shared by leaderboard and plot: last_hours (a
+    number > 0), bootstrap (resamples, >= 100) and seed (>= 0); a ConfigError naming the option otherwise."""
+    try:
+        last_hours = float(opts["last_hours"])
+    except ValueError:
+        last_hours = float("nan")
+    if not (math.isfinite(last_hours) and last_hours > 0):
+        raise ConfigError(f"{tool}: last_hours={opts['last_hours']!r} is not allowed; allowed: a number > 0")
+    try:
+        bootstrap, seed = int(opts["bootstrap"]), int(opts["seed"])
+    except ValueError:
+        raise ConfigError(f"{tool}: bootstrap and seed must be integers") from None
+    if bootstrap < 100:
+        raise ConfigError(f"{tool}: bootstrap={bootstrap} is not allowed; allowed: integers >= 100")
+    if seed < 0:
+        raise ConfigError(f"{tool}: seed={seed} is not allowed; allowed: integers >= 0")
+    return last_hours, bootstrap, seed
+
+
 def _options(args: list[str]) -> tuple[list[str], float | None, float, int, int, str, bool]:
     folders = [a for a in args if "=" not in a]
     opts = parse_options([a for a in args if "=" in a], DEFAULTS, "leaderboard")
@@ -499,20 +519,7 @@ def _options(args: list[str]) -> tuple[list[str], float | None, float, int, int,
         if not (math.isfinite(threshold) and threshold > 0):
             raise ConfigError(f"leaderboard: threshold={opts['threshold']!r} is not allowed; "
                               "allowed: handcoded or a number of seconds > 0")
-    try:
-        last_hours = float(opts["last_hours"])
-    except ValueError:
-        last_hours = float("nan")
-    if not (math.isfinite(last_hours) and last_hours > 0):
-        raise ConfigError(f"leaderboard: last_hours={opts['last_hours']!r} is not allowed; allowed: a number > 0")
-    try:
-        bootstrap, seed = int(opts["bootstrap"]), int(opts["seed"])
-    except ValueError:
-        raise ConfigError("leaderboard: bootstrap and seed must be integers") from None
-    if bootstrap < 100:
-        raise ConfigError(f"leaderboard: bootstrap={bootstrap} is not allowed; allowed: integers >= 100")
-    if seed < 0:
-        raise ConfigError(f"leaderboard: seed={seed} is not allowed; allowed: integers >= 0")
+    last_hours, bootstrap, seed = score_options("leaderboard", opts)
     if opts["nested"] not in ("true", "false"):
         raise ConfigError(f"leaderboard: nested={opts['nested']!r} is not allowed; allowed: true, false")
     return folders, threshold, last_hours, bootstrap, seed, opts["out"], opts["nested"] == "true"

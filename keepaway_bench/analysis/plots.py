@@ -49,7 +49,7 @@ from ..task import CYCLES_PER_SECOND, ConfigError
 from .aggregate import (IMPROVEMENT_COLUMNS, METRIC_NAMES, METRICS, PROFILE_REPS, aggregates, entries, improvement,
                         profiles)
 from .curves import WINDOW, learning_curve
-from .leaderboard import FROZEN, Run, collect, leaderboard
+from .leaderboard import FROZEN, Run, collect, leaderboard, score_options
 
 DEFAULTS = {"out": "", "kind": "all", "window": str(WINDOW), "last_hours": "5", "bootstrap": "10000", "seed": "0"}
 KINDS = ("curves", "histograms", "summary", "intervals", "improvement", "profiles")
@@ -437,20 +437,7 @@ def _options(args: list[str]) -> tuple[list[str], Path, list[str], int, float, i
         window = 0
     if window < 1:
         raise ConfigError(f"plot: window={opts['window']!r} is not allowed; allowed: integers >= 1")
-    try:
-        last_hours = float(opts["last_hours"])
-    except ValueError:
-        last_hours = float("nan")
-    if not (math.isfinite(last_hours) and last_hours > 0):
-        raise ConfigError(f"plot: last_hours={opts['last_hours']!r} is not allowed; allowed: a number > 0")
-    try:
-        bootstrap, seed = int(opts["bootstrap"]), int(opts["seed"])
-    except ValueError:
-        raise ConfigError("plot: bootstrap and seed must be integers") from None
-    if bootstrap < 100:
-        raise ConfigError(f"plot: bootstrap={bootstrap} is not allowed; allowed: integers >= 100")
-    if seed < 0:
-        raise ConfigError(f"plot: seed={seed} is not allowed; allowed: integers >= 0")
+    last_hours, bootstrap, seed = score_options("plot", opts)
     out = Path(opts["out"])
     if out.exists() and not out.is_dir():
         raise ConfigError(f"plot: out={opts['out']} is not a folder")
