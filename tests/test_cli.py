@@ -14,7 +14,8 @@ from keepaway_bench.analysis import leaderboard, plots
 from keepaway_bench.experiment import config
 from keepaway_bench.render import DEFAULTS as RENDER_DEFAULTS
 
-SCHEMAS = {"eval": config.EvalConfig, "train": config.TrainConfig, "tune": config.TuneConfig}
+SCHEMAS = {"eval": config.EvalConfig, "train": config.TrainConfig, "tune": config.TuneConfig,
+           "optimize": config.OptimizeConfig}
 TOOL_DEFAULTS = {"leaderboard": leaderboard.DEFAULTS, "plot": plots.DEFAULTS, "render": RENDER_DEFAULTS}
 
 
@@ -74,9 +75,9 @@ def test_the_help_of_a_hydra_command_lists_every_field_of_its_structured_config(
     flat = " ".join(text.split())  # the long lines are wrapped
     assert "task=3v2" in flat and "3v2, 4v3, 5v4" in flat and "task.perception=unrestricted" in flat
     if command != "tune":
-        default = "sarsa" if command == "train" else "handcoded"
-        assert f"algorithm={default}" in flat and "always_hold, dqn, handcoded" in flat
-    assert "--cfg job" in flat and "-m, --multirun" in flat
+        default = {"train": "sarsa", "optimize": "dqn"}.get(command, "handcoded")
+        assert f"algorithm={default}" in flat and "always_hold, dqn, dqn_tuned, handcoded" in flat
+    assert "--cfg job" in flat and ("-m, --multirun" in flat) == (command != "optimize")
 
 
 @pytest.mark.parametrize("command", list(TOOL_DEFAULTS))
