@@ -21,6 +21,7 @@ TINY = {  # one seed and a few minutes of simulated time per job (benchmarks is 
 }
 TINY["transfer"] = ["budget.sim_hours=0.003", "seed=0", "init_from=null,3v2:0.003"]  # the study's source: 40 h
 TINY["compare"] = ["budget.sim_hours=0.003", "seed=0", "eval_every_sim_hours=0.003", "eval_episodes=4"]
+TINY["learners_tuned"] = TINY["compare"]
 # the frozen half of physics_transfer on two of its committed trials (sarsa under rcss, torchrl_ppo under pymunk)
 _TRAINED = Path(__file__).parents[2] / "results" / "v1" / "study" / "physics_transfer" / "train"
 TINY["physics_transfer_eval"] = [f"run={_TRAINED / '0'},{_TRAINED / '15'}", "episodes=2"]
@@ -172,13 +173,13 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
     assert jobs and all(j["status"] == "complete" and j["command"] == command for j in jobs)
     expected = {"vision": 3, "field_size": 3, "scaling": 6, "learners": 7, "compare": 7, "benchmarks": 9, "state_vars": 11,
                 "handcoded_tuning": 3, "pretrained_teammates": 2, "transfer": 2, "physics_transfer": 4,
-                "physics_transfer_eval": 4}[study]
+                "physics_transfer_eval": 4, "learners_tuned": 4}[study]
     assert len(jobs) == expected
     capsys.readouterr()
     assert main(["leaderboard", str(sweep), f"out={tmp_path / 'lb'}"]) == 0
     board = pd.read_csv(tmp_path / "lb.csv")
     nested = 1 if study in ("pretrained_teammates", "transfer") else 0  # a job's teammates/ or source/ run
-    final_evals = expected if study == "compare" else 0  # each trial's last frozen evaluation: a row of its own
+    final_evals = expected if study in ("compare", "learners_tuned") else 0  # each trial's last frozen evaluation: a row of its own
     assert board["seeds"].sum() == expected + nested + final_evals
     assert main(["plot", str(sweep), f"out={tmp_path / 'fig'}"]) == 0  # the figures build from it too
     assert (tmp_path / "fig" / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -187,6 +188,9 @@ def test_every_study_runs_end_to_end_at_a_tiny_budget_and_the_leaderboard_builds
                                          "3v2-20x20/modern/unrestricted/v1"]
     if study == "field_size":
         assert sorted(board["task"].str.split("/").str[0]) == ["3v2-15x15", "3v2-20x20", "3v2-25x25"]
+    if study == "learners_tuned":  # the tuned settings are variants of dqn and ppo (their differing settings named)
+        train = sorted(board.loc[board["kind"] == "train", "algorithm"])
+        assert train[0] == "dqn" and train[1].startswith("dqn (") and train[2] == "ppo" and train[3].startswith("ppo (")
     if study == "learners":
         assert sorted(board["algorithm"]) == ["dqn", "ippo", "mappo", "ppo", "sarsa", "torchrl_dqn", "torchrl_ppo"]
     if study == "compare":
