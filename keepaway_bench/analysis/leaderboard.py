@@ -297,8 +297,9 @@ def _label_variants(runs: list[Run]) -> None:
     """Runs of one algorithm with different settings (e.g. sarsa with two tile widths in the scaling study)
     are different rows: the settings that differ among an algorithm's runs, where a run's value is not
     the registered default, are added to its name, ``sarsa (tile_widths=linear)`` beside ``sarsa``
-    (fields the registered config no longer has are left out). A frozen evaluation takes the settings
-    of the run it evaluates."""
+    (fields the registered config no longer has are left out); a run whose settings are those of another
+    file of configs/algorithm/ for the algorithm is named by that file, ``dqn (dqn_tuned)``. A frozen
+    evaluation takes the settings of the run it evaluates."""
     def settings(r: Run) -> dict[str, Any]:
         alg = (r.meta.get("config") or {}).get("algorithm")
         out = {k: v for k, v in alg.items() if k != "name"} if isinstance(alg, dict) else {}
@@ -318,13 +319,33 @@ def _label_variants(runs: list[Run]) -> None:
         defaults = {**fields, "teammates": None, "init": None}
         if fields:  # a field the registered config no longer has (e.g. sarsa's old shared_weights) is not named
             keys = [k for k in keys if k in defaults]
+        named = _named_configs(str(rs[0].meta["algorithm"]))
         for r, cfg in zip(rs, seen):
             shown = [k for k in keys if k not in defaults or cfg.get(k) != defaults[k]]
             if not shown:
                 continue
-            variant = ", ".join(f"{k}={'null' if cfg.get(k) is None else cfg.get(k)}" for k in shown)
+            same = [stem for stem, values in named.items()
+                    if all(cfg.get(k) == v for k, v in values.items()) and not (r.meta.get("teammates") or r.meta.get("init"))]
+            variant = same[0] if same else ", ".join(f"{k}={'null' if cfg.get(k) is None else cfg.get(k)}" for k in shown)
             name, frozen = (r.algorithm[:-len(FROZEN)], FROZEN) if r.algorithm.endswith(FROZEN) else (r.algorithm, "")
             r.algorithm = f"{name} ({variant}){frozen}"
+
+
+def _named_configs(name: str) -> dict[str, dict[str, Any]]:
+    """The settings of every other file of configs/algorithm/ for algorithm ``name`` (``dqn_tuned.yaml``:
+    ``name: dqn``), by file name: a run with exactly one of them is labelled ``dqn (dqn_tuned)``."""
+    from importlib.resources import files
+
+    import yaml
+
+    out = {}
+    for f in sorted((files("keepaway_bench.configs") / "algorithm").iterdir(), key=lambda f: f.name):
+        if not f.name.endswith(".yaml") or f.name == f"{name}.yaml":
+            continue
+        values = yaml.safe_load(f.read_text())
+        if isinstance(values, dict) and values.get("name") == name:
+            out[f.name[:-len(".yaml")]] = {k: v for k, v in values.items() if k != "name"}
+    return out
 
 
 def _config_defaults(name: str) -> dict[str, Any]:

@@ -492,3 +492,21 @@ def test_cli_writes_the_aggregate_and_improvement_csvs(tmp_path, capsys):
     assert captured.err == ("warning: no task has both a random and a handcoded eval row; the aggregates over tasks "
                             "(normalised scores) are left out\n") and "## " not in captured.out
     assert pd.read_csv(tmp_path / "bare_out_aggregates.csv").empty
+
+
+def test_a_run_with_the_settings_of_a_named_config_file_is_labelled_by_it(tmp_path):
+    """configs/algorithm/ppo_tuned.yaml (name: ppo): a ppo run with exactly its settings is
+    ``ppo (ppo_tuned)``; with one setting off, the settings that differ from ppo's defaults are named."""
+    from pathlib import Path
+
+    import yaml
+
+    tuned = yaml.safe_load((Path(__file__).parents[2] / "configs" / "algorithm" / "ppo_tuned.yaml").read_text())
+    default = yaml.safe_load((Path(__file__).parents[2] / "configs" / "algorithm" / "ppo.yaml").read_text())
+    other = {**tuned, "n_epochs": 7}
+    for name, alg in (("defaults", default), ("tuned", tuned), ("other", other)):
+        make_run(tmp_path / name, [200] * 20, algorithm="ppo", config={"algorithm": alg})
+    df, _, _ = board(tmp_path)
+    differ = [k for k in sorted(default) if k != "name" and other[k] != default[k]]
+    assert sorted(df["algorithm"]) == sorted(["ppo", "ppo (ppo_tuned)",
+                                              "ppo (" + ", ".join(f"{k}={other[k]}" for k in differ) + ")"])
