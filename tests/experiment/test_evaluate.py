@@ -63,8 +63,8 @@ def test_cli_eval_records_the_env_version_of_its_dynamics(tmp_path):
         ("task.keepers=2", "task.keepers: 2 is out of range"),
         ("task.length=-5", "task.length: -5.0 is not allowed"),
         ("task.profile=ancient", "task.profile: 'ancient' is unknown; allowed: classic, modern"),
-        ("algorithm=nosuch", "Could not find 'algorithm/nosuch'; allowed: always_hold, dqn, handcoded, handcoded_tuned, ippo, mappo, "
-                             "ppo, random"),
+        ("algorithm=nosuch", "Could not find 'algorithm/nosuch'; allowed: always_hold, dqn, dqn_tuned, handcoded, handcoded_tuned, "
+                             "ippo, mappo, ppo, ppo_tuned, random"),
         ("task=9v9", "allowed: 3v2, 4v3, 5v4"),
         ("algorithm.hold_margin=3", "Key 'hold_margin' is not in struct"),
         ("episodes=0", "episodes: 0 is not allowed"),

@@ -98,8 +98,8 @@ def test_a_run_killed_at_a_checkpoint_and_resumed_equals_the_uninterrupted_run(t
 
 
 @pytest.mark.parametrize("args,message", [
-    (["algorithm=sarsaa"], "Could not find 'algorithm/sarsaa'; allowed: always_hold, dqn, handcoded, handcoded_tuned, ippo, "
-                           "mappo, ppo, random, sarsa"),
+    (["algorithm=sarsaa"], "Could not find 'algorithm/sarsaa'; allowed: always_hold, dqn, dqn_tuned, handcoded, "
+                           "handcoded_tuned, ippo, mappo, ppo, ppo_tuned, random, sarsa"),
     (["algorithm=handcoded"], "'handcoded' does not learn"),
     (["budget.sim_hours=-1"], "budget.sim_hours: -1.0 is not allowed"),
     (["budget.sim_hours=null", "budget.episodes=0"], "budget.episodes: 0 is not allowed"),
