@@ -47,26 +47,30 @@ EDITS = [
     ("sim/engine.py", "from .world import (", "from .tsc import rdtsc\nfrom .world import ("),
     ("sim/engine.py", "bpl, bball, bage, kpred, msg, seen, phase):\n    \"\"\"Run field b",
      "bpl, bball, bage, kpred, msg, seen, phase, prof):\n    \"\"\"Run field b"),
-    ("sim/engine.py", "            if noisy:\n                update_world_models(",
-     "            t0 = rdtsc()\n            if noisy:\n                update_world_models("),
-    ("sim/engine.py", "                                    rep, matched, memo[0])\n            waiting = False",
-     "                                    rep, matched, memo[0], prof)\n            t1 = rdtsc()\n            prof[0] += t1 - t0\n"
-     "            waiting = False"),
-    ("sim/engine.py", "                        actions[b, k] = native_action(prm, policy, rng, b, obs[b, k], n, m)\n"
-     "        fi[b, PENDING] = 0\n",
-     "                        actions[b, k] = native_action(prm, policy, rng, b, obs[b, k], n, m)\n"
-     "            prof[1] += rdtsc() - t1\n        fi[b, PENDING] = 0\n"),
-    ("sim/engine.py", "            if q < n:\n                c, neck = keeper_command(prm, plq, blq, ageq, mb, kb, q, t, decide[b, q], "
-     "actions[b, q], mq, order)\n                decide[b, q] = DECIDE_NONE\n            else:\n"
-     "                c, neck = taker_command(prm, plq, blq, ageq, mb, q, t, mq)\n            if noisy:\n"
-     "                after_command(b, prm, q, c, bpl, bball, bage, kpred, msg, seen)\n",
-     "            t3 = rdtsc()\n            if q < n:\n                c, neck = keeper_command(prm, plq, blq, ageq, mb, kb, q, t, "
-     "decide[b, q], actions[b, q], mq, order, prof)\n                decide[b, q] = DECIDE_NONE\n                t4 = rdtsc()\n"
-     "                prof[2] += t4 - t3\n            else:\n                c, neck = taker_command(prm, plq, blq, ageq, mb, q, t, mq, prof)\n"
-     "                t4 = rdtsc()\n                prof[3] += t4 - t3\n            if noisy:\n"
-     "                after_command(b, prm, q, c, bpl, bball, bage, kpred, msg, seen)\n            prof[4] += rdtsc() - t4\n"),
-    ("sim/engine.py", "        physics.step(rng, b, prm, pl, bl, cmds, scratch)\n",
-     "        t5 = rdtsc()\n        physics.step(rng, b, prm, pl, bl, cmds, scratch)\n        t6 = rdtsc()\n        prof[5] += t6 - t5\n"),
+    ("sim/engine.py", "                if noisy:\n                    update_world_models(",
+     "                t0 = rdtsc()\n                if noisy:\n                    update_world_models("),
+    ("sim/engine.py", "                                        rep, matched, memo[0])\n                waiting = False",
+     "                                        rep, matched, memo[0], prof)\n                t1 = rdtsc()\n"
+     "                prof[0] += t1 - t0\n                waiting = False"),
+    ("sim/engine.py", "                            actions[b, k] = native_action(prm, policy, rng, b, obs[b, k], n, m)\n"
+     "            fi[b, PENDING] = 0\n",
+     "                            actions[b, k] = native_action(prm, policy, rng, b, obs[b, k], n, m)\n"
+     "                prof[1] += rdtsc() - t1\n            fi[b, PENDING] = 0\n"),
+    ("sim/engine.py", "                if q < n:\n                    c, neck = keeper_command(prm, plq, blq, ageq, mb, kb, q, t, decide[b, q], "
+     "actions[b, q], mq, order)\n                    decide[b, q] = DECIDE_NONE\n                else:\n"
+     "                    c, neck = taker_command(prm, plq, blq, ageq, mb, q, t, mq)\n                if noisy:\n"
+     "                    after_command(b, prm, q, c, bpl, bball, bage, kpred, msg, seen)\n",
+     "                t3 = rdtsc()\n                if q < n:\n                    c, neck = keeper_command(prm, plq, blq, ageq, mb, kb, q, "
+     "t, decide[b, q], actions[b, q], mq, order, prof)\n                    decide[b, q] = DECIDE_NONE\n"
+     "                    t4 = rdtsc()\n                    prof[2] += t4 - t3\n                else:\n"
+     "                    c, neck = taker_command(prm, plq, blq, ageq, mb, q, t, mq, prof)\n"
+     "                    t4 = rdtsc()\n                    prof[3] += t4 - t3\n                if noisy:\n"
+     "                    after_command(b, prm, q, c, bpl, bball, bage, kpred, msg, seen)\n"
+     "                prof[4] += rdtsc() - t4\n"),
+    ("sim/engine.py", "            physics.step(rng, b, prm, pl, bl, cmds, scratch)\n",
+     "            t5 = rdtsc()\n            physics.step(rng, b, prm, pl, bl, cmds, scratch)\n            prof[5] += rdtsc() - t5\n"),
+    ("sim/engine.py", "        # the cycle after the objects moved (§5.2)",
+     "        t6 = rdtsc()\n        # the cycle after the objects moved (§5.2)"),
     ("sim/engine.py", "        reason = referee.judge(b, prm, players, ball, fi)\n",
      "        reason = referee.judge(b, prm, players, ball, fi)\n        prof[6] += rdtsc() - t6\n        prof[COUNT] += 1\n"),
     ("sim/engine.py", "bpl, bball, bage, kpred, msg, seen, phase, active):\n    for b in range(players.shape[0]):\n        if active[b]:\n"
@@ -75,10 +79,13 @@ EDITS = [
      "bpl, bball, bage, kpred, msg, seen, phase, active, prof):\n    for b in range(players.shape[0]):\n        if active[b]:\n"
      "            run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,\n"
      "                      bpl, bball, bage, kpred, msg, seen, phase, prof)\n"),
-    ("sim/engine.py", "    fn = _advance_parallel if parallel else _advance_serial\n    fn(",
-     "    fn = _advance_serial\n    fn("),
-    ("sim/engine.py", "w.bpl, w.bball, w.bage, w.kpred, w.msg, w.seen, w.phase, active)",
-     "w.bpl, w.bball, w.bage, w.kpred, w.msg, w.seen, w.phase, active, PROF)\n\n\nCOUNT = 40\nPROF = np.zeros(64, dtype=np.int64)"),
+    ("sim/engine.py", "    fn = _advance_parallel if parallel else _advance_serial\n",
+     "    fn = _advance_serial\n"),
+    ("sim/engine.py", "    if w.pymunk is None:\n        fn(*args, active)\n        return\n",
+     "    if w.pymunk is None:\n        fn(*args, active, PROF)\n        return\n"),
+    ("sim/engine.py", "        fn(*args, moving)\n", "        fn(*args, moving, PROF)\n"),
+    ("sim/engine.py", "\n@njit(cache=True, error_model=\"numpy\")\ndef _reset_all(",
+     "\nCOUNT = 40\nPROF = np.zeros(64, dtype=np.int64)\n\n\n@njit(cache=True, error_model=\"numpy\")\ndef _reset_all("),
     ("sim/behaviours.py", "from .state_vector import", "from .tsc import rdtsc\nfrom .state_vector import"),
     ("sim/behaviours.py", "decision, action, memo, order):", "decision, action, memo, order, prof):"),
     ("sim/behaviours.py", "def taker_command(prm, pl, bl, age, mem, x, t, memo):", "def taker_command(prm, pl, bl, age, mem, x, t, memo, prof):"),

@@ -28,3 +28,26 @@ def test_bench_prints_single_and_batch_figures_per_perception_mode_and_backend(c
     assert "physics='box2d' is unknown; allowed: rcss, pymunk" in capsys.readouterr().err
     assert main(["bench", "pymunk_cycles=0"]) == 2
     assert "bench: pymunk_cycles: '0' is not allowed" in capsys.readouterr().err
+
+
+def _benchmark_module(name):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"benchmarks_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_profilers_find_every_anchor_in_the_current_code(tmp_path):
+    """profile_sim and profile_sarsa instrument a copy of the package by replacing anchors; each anchor is
+    found exactly once in the current code (a change that moves one breaks the profiler, not the profile)."""
+    sim = _benchmark_module("profile_sim")
+    root = sim.instrumented_copy(tmp_path / "sim")
+    engine = (root / "keepaway_bench" / "sim" / "engine.py").read_text()
+    assert engine.count("rdtsc()") >= 8 and "PROF = np.zeros(64" in engine
+    sarsa = _benchmark_module("profile_sarsa")
+    root = sarsa.instrumented_copy(tmp_path / "sarsa")
+    assert "rdtsc" in "".join(p.read_text() for p in (root / "keepaway_bench").rglob("*.py"))
