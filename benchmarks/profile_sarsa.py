@@ -5,7 +5,7 @@
 Like ``profile_sim.py``, this profiles an instrumented copy of the package (time-stamp-counter reads
 inserted into ``algorithms/sarsa/fused.py``, every insertion point checked): one 3v2 Sarsa trial of
 ``sim_hours`` simulated hours on one core (``keepaway-bench train``, seed 0, the fused path), split into
-the simulation (``run_field`` between two decision points) and the keepers' learners (their inputs,
+the simulation (``play_field`` between two decision points) and the keepers' learners (their inputs,
 tile coding, Q-values, updates and traces at each decision). The copy plays the same episodes as the
 package; the counters cost a little, so its wall time is a little longer than the benchmark's.
 """
@@ -34,7 +34,7 @@ FUSED = "algorithms/sarsa/fused.py"
 EDITS = [
     ("from .agent import", "from .tsc import rdtsc\nfrom .agent import"),
     ("max_episodes, out, decisions):", "max_episodes, out, decisions, prof):"),
-    ("    while True:\n        run_field(0,", "    while True:\n        t0 = rdtsc()\n        run_field(0,"),
+    ("    while True:\n        play_field(0,", "    while True:\n        t0 = rdtsc()\n        play_field(0,"),
     ("        if fi[0, EVENT] == EV_DECISION:\n            t = fi[0, CYCLE]",
      "        t1 = rdtsc()\n        prof[0] += t1 - t0\n        if fi[0, EVENT] == EV_DECISION:\n            t = fi[0, CYCLE]"),
     ("                    decisions[0] += 1\n", "                    decisions[0] += 1\n            prof[1] += rdtsc() - t1\n"),
@@ -114,7 +114,7 @@ def main(args: list[str]) -> int:
     print(f"3v2 {opts['perception']} Sarsa trial, {hours:g} simulated hours (seed 0, fused, one core): "
           f"{r['wall']:.1f} s wall, {r['cycles']:,} cycles, {r['decisions']:,} decisions; "
           f"{100 * total * tick_us / 1e6 / r['wall']:.0f}% of the wall time in the fused loop")
-    print(f"  simulation (run_field)   {100 * sim / total:5.1f}%  {sim / r['cycles']:8,.0f} ticks/cycle     "
+    print(f"  simulation (play_field)  {100 * sim / total:5.1f}%  {sim / r['cycles']:8,.0f} ticks/cycle     "
           f"{tick_us * sim / r['cycles']:6.2f} us/cycle")
     print(f"  learners (the decisions) {100 * learn / total:5.1f}%  {learn / r['decisions']:8,.0f} ticks/decision  "
           f"{tick_us * learn / r['decisions']:6.2f} us/decision")

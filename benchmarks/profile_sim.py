@@ -4,7 +4,7 @@
 numba's compiled code has no symbols a sampling profiler can read, so this script profiles an
 instrumented copy: it copies the installed ``keepaway_bench`` package into a temporary folder, inserts
 CPU time-stamp-counter reads (LLVM's readcyclecounter) around the kernels of one cycle
-(engine.run_field, behaviours.keeper_command / taker_command, skills.intercept / get_open_point),
+(engine.play_field, behaviours.keeper_command / taker_command, skills.intercept / get_open_point),
 runs one field of hand-coded keepers there in a fresh process with its own numba cache, and prints each
 kernel's share of the cycle and its ticks per cycle. Every insertion point is checked, so a change to
 those functions stops the script with the anchor it no longer finds instead of a wrong profile. The
@@ -45,8 +45,13 @@ def rdtsc(typingctx):
 # (file, anchor, replacement): prof[i] accumulates ticks of section i, prof[COUNT] counts cycles
 EDITS = [
     ("sim/engine.py", "from .world import (", "from .tsc import rdtsc\nfrom .world import ("),
-    ("sim/engine.py", "bpl, bball, bage, kpred, msg, seen, phase):\n    \"\"\"Run field b",
-     "bpl, bball, bage, kpred, msg, seen, phase, prof):\n    \"\"\"Run field b"),
+    ("sim/engine.py", "seen, phase):\n    \"\"\":func:`play_field` on a fresh :func:`work_space`.\"\"\"\n"
+     "    play_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,\n"
+     "               bpl, bball, bage, kpred, msg, seen, phase, work_space(prm))\n",
+     "seen, phase, prof):\n    play_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,\n"
+     "               bpl, bball, bage, kpred, msg, seen, phase, work_space(prm), prof)\n"),
+    ("sim/engine.py", "bpl, bball, bage, kpred, msg, seen, phase, work):\n    \"\"\"Run field b",
+     "bpl, bball, bage, kpred, msg, seen, phase, work, prof):\n    \"\"\"Run field b"),
     ("sim/engine.py", "                if noisy:\n                    update_world_models(",
      "                t0 = rdtsc()\n                if noisy:\n                    update_world_models("),
     ("sim/engine.py", "                                        rep, matched, memo[0])\n                waiting = False",
@@ -84,8 +89,8 @@ EDITS = [
     ("sim/engine.py", "    if w.pymunk is None:\n        fn(*args, active)\n        return\n",
      "    if w.pymunk is None:\n        fn(*args, active, PROF)\n        return\n"),
     ("sim/engine.py", "        fn(*args, moving)\n", "        fn(*args, moving, PROF)\n"),
-    ("sim/engine.py", "\n@njit(cache=True, error_model=\"numpy\")\ndef _reset_all(",
-     "\nCOUNT = 40\nPROF = np.zeros(64, dtype=np.int64)\n\n\n@njit(cache=True, error_model=\"numpy\")\ndef _reset_all("),
+    ("sim/engine.py", "\n@kernel\ndef _reset_all(",
+     "\nCOUNT = 40\nPROF = np.zeros(64, dtype=np.int64)\n\n\n@kernel\ndef _reset_all("),
     ("sim/behaviours.py", "from .state_vector import", "from .tsc import rdtsc\nfrom .state_vector import"),
     ("sim/behaviours.py", "decision, action, memo, order):", "decision, action, memo, order, prof):"),
     ("sim/behaviours.py", "def taker_command(prm, pl, bl, age, mem, x, t, memo):", "def taker_command(prm, pl, bl, age, mem, x, t, memo, prof):"),

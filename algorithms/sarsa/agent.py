@@ -23,9 +23,9 @@ from pathlib import Path
 from typing import Optional, Union
 
 import numpy as np
-from numba import njit
 
 from keepaway_bench.features import RANDOM_INPUT, select_state_vars
+from keepaway_bench.sim.kernel import learner_kernel
 from keepaway_bench.sim.world import field_seeds, stream_states, uniform
 from keepaway_bench.task import ConfigError, TaskSpec
 
@@ -77,7 +77,7 @@ IST_LAST, IST_NTRACES = range(2)
 AGENT_STREAMS = 2**40  # field index of the agents' random streams: apart from every simulator field (§2.3)
 
 
-@njit(cache=True)
+@learner_kernel
 def select_inputs(s, inputs, span, rng, x):
     """x = the learner's inputs of state vector s: s[inputs[v]], or U(0, span) where inputs[v] < 0 (an
     irrelevant variable, drawn from the keeper's own stream; §15.2 S4)."""
@@ -86,7 +86,7 @@ def select_inputs(s, inputs, span, rng, x):
         x[v] = s[i] if i >= 0 else uniform(rng, 0, 0, 0.0, span)
 
 
-@njit(cache=True)
+@learner_kernel
 def _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q, learn, tile_c=None):
     """tiles (V*T,) of state s (tile_c: their coordinates, tiles.active_tiles' cache) and Q (A,) = sums of
     each action's weights over them; False if memory is full. Not learning, new tiles are not stored
@@ -105,13 +105,16 @@ def _q_values(s, widths, tilings, table, hash_seed, used, theta, tiles, q, learn
     return True
 
 
-@njit(cache=True)
+@learner_kernel
 def _egreedy(q, eps, rng):
     """With probability eps a uniform action, else argmax Q with ties broken uniformly (§12.2)."""
     A = q.shape[0]
     if eps > 0.0 and uniform(rng, 0, 0, 0.0, 1.0) < eps:
         return min(int(uniform(rng, 0, 0, 0.0, 1.0) * A), A - 1)
-    best = q.max()
+    best = q[0]  # q.max(), NaN included, without numba's runtime (kernel.py)
+    for a in range(1, A):
+        if q[a] > best or q[a] != q[a]:
+            best = q[a]
     ties = 0
     for a in range(A):
         if q[a] == best:
@@ -125,7 +128,7 @@ def _egreedy(q, eps, rng):
     return 0
 
 
-@njit(cache=True)
+@learner_kernel
 def _update(theta, e, trace_idx, ist, A, step):
     """theta += step * e over the nonzero traces (step = alpha / N * delta)."""
     for i in range(ist[IST_NTRACES]):
@@ -133,7 +136,7 @@ def _update(theta, e, trace_idx, ist, A, step):
         theta[w] += step * e[w]
 
 
-@njit(cache=True)
+@learner_kernel
 def _decay_trace(e, trace_idx, k, w, factor, cutoff):
     """e[w] *= factor; kept as list entry k if at least the cutoff, else zeroed. Returns the next k."""
     e[w] *= factor
@@ -144,7 +147,7 @@ def _decay_trace(e, trace_idx, k, w, factor, cutoff):
     return k
 
 
-@njit(cache=True)
+@learner_kernel
 def _update_and_decay(theta, e, trace_idx, ist, step, factor, cutoff):
     """_update then _decay_traces in one pass over the traces: each weight takes its trace before the
     trace decays, as in two passes."""
@@ -156,7 +159,7 @@ def _update_and_decay(theta, e, trace_idx, ist, step, factor, cutoff):
     ist[IST_NTRACES] = k
 
 
-@njit(cache=True)
+@learner_kernel
 def _decay_traces(e, trace_idx, ist, factor, cutoff):
     """e *= factor; traces below the cutoff are dropped from the list (and zeroed)."""
     k = 0
@@ -165,7 +168,7 @@ def _decay_traces(e, trace_idx, ist, factor, cutoff):
     ist[IST_NTRACES] = k
 
 
-@njit(cache=True)
+@learner_kernel
 def _replace_traces(e, trace_idx, ist, st, tiles, A, a2):
     """Replacing traces: e = 0 on the tiles of the other actions, 1 on the tiles of a2. A full trace
     list raises the cutoff by 10% until there is room (§12.2). Every nonzero trace is in the list, so
@@ -187,14 +190,14 @@ def _replace_traces(e, trace_idx, ist, st, tiles, A, a2):
         e[w] = 1.0
 
 
-@njit(cache=True)
+@learner_kernel
 def _clear_traces(e, trace_idx, ist):
     for i in range(ist[IST_NTRACES]):
         e[trace_idx[i]] = 0.0
     ist[IST_NTRACES] = 0
 
 
-@njit(cache=True)
+@learner_kernel
 def sarsa_start(s, widths, tilings, table, hash_seed, used, theta, e, trace_idx, st, ist, tiles, tile_c, q, q_last,
                 rng):
     """start_episode (§12.2); q_last (1,) receives Q[a]; used (2,) = (tiles stored, capacity) of the
@@ -211,7 +214,7 @@ def sarsa_start(s, widths, tilings, table, hash_seed, used, theta, e, trace_idx,
     return a
 
 
-@njit(cache=True)
+@learner_kernel
 def sarsa_step(r, s, widths, tilings, table, hash_seed, used, theta, e, trace_idx, st, ist, tiles, tile_c, q, q_last,
                rng):
     """step (§12.2): r = cycles since this keeper's previous decision; q_last (1,) holds Q[last]."""
@@ -236,7 +239,7 @@ def sarsa_step(r, s, widths, tilings, table, hash_seed, used, theta, e, trace_id
     return a2
 
 
-@njit(cache=True)
+@learner_kernel
 def sarsa_end(r, theta, e, trace_idx, st, ist, A, N, q_last):
     """end_episode (§12.2): r = t_end - t_dec."""
     if st[ST_LEARN] > 0.5 and ist[IST_LAST] >= 0:

@@ -10,10 +10,10 @@ either is the same. A test compares both paths episode by episode and weight by 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from keepaway_bench.game import Episode, Game
-from keepaway_bench.sim.engine import run_field
+from keepaway_bench.sim.engine import play_field, work_space
+from keepaway_bench.sim.kernel import learner_kernel
 from keepaway_bench.sim.native_policy import POLICY_EXTERNAL
 from keepaway_bench.sim.world import (
     CYCLE,
@@ -48,9 +48,9 @@ def share_storage(agents: list[SarsaAgent]) -> dict[str, np.ndarray]:
     return stacked
 
 
-@njit(cache=True)
+@learner_kernel
 def _run(prm, players, ball, fi, ff, kbook, mem, rng_w, decide, obs, actions, bpl, bball, bage, kpred, msg, seen,
-         phase, inputs, span, xs, widths, tilings, tables, hash_seeds, useds, thetas, es, trace_idxs, sts, ists, tiles,
+         phase, work, inputs, span, xs, widths, tilings, tables, hash_seeds, useds, thetas, es, trace_idxs, sts, ists, tiles,
          tile_cs, qs, q_lasts, rngs, t_dec, cycles, stop_hours, max_episodes, out, decisions):
     """Play field 0 with Sarsa keepers until ``max_episodes`` episodes ended or the simulated hours reach
     ``stop_hours``; out[i] = (number, start, end, reason) of the i-th ended episode. Returns the count,
@@ -60,8 +60,8 @@ def _run(prm, players, ball, fi, ff, kbook, mem, rng_w, decide, obs, actions, bp
     shared = tables.shape[0] == 1 and n > 1  # shared weights: keeper k reads and writes stack 0
     count = 0
     while True:
-        run_field(0, prm, players, ball, fi, ff, kbook, mem, rng_w, decide, obs, actions, POLICY_EXTERNAL, 0,
-                  bpl, bball, bage, kpred, msg, seen, phase)
+        play_field(0, prm, players, ball, fi, ff, kbook, mem, rng_w, decide, obs, actions, POLICY_EXTERNAL, 0,
+                   bpl, bball, bage, kpred, msg, seen, phase, work)
         if fi[0, EVENT] == EV_DECISION:
             t = fi[0, CYCLE]
             for k in range(n):  # increasing uniform number (§13)
@@ -112,7 +112,7 @@ def train_fused(game: Game, agents: list[SarsaAgent], stacked: dict[str, np.ndar
     hash_seeds = np.array([a.hash_seed for a in agents], dtype=np.uint64)
     decisions = np.zeros(1, dtype=np.int64)
     c = _run(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, w.bpl, w.bball,
-             w.bage, w.kpred, w.msg, w.seen, w.phase, a0.inputs, a0.span, s["x"], a0.widths, a0.config.tilings,
+             w.bage, w.kpred, w.msg, w.seen, w.phase, work_space(w.prm), a0.inputs, a0.span, s["x"], a0.widths, a0.config.tilings,
              s["table"], hash_seeds, s["used"], s["theta"], s["e"], s["trace_idx"], s["st"], s["ist"], s["tiles"],
              s["tile_c"], s["q"], s["q_last"], s["rng"], game.t_dec[0], cycles, float(stop_hours), max_episodes, out,
              decisions)

@@ -15,8 +15,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from keepaway_bench.sim.kernel import learner_kernel
 from keepaway_bench.sim.world import mix64
 from keepaway_bench.task import ConfigError, TaskSpec
 
@@ -25,13 +25,13 @@ _S32 = np.uint64(32)
 _KEY_OFFSET = 1 << 24  # c_j + offset > 0 for |c_j| < 2^24 (distances / width, times 32)
 
 
-@njit(cache=True)
+@learner_kernel
 def tile_key(c, j, v):
     """A positive int64 naming tile c of tiling j (< 64) of variable v (< 64)."""
     return ((c + _KEY_OFFSET) * 64 + j) * 64 + v + 1
 
 
-@njit(cache=True)
+@learner_kernel
 def slot_of(table, key, hash_seed, used, insert=True):
     """The table slot of ``key``, inserted if new (double hashing; the slot count is a power of 2).
     used (2,) = (tiles stored, capacity); -1 if the key is new and the capacity is reached, or if it
@@ -57,7 +57,7 @@ def slot_of(table, key, hash_seed, used, insert=True):
 NO_TILE = np.iinfo(np.int64).min  # a tile coordinate no state has: an empty entry of a learner's tile cache
 
 
-@njit(cache=True)
+@learner_kernel
 def active_tiles(s, widths, tilings, table, hash_seed, used, out, insert=True, cache=None):
     """Fill out (V * tilings,) with the slots of the active tiles of state s; False if memory is full.
     ``insert`` False (a frozen learner): a tile not in the table gets slot -1 (weights 0) and the
@@ -83,7 +83,7 @@ def active_tiles(s, widths, tilings, table, hash_seed, used, out, insert=True, c
     return True
 
 
-@njit(cache=True)
+@learner_kernel
 def copy_tiles(src_table, src_theta, a_src, dst_table, dst_theta, a_dst, hash_seed, used, var_map, scale):
     """Spec §15.2 S7: every stored tile (c, j, v) of the source becomes tile (c, j, v') of each target
     variable v' with var_map[v'] == v (same coordinate and tiling), and target action a takes the

@@ -4,9 +4,9 @@ Each behaviour returns its primary command and its turn_neck moment (§7.7; 0 = 
 The neck is simulated in every mode and only changes what a player sees in `narrow` perception.
 """
 
-from numba import njit
 
 from .geom import clip, direction, norm, normalize
+from .kernel import kernel
 from .params import (
     HOLD_RATIO_KEEPER,
     HOLD_RATIO_TAKER,
@@ -38,34 +38,34 @@ from .state_vector import sort_by_distance
 from .world import DECIDE_CLUELESS, DECIDE_POLICY, LAST_EXEC_ACTION, LAST_EXEC_CYCLE, PASS_TARGET
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def follows_through(kb, k, t):
     """Keeper k passed last cycle and repeats the pass without a new decision (§8.5, §9.2)."""
     return kb[k, LAST_EXEC_ACTION] > 0 and kb[k, LAST_EXEC_CYCLE] == t - 1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def neck_to_point(prm, st, neck, cmd, px, py):
     """turn_neck_to_point (§7.7): the moment that points the head at (px, py) after cmd (noise-free)."""
     x, y, _, _, body = predict(prm, st, cmd)
     return clip(normalize(direction(px - x, py - y) - body), -NECK_MAX, NECK_MAX) - neck
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def neck_to_ball(prm, st, neck, cmd, bl):
     """turn_neck toward the ball's predicted position next cycle (§7.7)."""
     bx, by = ball_after(bl, 1)
     return neck_to_point(prm, st, neck, cmd, bx, by)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _receiver(prm, pl, k, a, order):
     """The teammate of pass action a > 0: the a-th nearest to keeper k (§9.2; order is work space)."""
     sort_by_distance(pl, k, 0, int(prm[N_KEEPERS]), k, order)
     return order[a - 1]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def keeper_command(prm, pl, bl, age, mem, kb, k, t, decision, action, memo, order):
     """keeper_cycle of §9.1 with keeper_with_ball of §9.2: (command, neck moment). kb: (n, 3) bookkeeping
     of this field; decision: world.DECIDE_* of keeper k this cycle, with ``action`` the policy's."""
@@ -100,7 +100,7 @@ def keeper_command(prm, pl, bl, age, mem, kb, k, t, decision, action, memo, orde
     return c, neck_to_point(prm, st, neck, c, 0.0, 0.0)  # toward the region centre C
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def taker_command(prm, pl, bl, age, mem, x, t, memo):
     """taker_cycle of §9.3: (command, neck moment)."""
     n = int(prm[N_KEEPERS])

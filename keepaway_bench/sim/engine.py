@@ -24,6 +24,7 @@ from numba import njit, prange
 
 from . import physics, referee
 from .behaviours import follows_through, keeper_command, taker_command
+from .kernel import kernel
 from .native_policy import NATIVE_POLICIES, POLICY_EXTERNAL, native_action
 from .params import (
     CONTROLLED_BALL_STOPS,
@@ -56,7 +57,7 @@ from .world import (
     World,
 )
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl):
     """Which ball player q acts on in `full` perception: 0 the true ball, 1 the ball stopped.
 
@@ -74,25 +75,39 @@ def ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl):
 
 
 @njit(cache=True, error_model="numpy")
+def work_space(prm):
+    """The work space of :func:`play_field` for one field: cmds (P, 4) the commands, scratch (P + 1, 5),
+    memo (2, P, horizon + 1) one per ball view, views (2, 4) the ball views, age (P + 1, 2) the ages of
+    `full` perception (all 0, §7.8), order (P,), and rep (P + 1, N_REP) and matched (P,) of the world
+    models. Allocated here, since kernels cannot allocate (kernel.py)."""
+    P = int(prm[N_KEEPERS]) + int(prm[N_TAKERS])
+    return (np.zeros((P, 4)), np.zeros((P + 1, 5)), np.empty((2, P, INTERCEPT_HORIZON + 1), dtype=np.int64),
+            np.zeros((2, 4)), np.zeros((P + 1, 2), dtype=np.int64), np.zeros(P, dtype=np.int64),
+            np.zeros((P + 1, N_REP)), np.zeros(P, dtype=np.bool_))
+
+
+@njit(cache=True, error_model="numpy")
 def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
               bpl, bball, bage, kpred, msg, seen, phase):
+    """:func:`play_field` on a fresh :func:`work_space`."""
+    play_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
+               bpl, bball, bage, kpred, msg, seen, phase, work_space(prm))
+
+
+@kernel
+def play_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actions, policy, until,
+               bpl, bball, bage, kpred, msg, seen, phase, work):
     """Run field b until its next event (module docstring), or EV_NONE at global cycle ``until`` (> 0).
 
     In `full` perception every player acts on the true state (§7.8); in the noisy modes each acts on
     its own world model (bpl, bball, bage), updated once per cycle before anyone decides (§5.2, §7.5).
+    ``work`` is a :func:`work_space` of the field's task; a caller that runs many calls keeps one.
     """
+    cmds, scratch, memo, views, age, order, rep, matched = work
     n = int(prm[N_KEEPERS])
     m = int(prm[N_TAKERS])
     P = n + m
     noisy = prm[PERCEPTION] != PERCEPTION_FULL
-    cmds = np.zeros((P, 4))
-    scratch = np.zeros((P + 1, 5))
-    memo = np.empty((2, P, INTERCEPT_HORIZON + 1), dtype=np.int64)
-    views = np.zeros((2, 4))
-    age = np.zeros((P + 1, 2), dtype=np.int64)  # `full` perception: every belief is fresh (§7.8)
-    order = np.zeros(P, dtype=np.int64)
-    rep = np.zeros((P + 1, N_REP))
-    matched = np.zeros(P, dtype=np.bool_)
     pl = players[b]
     bl = ball[b]
     kb = kbook[b]
@@ -146,8 +161,9 @@ def run_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, actio
             keeper_ctrl = False
             taker_ctrl = False
             if not noisy:
-                views[0, :] = bl
-                views[1, :] = bl
+                for i in range(4):
+                    views[0, i] = bl[i]
+                    views[1, i] = bl[i]
                 views[1, 2] = 0.0
                 views[1, 3] = 0.0
                 if prm[CONTROLLED_BALL_STOPS] > 0.5:
@@ -214,7 +230,7 @@ def _advance_parallel(prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, 
                       bpl, bball, bage, kpred, msg, seen, phase)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _reset_all(prm, players, ball, fi, ff, kbook, mem, rng, bpl, bball, bage, kpred, msg, seen, phase):
     for b in range(players.shape[0]):
         if prm[PERCEPTION] != PERCEPTION_FULL:
@@ -236,7 +252,7 @@ def reset(world: World) -> None:
     w.fresh_contacts()
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _restart_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, bpl, bball, bage, kpred, msg, seen, decide):
     fi[b, EP_NUMBER] += 1
     fi[b, EP_START] = fi[b, CYCLE]

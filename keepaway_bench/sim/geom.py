@@ -2,12 +2,13 @@
 
 import math
 
-from numba import njit
+from .kernel import kernel
+
 
 DEG = math.pi / 180.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def normalize(a):
     """Angle mapped to (-180, 180] (§2.2)."""
     if -180.0 < a <= 180.0:
@@ -18,13 +19,13 @@ def normalize(a):
     return a
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def direction(x, y):
     """dir(v) = atan2(v_y, v_x) in degrees."""
     return math.atan2(y, x) / DEG
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def norm(x, y):
     """|(x, y)|. sqrt(x*x + y*y) rather than math.hypot, whose overflow-safe libm version was the
     single largest cost in the simulator profile; values here are far from overflow."""
@@ -38,7 +39,7 @@ _SQ_LOW = 1.0 - 1e-12
 _SQ_HIGH = 1.0 + 1e-12
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def sqrt_vs(d2, r):
     """(math.sqrt(d2) <= r, math.sqrt(d2) > r) for r >= 0, exactly, mostly without the square root (see
     above); (False, False) for a NaN d2, as the comparisons give."""
@@ -51,18 +52,18 @@ def sqrt_vs(d2, r):
     return d <= r, d > r
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def clip(v, lo, hi):
     return lo if v < lo else (hi if v > hi else v)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def angle_between(ax, ay, ox, oy, bx, by):
     """Angle at o between the rays to a and to b, in degrees, in [0, 180]."""
     return abs(normalize(direction(ax - ox, ay - oy) - direction(bx - ox, by - oy)))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def rint(x):
     """Round half to even, as C rint (§2.2)."""
     r = math.floor(x)

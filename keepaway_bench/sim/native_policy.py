@@ -9,8 +9,7 @@ classes that wrap these kernels for the other interfaces are in ``keepaway_bench
 
 from __future__ import annotations
 
-from numba import njit
-
+from .kernel import kernel
 from .params import HC_DIST_WEIGHT, HC_HOLD_DISTANCE, HC_HOLD_SCORE
 from .world import RNG_POLICY, randint
 
@@ -21,7 +20,7 @@ POLICY_HANDCODED = 3
 NATIVE_POLICIES = (POLICY_RANDOM, POLICY_ALWAYS_HOLD, POLICY_HANDCODED)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def handcoded_action(s, n, m, hold_distance, dist_weight, hold_score):
     """HandCodedAgent::handCoded (§11): hold unless a teammate's lane scores above hold_score."""
     if s[n] > hold_distance:  # d(K1, T1)
@@ -36,7 +35,7 @@ def handcoded_action(s, n, m, hold_distance, dist_weight, hold_score):
     return best
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def native_action(prm, policy, rng, b, s, n, m):
     """The action of native policy ``policy`` for state vector ``s`` on field b (§11): a uniform draw
     from the field's policy stream, the hand-coded rule with prm's HC_* parameters, or hold."""

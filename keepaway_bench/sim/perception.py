@@ -12,9 +12,9 @@ message it says. `full` perception does not use this module (§7.8).
 
 import math
 
-from numba import njit
 
 from .geom import DEG, clip, direction, norm, normalize, rint
+from .kernel import kernel
 from .params import (
     BALL_DECAY,
     BALL_RAND,
@@ -88,31 +88,31 @@ KIND_NONE, KIND_VIEW, KIND_CLOSE = 0, 1, 2
 ID_NONE, ID_TEAM, ID_FULL = 0, 1, 2  # what identity a player report carries
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def quantize(v, q):
     """Q(v, q) = rint(v / q) * q (§2.2)."""
     return rint(v / q) * q
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def quantize_distance(d):
     """Reported distance d_q = Q(exp(Q(ln(d + 1e-10), 0.1)), 0.1) (§7.3)."""
     return quantize(math.exp(quantize(math.log(d + 1e-10), QUANTIZE_STEP)), 0.1)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def sees(t, phase):
     """Player with see phase in {0, 1, 2} gets a see at global cycle t: 2 of every 3 cycles (§7.2)."""
     return (t + phase) % 3 != 2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def ramp(d, near, far):
     """Probability of losing an item at reported distance d: clip((d - near) / (far - near), 0, 1)."""
     return clip((d - near) / (far - near), 0.0, 1.0)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def observe_position(ox, oy, head, x, y):
     """Observer at (ox, oy) with head angle ``head`` sees an object at (x, y): the estimated position
     ox + polar(d_q, head + a_q) from the quantised distance and the whole-degree direction (§7.3, §7.5c).
@@ -121,7 +121,7 @@ def observe_position(ox, oy, head, x, y):
     return ex, ey, dq, aq
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _observe_polar(ox, oy, head, d, a_to):
     """observe_position from the true distance d and global direction a_to (degrees) of the object: also
     (cos, sin) of the reported global direction head + a_q, which the velocity estimate reuses."""
@@ -132,7 +132,7 @@ def _observe_polar(ox, oy, head, d, a_to):
     return ox + dq * ca, oy + dq * sa, dq, aq, ca, sa
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def observe_velocity(ox, oy, ovx, ovy, head, x, y, vx, vy, dq, aq):
     """Estimated velocity of a seen object from the quantised dist_chg and dir_chg (§7.3, §7.5c).
 
@@ -143,7 +143,7 @@ def observe_velocity(ox, oy, ovx, ovy, head, x, y, vx, vy, dq, aq):
     return _observe_velocity(ox, oy, ovx, ovy, x, y, vx, vy, norm(x - ox, y - oy), dq, math.cos(th), math.sin(th))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _observe_velocity(ox, oy, ovx, ovy, x, y, vx, vy, d, dq, ca, sa):
     """observe_velocity with the true distance d and (cos, sin) of the reported direction given."""
     ex, ey = (x - ox) / d, (y - oy) / d
@@ -157,14 +157,14 @@ def _observe_velocity(ox, oy, ovx, ovy, x, y, vx, vy, d, dq, ca, sa):
 # ----------------------------------------------------------------------------------------------
 # schedule and reset (§7.2, §7.5)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@kernel
 def draw_phases(b, prm, rng, phase):
     """Each player's see phase, uniform on {0, 1, 2} (all 0 with see_phase = aligned) (§7.2)."""
     for p in range(phase.shape[1]):
         phase[b, p] = 0 if prm[SEE_ALIGNED] > 0.5 else randint(rng, b, RNG_PERCEPTION, 3)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def clear_beliefs(b, bpl, bball, bage, kpred, msg, seen, keep_messages):
     """Forget everything at an episode reset (§7.5: all ages infinite), the messages said in the last
     cycle too unless ``keep_messages``.
@@ -185,7 +185,7 @@ def clear_beliefs(b, bpl, bball, bage, kpred, msg, seen, keep_messages):
 # ----------------------------------------------------------------------------------------------
 # the see of one player (§7.3)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@kernel
 def _report(rep, o, ox, oy, ovx, ovy, head, x, y, vx, vy, d, a_to, kind, with_vel):
     """Fill rep[o] with the observed position (and velocity when ``with_vel``) of one object at true
     distance d and global direction a_to from the observer."""
@@ -201,7 +201,7 @@ def _report(rep, o, ox, oy, ovx, ovy, head, x, y, vx, vy, d, a_to, kind, with_ve
     return dq
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def see(b, prm, players, ball, p, rng, rep):
     """What player p's see shows of the state right after the last step (§7.3), into rep (P + 1, N_REP).
 
@@ -252,7 +252,7 @@ def see(b, prm, players, ball, p, rng, rep):
                                          - rint(normalize(players[o, 4] - head)))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _apply_see(p, n, rep, pl, bl, age, matched, speed_max):
     """Write a see report into player p's beliefs (§7.5 (c)): numbered players and the ball first,
     then each player without a number to the unmatched belief nearest to where it was seen.
@@ -312,7 +312,7 @@ def _apply_see(p, n, rep, pl, bl, age, matched, speed_max):
             age[best, 0] = 0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _first_lost(p, lo, hi, age, matched):
     """keepaway-0.6's getFirstEmptySpotInSet: the first belief in lo..hi of confidence <= 0.88 (age >= 12),
     not the observer's own; -1 if none."""
@@ -322,7 +322,7 @@ def _first_lost(p, lo, hi, age, matched):
     return -1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _seen_ball_held_by_opponent(p, n, rep, pl, age):
     """Version 1: keepaway-0.6 takes a seen ball for stopped when an opponent it believes in is within
     kickable distance of it and the ball is not kickable for the player itself
@@ -339,7 +339,7 @@ def _seen_ball_held_by_opponent(p, n, rep, pl, age):
     return False
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _average_seen_ball_velocity(bl, pvx, pvy):
     """Version 1: keepaway-0.6 averages a seen ball velocity with the predicted one when neither
     component differs by more than 2 ball_rand |predicted velocity| (no kick, dash or turn in between;
@@ -350,13 +350,13 @@ def _average_seen_ball_velocity(bl, pvx, pvy):
         bl[3] = 0.5 * (bl[3] + pvy)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _sign(v):
     """UvA Trilearn's sign (Geometry.cc:62): 1 for v > 0, else -1."""
     return 1.0 if v > 0.0 else -1.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _sensed_ball_collision(p, pl, bl, age, kp, ox, oy, vx, vy):
     """Version 1: keepaway-0.6 reads a collision from its sense_body and moves its believed ball
     (WorldModel::updateAgentAndBallAfterSense, WorldModelUpdate.cc:1215-1312; docs/fidelity.md 5.13).
@@ -400,7 +400,7 @@ def _sensed_ball_collision(p, pl, bl, age, kp, ox, oy, vx, vy):
 # ----------------------------------------------------------------------------------------------
 # the world-model update of one player (§7.5)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@kernel
 def _opponent_shift(vx_own):
     """UvA Trilearn's drift of an unseen opponent along the own-frame x axis (§7.5, §17 Q13)."""
     if vx_own > 1.0:
@@ -412,7 +412,7 @@ def _opponent_shift(vx_own):
     return -0.5
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _predict(prm, p, n, pl, bl, age, kp, need_fastest, memo):
     """Step (a) of §7.5: carry player p's beliefs from t-1 to t (ages already advanced)."""
     P = pl.shape[0]
@@ -458,7 +458,7 @@ def _predict(prm, p, n, pl, bl, age, kp, need_fastest, memo):
         pl[j, 3] *= PLAYER_DECAY
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _hear(b, prm, p, n, rng, msg, pl, bl, age):
     """Step (b) of §7.5 / §7.6: the message of one teammate that spoke last cycle, drawn uniformly."""
     P = pl.shape[0]
@@ -499,7 +499,7 @@ def _hear(b, prm, p, n, rng, msg, pl, bl, age):
         age[s, 0] = 1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _hear_keepaway06(p, mg, pl, bl, age):
     """Version 1: a heard message as keepaway-0.6 takes it (docs/fidelity.md 5.4).
 
@@ -535,7 +535,7 @@ def _hear_keepaway06(p, mg, pl, bl, age):
         age[j, 0] = 2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _said(v, lo, span, sign):
     """Version 1: a coordinate as keepaway-0.6 says it, on its 73-character code over [lo, lo + span),
     rounded down in the speaker's own frame (sign -1 for the takers, whose frame is turned by 180 degrees;
@@ -544,7 +544,7 @@ def _said(v, lo, span, sign):
     return sign * (i / SAY_CHARS * span + lo)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def update_world_models(b, prm, players, ball, t, rng, bpl, bball, bage, kpred, msg, seen, phase, rep,
                         matched, memo):
     """UPDATE_WORLD_MODEL(p, t) of §7.5 for every player p of field b, at the start of cycle t.
@@ -563,7 +563,8 @@ def update_world_models(b, prm, players, ball, t, rng, bpl, bball, bage, kpred, 
                 if age[o, c] < AGE_UNKNOWN:
                     age[o, c] += 1
         ox, oy = pl[p, 0], pl[p, 1]  # the own position of last cycle
-        pl[p, :] = players[b, p, :]  # own state exact (§17, Q16)
+        for c in range(pl.shape[1]):  # own state exact (§17, Q16)
+            pl[p, c] = players[b, p, c]
         age[p, 0] = 0
         age[p, 1] = 0
         seen[b, p, SEEN_BALL_VEL_DQ] = math.inf
@@ -602,7 +603,7 @@ def update_world_models(b, prm, players, ball, t, rng, bpl, bball, bage, kpred, 
 # ----------------------------------------------------------------------------------------------
 # after the behaviour: own-kick prediction and the message said (§7.5 (a), §7.6)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@kernel
 def after_command(b, prm, q, cmd, bpl, bball, bage, kpred, msg, seen):
     """Record player q's predicted ball after its own kick and the message it says this cycle."""
     P = bpl.shape[1]

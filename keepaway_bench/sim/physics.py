@@ -7,9 +7,9 @@ player's turn_neck moment of the same cycle (0 = none).
 
 import math
 
-from numba import njit
 
 from .geom import DEG, clip, direction, norm, normalize
+from .kernel import kernel
 from .params import (
     BALL_ACCEL_MAX,
     BALL_DECAY,
@@ -42,7 +42,7 @@ from .world import BVX, BVY, BX, BY, PBODY, PNECK, PVX, PVY, PX, PY, RNG_PHYSICS
 CMD_NONE, CMD_KICK, CMD_DASH, CMD_TURN = 0, 1, 2, 3
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def kick_accel(px, py, body, bx, by, power, kdir):
     """Noise-free kick acceleration (§5.3); (0, 0, False) if the ball is not kickable."""
     power = clip(power, -POWER_MAX, POWER_MAX)
@@ -58,7 +58,7 @@ def kick_accel(px, py, body, bx, by, power, kdir):
     return eff * math.cos(a), eff * math.sin(a), True
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def kick_noise(rng, b, prm, px, py, body, bx, by, bvx, bvy, power):
     """Kick noise added to the acceleration (§5.3): polar in `modern`, square in `classic`."""
     power = abs(clip(power, -POWER_MAX, POWER_MAX))
@@ -79,13 +79,13 @@ def kick_noise(rng, b, prm, px, py, body, bx, by, bvx, bvy, power):
     return uniform(rng, b, RNG_PHYSICS, -r, r), uniform(rng, b, RNG_PHYSICS, -r, r)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def clip_dash_power(prm, power):
     """Dash power range per profile (§4.1): [-100, 100] classic, [0, 100] modern."""
     return clip(power, prm[DASH_POWER_MIN], POWER_MAX)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def turn_result(rng, b, prm, body, speed, moment):
     """New body angle after a turn with noise (§5.5)."""
     m = clip(moment, -MOMENT_MAX, MOMENT_MAX)
@@ -93,7 +93,7 @@ def turn_result(rng, b, prm, body, speed, moment):
     return normalize(body + f * m / (1.0 + INERTIA_MOMENT * speed))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def accelerate_object(rng, b, prm, state, ax, ay, accel_max, speed_max, rand):
     """The first half of MOVE (§5.6) on state = [x, y, vx, vy, ...] in place: the acceleration (given
     separately, clipped to accel_max), the speed cap and the velocity noise. The velocity left is the one
@@ -120,7 +120,7 @@ def accelerate_object(rng, b, prm, state, ax, ay, accel_max, speed_max, rand):
         state[3] += uniform(rng, b, RNG_PHYSICS, -r, r)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def decay_velocities(players, ball):
     """The decay that ends MOVE (§5.6): every velocity times its decay, once per cycle."""
     ball[BVX] *= BALL_DECAY
@@ -130,7 +130,7 @@ def decay_velocities(players, ball):
         players[p, PVY] *= PLAYER_DECAY
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def accelerate(rng, b, prm, players, ball, cmds, scratch):
     """The commands of one cycle (§5.2, kicks -> turns -> dashes): the accelerations, turns and neck
     moments, and with them, speed caps and noise, each object's velocity of this cycle (accelerate_object).
@@ -177,7 +177,7 @@ def accelerate(rng, b, prm, players, ball, cmds, scratch):
                           prm[PLAYER_SPEED_MAX], PLAYER_RAND)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def move_and_collide(rng, b, players, ball, scratch):
     """The second half of the server's step (§5.6, §5.7): every object moves by its velocity, the
     velocities decay, then overlapping objects are pushed apart."""
@@ -190,7 +190,7 @@ def move_and_collide(rng, b, players, ball, scratch):
     resolve_collisions(rng, b, players, ball, scratch)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def step(rng, b, prm, players, ball, cmds, scratch):
     """Apply one cycle of commands and move everything (§5.2, kicks -> turns -> dashes -> move).
 
@@ -200,7 +200,7 @@ def step(rng, b, prm, players, ball, cmds, scratch):
     move_and_collide(rng, b, players, ball, scratch)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _push_apart(rng, b, ax, ay, bx, by, s):
     """Target positions of two overlapping objects with radius sum s (§5.7)."""
     mx = 0.5 * (ax + bx)
@@ -226,7 +226,7 @@ def _push_apart(rng, b, ax, ay, bx, by, s):
     return pax, pay, pbx, pby
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def resolve_collisions(rng, b, players, ball, scratch):
     """Collisions after all objects moved (§5.7). Object 0 is the ball, 1..P the players.
 

@@ -1,8 +1,8 @@
 """The keepaway referee: reset layout, out-of-bounds and taker-possession ends (spec §6)."""
 
-from numba import njit
 
 from .geom import norm
+from .kernel import kernel
 from .params import (
     BALL_STUCK,
     BALL_STUCK_AREA,
@@ -58,7 +58,7 @@ NEVER = -(10**9)
 DROP_BALL_CLEAR_DIST = 9.15  # rcssserver ServerParam::KICK_OFF_CLEAR_DISTANCE, the drop ball's clear distance
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng):
     """RESET_FIELD of §6.3 for field b: keepers rotated over three corners, takers in the fourth."""
     n = int(prm[N_KEEPERS])
@@ -115,7 +115,7 @@ def reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng):
         kbook[b, k, PASS_TARGET] = -1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def ball_stuck_referee(b, prm, players, ball, fi, ff):
     """BALL_STUCK_REFEREE of §6.2 (`modern` only): stop a ball that stayed within 3 m for 100 cycles.
     Version 1: the drop ball also clears the players from the ball, as rcssserver's drop_ball play mode
@@ -138,7 +138,7 @@ def ball_stuck_referee(b, prm, players, ball, fi, ff):
         fi[b, STUCK_COUNT] = 0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _clear_players_from_ball(b, players, ball):
     """Referee::clearPlayersFromBall of a drop ball in a keepaway region (far from the pitch edges)."""
     r = DROP_BALL_CLEAR_DIST + PLAYER_SIZE
@@ -155,7 +155,7 @@ def _clear_players_from_ball(b, players, ball):
             players[b, p, PVY] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def judge(b, prm, players, ball, fi):
     """KEEPAWAY_REFEREE of §6.1 on the state after the step; returns the end reason or 0.
 
@@ -188,7 +188,7 @@ def judge(b, prm, players, ball, fi):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason):
     """END_EPISODE of §6.1: record the ended episode in fi's LAST_* columns and reset the field."""
     t = fi[b, CYCLE]
@@ -201,6 +201,6 @@ def end_episode(b, prm, players, ball, fi, ff, kbook, mem, rng, reason):
     reset_field(b, prm, players, ball, fi, ff, kbook, mem, rng)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def ball_stuck_enabled(prm):
     return prm[BALL_STUCK] > 0.5

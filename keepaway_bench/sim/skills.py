@@ -14,9 +14,9 @@ Conventions of every function here:
 import math
 
 import numpy as np
-from numba import njit
 
 from .geom import DEG, clip, direction, norm, normalize, rint, sqrt_vs
+from .kernel import kernel
 from .params import (
     BALL_ACCEL_MAX,
     BALL_DECAY,
@@ -61,41 +61,41 @@ BALL_DECAY_POW = np.array([BALL_DECAY**k for k in range(_POW_N)])
 # ----------------------------------------------------------------------------------------------
 # prediction primitives (§8.1)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@kernel
 def state_of(pl, p):
     return (pl[p, 0], pl[p, 1], pl[p, 2], pl[p, 3], pl[p, 4])
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def speed_of(st):
     return norm(st[2], st[3])
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def coast(st, k):
     """Position after k cycles with no command: pos + vel (1 - 0.4^k) / 0.6 (§2.2)."""
     f = (1.0 - PLAYER_DECAY_POW[k]) / (1.0 - PLAYER_DECAY)
     return st[0] + st[2] * f, st[1] + st[3] * f
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def final_pos(st):
     return st[0] + st[2] / (1.0 - PLAYER_DECAY), st[1] + st[3] / (1.0 - PLAYER_DECAY)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def ball_after(bl, t):
     """Ball position after t cycles without kicks (§2.2)."""
     f = (1.0 - (BALL_DECAY_POW[t] if t < _POW_N else BALL_DECAY**t)) / (1.0 - BALL_DECAY)
     return bl[0] + bl[2] * f, bl[1] + bl[3] * f
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def moment_for(angle, speed):
     return clip(angle * (1.0 + INERTIA_MOMENT * speed), -MOMENT_MAX, MOMENT_MAX)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def after_dash(prm, st, power, ux, uy):
     """Noise-free state one cycle after a dash along the unit body vector (ux, uy) (§8.1, Q17).
 
@@ -115,7 +115,7 @@ def after_dash(prm, st, power, ux, uy):
     return (x + vx, y + vy, vx * PLAYER_DECAY, vy * PLAYER_DECAY, body)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def predict(prm, st, cmd):
     """Noise-free state of a player one cycle after cmd (§8.1), with the profile's dash clip (Q17)."""
     if cmd[0] == CMD_DASH:
@@ -126,7 +126,7 @@ def predict(prm, st, cmd):
     return (x + vx, y + vy, vx * PLAYER_DECAY, vy * PLAYER_DECAY, body)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def ball_after_kick(prm, st, bl, cmd):
     """Noise-free ball (x, y, vx, vy) one cycle after cmd by the player in st (§8.1)."""
     vx, vy = bl[2], bl[3]
@@ -147,7 +147,7 @@ def ball_after_kick(prm, st, bl, cmd):
     return bl[0] + vx, bl[1] + vy, vx * BALL_DECAY, vy * BALL_DECAY
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def k_eff(st, bl):
     """Kick power rate for the ball's current place relative to the player (§8.1)."""
     rx, ry = bl[0] - st[0], bl[1] - st[1]
@@ -159,30 +159,30 @@ def k_eff(st, bl):
 # ----------------------------------------------------------------------------------------------
 # beliefs: usability, teams, closest (§7.4, §8)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@kernel
 def usable(age, q):
     return age[q, 0] <= PLAYER_USABLE_AGE
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def ball_kickable(pl, bl, p):
     """The player believes the ball kickable: distance < 1.085 (§9)."""
     return norm(bl[0] - pl[p, 0], bl[1] - pl[p, 1]) < KICKABLE_R
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def team_range(prm, keepers):
     """(first, count) of the keepers (True) or the takers (False)."""
     n = int(prm[N_KEEPERS])
     return (0, n) if keepers else (n, int(prm[N_TAKERS]))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def is_keeper(prm, p):
     return p < int(prm[N_KEEPERS])
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def closest_to(pl, age, first, count, x, y, exclude):
     """Usable member of [first, first+count) closest to (x, y), ties to the higher number; (-1, inf) if none."""
     best = -1
@@ -200,13 +200,13 @@ def closest_to(pl, age, first, count, x, y, exclude):
 # ----------------------------------------------------------------------------------------------
 # movement and orientation (§8.2)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@kernel
 def turn_body_to_point(st, px, py, k):
     qx, qy = coast(st, k)
     return (CMD_TURN, moment_for(normalize(direction(px - qx, py - qy) - st[4]), speed_of(st)), 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def dash_power_along(prm, relx, rely, vx, vy, ux, uy, n):
     """getPowerForDash (§8.2) with the unit body vector (ux, uy) given."""
     d_fwd = relx * ux + rely * uy
@@ -217,17 +217,17 @@ def dash_power_along(prm, relx, rely, vx, vy, ux, uy, n):
     return clip(v / (DASH_POWER_RATE * EFFORT), -POWER_MAX, POWER_MAX)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def dash_power_for(prm, relx, rely, st, n):
     return dash_power_along(prm, relx, rely, st[2], st[3], math.cos(st[4] * DEG), math.sin(st[4] * DEG), n)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def dash_to_point(prm, st, px, py, n):
     return (CMD_DASH, dash_power_for(prm, px - st[0], py - st[1], st, n), 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def direct_towards(prm, st, px, py, thr):
     fx, fy = final_pos(st)
     a_to = direction(px - fx, py - fy)
@@ -243,7 +243,7 @@ def direct_towards(prm, st, px, py, thr):
     return dash_to_point(prm, st, st[0], st[1], 1)  # a braking dash first
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def move_to_pos(prm, st, px, py, thr, back_dist):
     fx, fy = final_pos(st)
     a = normalize(direction(px - fx, py - fy) - st[4])
@@ -252,7 +252,7 @@ def move_to_pos(prm, st, px, py, thr, back_dist):
     return direct_towards(prm, st, px, py, thr)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def search_ball(st, bl, mem, me, t):
     """Turn in 60-degree steps toward the side where the ball was (§8.2)."""
     if t - mem[me, M_SEARCH_CYCLE] > 3:
@@ -266,14 +266,14 @@ def search_ball(st, bl, mem, me, t):
 # ----------------------------------------------------------------------------------------------
 # kick skills (§8.3)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@kernel
 def _perp_component(bl, a_v):
     """Component of the ball velocity perpendicular to direction a_v (degrees)."""
     r = a_v * DEG
     return -math.sin(r) * bl[2] + math.cos(r) * bl[3]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def accelerate_ball_to_velocity(st, bl, vdx, vdy):
     ke = k_eff(st, bl)
     dx, dy = vdx - bl[2], vdy - bl[3]
@@ -286,7 +286,7 @@ def accelerate_ball_to_velocity(st, bl, vdx, vdy):
     return (CMD_KICK, POWER_MAX, normalize(a_v - math.asin(clip(y_perp / s, -1.0, 1.0)) / DEG - st[4]))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def freeze_ball(prm, st, bl):
     m1x, m1y = coast(st, 1)
     ke = k_eff(st, bl)
@@ -300,7 +300,7 @@ def freeze_ball(prm, st, bl):
     return accelerate_ball_to_velocity(st, bl, tx - bl[0], ty - bl[1])
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def kick_ball_close_to_body(prm, st, bl, rel, ratio):
     m1x, m1y = coast(st, 1)
     a = (st[4] + rel) * DEG
@@ -313,7 +313,7 @@ def kick_ball_close_to_body(prm, st, bl, rel, ratio):
     return (CMD_KICK, min(power, POWER_MAX), normalize(direction(dx, dy) - st[4]))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def hold_ball(prm, pl, bl, age, me, ratio):
     """Keep the ball close, away from the nearest opponent (§8.4; version 0 with the §17 Q1 fix)."""
     st = state_of(pl, me)
@@ -344,14 +344,14 @@ def hold_ball(prm, pl, bl, age, me, ratio):
     return kick_ball_close_to_body(prm, st, bl, rel, ratio)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def kick_speed_to_travel(d, e):
     """First speed of a pass over d metres that ends at about e (§8.5, Q11 reproduced)."""
     n = math.log(1.0 + d * (1.0 / BALL_DECAY - 1.0) / e) / math.log(1.0 / BALL_DECAY)
     return e * (1.0 / BALL_DECAY) ** rint(n)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def kick_to(prm, pl, bl, age, me, tx, ty, e):
     """directPass: kick the ball to (tx, ty) so that it arrives at about speed e (§8.5)."""
     st = state_of(pl, me)
@@ -385,13 +385,13 @@ def kick_to(prm, pl, bl, age, me, tx, ty, e):
 # ----------------------------------------------------------------------------------------------
 # moving toward a point inside predictions (§8.6)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@kernel
 def _perp(px, py, qx, qy, body):
     a = body * DEG
     return abs((px - qx) * math.sin(a) - (py - qy) * math.cos(a))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def turn_towards(prm, st, px, py, n, back, ux, uy):
     """predictCommandTurnTowards; (ux, uy) is the unit vector of st's body direction."""
     qx, qy = coast(st, min(n, 4))
@@ -434,7 +434,7 @@ def turn_towards(prm, st, px, py, n, back, ux, uy):
     return first
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def move_command(prm, st, px, py, n):
     """predictCommandToMoveToPos with back distance 2.5 (§8.6)."""
     ux, uy = math.cos(st[4] * DEG), math.sin(st[4] * DEG)
@@ -444,7 +444,7 @@ def move_command(prm, st, px, py, n):
     return (CMD_DASH, dash_power_along(prm, px - st[0], py - st[1], st[2], st[3], ux, uy, n), 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def move_step(prm, st, px, py, n, ux, uy):
     """predict(st, move_command(st, P, n)) with (ux, uy) the unit vector of st's body direction, shared
     between the dash and its prediction. A caller that steps a player repeatedly keeps (ux, uy) while the
@@ -455,7 +455,7 @@ def move_step(prm, st, px, py, n, ux, uy):
     return after_dash(prm, st, dash_power_along(prm, px - st[0], py - st[1], st[2], st[3], ux, uy, n), ux, uy)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def body_unit(body, last, ux, uy):
     """(cos, sin) of ``body`` degrees, reusing (ux, uy) when ``body`` equals ``last``, the direction they
     were computed for (NaN: none yet)."""
@@ -468,21 +468,21 @@ _DASH_ACCEL_MAX = EFFORT * DASH_POWER_RATE * POWER_MAX  # the largest velocity c
 _TRAVEL_SLACK = 1e-6  # room for rounding in a travel bound (metres; positions are far below 1e3)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def first_travel_bound(v, smax):
     """m_1: the most a player with speed v (after decay) moves in its next cycle (§4.2): a turn by v, a
     dash by at most v + a, clipped to smax."""
     return max(v, min(smax, v + _DASH_ACCEL_MAX))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def next_travel_bound(m):
     """m_{k+1} = decay m_k + a: the most the cycle after one of at most m_k moves a player (its speed is
     then at most decay m_k; without the speed clip, so larger)."""
     return PLAYER_DECAY * m + _DASH_ACCEL_MAX
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def travel_bound(v, r, smax):
     """Upper bound on the distance a player with speed v (after decay) covers in r cycles of turns and
     dashes: m_1 + ... + m_r (first_travel_bound, next_travel_bound), in closed form. A caller that
@@ -496,7 +496,7 @@ def travel_bound(v, r, smax):
 # ----------------------------------------------------------------------------------------------
 # cycles to a point / distance / object (§8.7), fastest player (§8.8)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@kernel
 def cycles_for_distance(prm, d, s):
     c = 0
     s_prev = -1.0
@@ -513,7 +513,7 @@ def cycles_for_distance(prm, d, s):
     return max(0, c)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
     """Cycles player o needs to reach (px, py), as judged by player me (§8.7).
 
@@ -570,7 +570,7 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
     return c
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def cycles_to_ball_after(prm, pl, bl, age, me, q, t, memo):
     """cycles_to_point(q, ball_after(t)) for q != me, through the memo."""
     v = memo[q, t]
@@ -581,7 +581,7 @@ def cycles_to_ball_after(prm, pl, bl, age, me, q, t, memo):
     return v
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def cycles_to_object(prm, pl, bl, age, me, f, memo):
     """predictNrCyclesToObject: cycles player f (not me) needs to reach the ball (§8.7)."""
     if norm(pl[f, 0] - bl[0], pl[f, 1] - bl[1]) > 40.0:
@@ -602,7 +602,7 @@ def cycles_to_object(prm, pl, bl, age, me, f, memo):
     return c
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def fastest(prm, pl, bl, age, me, keepers, memo):
     """Fastest usable member of a team to the ball, as judged by me: (player, cycles) (§8.8)."""
     first, count = team_range(prm, keepers)
@@ -635,7 +635,7 @@ def fastest(prm, pl, bl, age, me, keepers, memo):
 # ----------------------------------------------------------------------------------------------
 # intercept (§8.9)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@kernel
 def desired_heading(prm, st, keeper):
     """H: own-frame 0 degrees (a soccer artefact), or toward the centre without artefacts (§17, Q13)."""
     if prm[SOCCER_ARTIFACTS] > 0.5:
@@ -643,7 +643,7 @@ def desired_heading(prm, st, keeper):
     return direction(-st[0], -st[1])
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def collide_with_ball(prm, st, bl, h):
     """Version 1: keepaway-0.6's collideWithBall (BasicPlayer.cc:625-653), which interceptClose takes when
     no turn leaves the ball kickable and the body is more than 25 degrees off the heading H
@@ -664,7 +664,7 @@ def collide_with_ball(prm, st, bl, h):
     return NO_CMD
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def close_intercept(prm, pl, bl, age, me):
     st = state_of(pl, me)
     keeper = is_keeper(prm, me)
@@ -730,7 +730,7 @@ def close_intercept(prm, pl, bl, age, me):
     return turn_ok if turn_ok[0] != CMD_NONE else dash1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _reach_error(prm, st, bx, by, t):
     """Distance to (bx, by) after t cycles of move_command toward it (§8.9); math.inf as soon as the
     remaining cycles cannot bring the player within KICKABLE_R any more (travel_bound), the only
@@ -752,7 +752,7 @@ def _reach_error(prm, st, bx, by, t):
     return norm(s[0] - bx, s[1] - by)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _old_point_ahead(bl, pox, poy, t0, t1):
     """Some t in (t0, t1] has the ball within 1 m of the old point and faster than 0.6 (§8.9)."""
     for t in range(t0 + 1, t1 + 1):
@@ -765,13 +765,13 @@ def _old_point_ahead(bl, pox, poy, t0, t1):
     return False
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _safer_candidate(t, t_min, t_old, d_int):
     """Cycle t may still become the "safer" interception cycle of §8.9."""
     return d_int > 0.5 * KICKABLE_R and (t <= t_min + 3 or (t_old >= 0 and t <= t_old + 3))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def intercept_search(prm, pl, bl, mem, me, t_now, close):
     """predictCommandToInterceptBall, horizon 30 cycles (§8.9; Q4 kept).
 
@@ -852,7 +852,7 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
     return move_command(prm, st, px, py, t_star)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def intercept(prm, pl, bl, age, mem, me, t_now):
     """Go to the ball: close intercept, else the predicted interception point (§8.9)."""
     close = close_intercept(prm, pl, bl, age, me)
@@ -867,7 +867,7 @@ def intercept(prm, pl, bl, age, mem, me, t_now):
 # ----------------------------------------------------------------------------------------------
 # get open (§8.10) and marking (§8.11)
 # ----------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@kernel
 def in_cone(ox, oy, ax, ay, bx, by, w):
     """getNrInSetInCone's test: o inside the cone from a toward b with half-slope w (§8.10)."""
     abx, aby = bx - ax, by - ay
@@ -880,7 +880,7 @@ def in_cone(ox, oy, ax, ay, bx, by, w):
             and 0.0 <= u <= 1.0 and norm(ox - ax, oy - ay) < math.sqrt(l2))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def get_open_point(prm, pl, bl, age, me, f, memo):
     """Least congested grid point open for a pass from where f will receive the ball (§8.10)."""
     c = cycles_to_object(prm, pl, bl, age, me, f, memo)
@@ -920,7 +920,7 @@ def get_open_point(prm, pl, bl, age, me, f, memo):
     return best_x, best_y
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def get_open(prm, pl, bl, age, me, f, memo):
     st = state_of(pl, me)
     gx, gy = get_open_point(prm, pl, bl, age, me, f, memo)
@@ -929,7 +929,7 @@ def get_open(prm, pl, bl, age, me, f, memo):
     return move_to_pos(prm, st, gx, gy, WHEN_TO_TURN_ANGLE, 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def mark_most_open(prm, pl, bl, age, me, w):
     """Block the pass to the most open keeper other than w (§8.11, Q5 fixed)."""
     st = state_of(pl, me)

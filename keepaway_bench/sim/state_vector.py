@@ -8,13 +8,13 @@ The variables' names and groups are in ``keepaway_bench.features``.
 
 import math
 
-from numba import njit
 
 from .geom import angle_between, norm
+from .kernel import kernel
 from .skills import usable
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def sort_by_distance(pl, k, first, count, exclude, out):
     """Indices of [first, first+count) minus exclude into out, by distance from player k (stable)."""
     c = 0
@@ -35,7 +35,7 @@ def sort_by_distance(pl, k, first, count, exclude, out):
     return c
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def state_vector(pl, age, k, n, m, out, order):
     """Fill out (4n+2m-3,) with keeper k's state variables; False if a player is not usable (§10).
 

@@ -10,9 +10,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
 from . import params as prm_mod
+from .kernel import kernel
 
 if TYPE_CHECKING:  # the task is read by attribute only: the simulator imports nothing outside sim/
     from ..task import TaskSpec
@@ -88,7 +88,7 @@ _S11 = np.uint64(11)
 _INV53 = 1.0 / 9007199254740992.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def mix64(z):
     """The splitmix64 finaliser: 64 well-mixed bits of z (uint64)."""
     z = (z ^ (z >> _S30)) * _M1
@@ -96,7 +96,7 @@ def mix64(z):
     return z ^ (z >> _S31)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def next_u64(rng, b, s):
     """splitmix64: advance stream s of field b and return 64 random bits."""
     x = rng[b, s] + _GOLDEN
@@ -104,13 +104,13 @@ def next_u64(rng, b, s):
     return mix64(x)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def uniform(rng, b, s, lo, hi):
     """U(lo, hi) from stream s of field b (53-bit resolution)."""
     return lo + (hi - lo) * (float(next_u64(rng, b, s) >> _S11) * _INV53)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def randint(rng, b, s, n):
     """Uniform integer in {0, ..., n-1}."""
     k = int(uniform(rng, b, s, 0.0, 1.0) * n)
