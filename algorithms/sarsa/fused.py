@@ -50,8 +50,8 @@ def share_storage(agents: list[SarsaAgent]) -> dict[str, np.ndarray]:
 
 @learner_kernel
 def _run(prm, players, ball, fi, ff, kbook, mem, rng_w, decide, obs, actions, bpl, bball, bage, kpred, msg, seen,
-         phase, work, inputs, span, xs, widths, tilings, tables, hash_seeds, useds, thetas, es, trace_idxs, sts, ists, tiles,
-         tile_cs, qs, q_lasts, rngs, t_dec, cycles, stop_hours, max_episodes, out, decisions):
+         phase, work, inputs, span, xs, widths, tilings, tables, hash_seeds, useds, thetas, es, trace_idxs, sts, ists,
+         tiles, tile_cs, qs, q_lasts, rngs, t_dec, cycles, stop_hours, max_episodes, out, decisions):
     """Play field 0 with Sarsa keepers until ``max_episodes`` episodes ended or the simulated hours reach
     ``stop_hours``; out[i] = (number, start, end, reason) of the i-th ended episode. Returns the count,
     or -1 - count if a keeper's memory filled up. decisions[0] counts the keepers' decisions."""
@@ -111,8 +111,9 @@ def train_fused(game: Game, agents: list[SarsaAgent], stacked: dict[str, np.ndar
     s = stacked
     hash_seeds = np.array([a.hash_seed for a in agents], dtype=np.uint64)
     decisions = np.zeros(1, dtype=np.int64)
+    work = work_space(w.prm)  # one work space for the whole run (engine.play_field)
     c = _run(w.prm, w.players, w.ball, w.fi, w.ff, w.kbook, w.mem, w.rng, w.decide, w.obs, w.actions, w.bpl, w.bball,
-             w.bage, w.kpred, w.msg, w.seen, w.phase, work_space(w.prm), a0.inputs, a0.span, s["x"], a0.widths, a0.config.tilings,
+             w.bage, w.kpred, w.msg, w.seen, w.phase, work, a0.inputs, a0.span, s["x"], a0.widths, a0.config.tilings,
              s["table"], hash_seeds, s["used"], s["theta"], s["e"], s["trace_idx"], s["st"], s["ist"], s["tiles"],
              s["tile_c"], s["q"], s["q_last"], s["rng"], game.t_dec[0], cycles, float(stop_hours), max_episodes, out,
              decisions)
