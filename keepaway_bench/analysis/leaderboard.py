@@ -324,8 +324,9 @@ def _label_variants(runs: list[Run]) -> None:
             shown = [k for k in keys if k not in defaults or cfg.get(k) != defaults[k]]
             if not shown:
                 continue
-            same = [stem for stem, values in named.items()
-                    if all(cfg.get(k) == v for k, v in values.items()) and not (r.meta.get("teammates") or r.meta.get("init"))]
+            pretrained = bool(r.meta.get("teammates") or r.meta.get("init"))
+            same = [] if pretrained else [stem for stem, values in named.items()
+                                          if all(cfg.get(k) == v for k, v in values.items())]
             variant = same[0] if same else ", ".join(f"{k}={'null' if cfg.get(k) is None else cfg.get(k)}" for k in shown)
             name, frozen = (r.algorithm[:-len(FROZEN)], FROZEN) if r.algorithm.endswith(FROZEN) else (r.algorithm, "")
             r.algorithm = f"{name} ({variant}){frozen}"
@@ -573,6 +574,9 @@ def _notes(df: pd.DataFrame, last_hours: float, bootstrap: int, seed: int, thres
                "parameters." if df["algorithm"].str.startswith("handcoded_tuned").any() else "") + "\n")
 
 
+NO_LEARNERS = "no learner (train run or frozen evaluation) on the tasks with both references"
+
+
 def aggregate_sections(df: pd.DataFrame, bootstrap: int, seed: int) -> tuple[str, pd.DataFrame, pd.DataFrame, list[str]]:
     """The Markdown sections of the aggregates over tasks and of the probabilities of improvement ('' when
     no task has both references or no learner has normalised scores), their tables and
@@ -585,8 +589,7 @@ def aggregate_sections(df: pd.DataFrame, bootstrap: int, seed: int) -> tuple[str
         return "", agg, imp, warnings + ["no task has both a random and a handcoded eval row; the aggregates over "
                                          "tasks (normalised scores) are left out"]
     if agg.empty:
-        return "", agg, imp, warnings + ["no learner (train run or frozen evaluation) on the tasks with both references; the "
-                                         "aggregates over tasks are left out"]
+        return "", agg, imp, warnings + [f"{NO_LEARNERS}; the aggregates over tasks are left out"]
     runs = ", ".join(f"{a}: {n}" for a, n in zip(agg["algorithm"], agg["runs"]))
     text = ("\n## Aggregate over tasks (normalised scores)\n\n" + to_markdown(agg) + "\n"
             f"Normalised scores: per task 0 = random, 1 = hand-coded keepers of the same task ((score - random) / "

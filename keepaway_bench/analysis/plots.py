@@ -49,7 +49,7 @@ from ..task import CYCLES_PER_SECOND, ConfigError
 from .aggregate import (IMPROVEMENT_COLUMNS, METRIC_NAMES, METRICS, PROFILE_REPS, aggregates, entries, improvement,
                         profiles)
 from .curves import WINDOW, learning_curve
-from .leaderboard import FROZEN, Run, collect, leaderboard, score_options
+from .leaderboard import FROZEN, NO_LEARNERS, Run, collect, leaderboard, score_options
 
 DEFAULTS = {"out": "", "kind": "all", "window": str(WINDOW), "last_hours": "5", "bootstrap": "10000", "seed": "0"}
 KINDS = ("curves", "histograms", "summary", "intervals", "improvement", "profiles")
@@ -460,7 +460,7 @@ def make_plots(folders: Sequence[str], out: Path, kinds: Sequence[str] = KINDS, 
     agg = aggregates(board, bootstrap, seed) if set(kinds) & {"intervals", "improvement", "profiles"} else None
     warnings += agg.attrs["warnings"] if agg is not None else []
     no_aggregates = ("no task with both a random and a handcoded eval row" if not board.attrs["references"] else
-                     "no learner (train run or frozen evaluation) on the tasks with both references")
+                     NO_LEARNERS)
     written = []
     for kind in kinds:
         if kind == "curves":

@@ -4,7 +4,6 @@ import math
 
 from .kernel import kernel
 
-
 DEG = math.pi / 180.0
 
 
