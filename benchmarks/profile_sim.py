@@ -61,12 +61,15 @@ EDITS = [
      "            fi[b, PENDING] = 0\n",
      "                            actions[b, k] = native_action(prm, policy, rng, b, obs[b, k], n, m)\n"
      "                prof[1] += rdtsc() - t1\n            fi[b, PENDING] = 0\n"),
+    ("sim/engine.py", "                fill_open_grid(prm, pl, grid)  # and one get-open grid (the ball views do not enter it)\n",
+     "                t2 = rdtsc()\n                fill_open_grid(prm, pl, grid)\n                t2 = rdtsc() - t2\n"
+     "                prof[2] += t2\n                prof[13] += t2\n"),
     ("sim/engine.py", "                if q < n:\n                    c, neck = keeper_command(prm, plq, blq, ageq, mb, kb, q, t, decide[b, q], "
-     "actions[b, q], mq, order)\n                    decide[b, q] = DECIDE_NONE\n                else:\n"
+     "actions[b, q], mq,\n                                             order, grid)\n                    decide[b, q] = DECIDE_NONE\n                else:\n"
      "                    c, neck = taker_command(prm, plq, blq, ageq, mb, q, t, mq)\n                if noisy:\n"
      "                    after_command(b, prm, q, c, bpl, bball, bage, kpred, msg, seen)\n",
      "                t3 = rdtsc()\n                if q < n:\n                    c, neck = keeper_command(prm, plq, blq, ageq, mb, kb, q, "
-     "t, decide[b, q], actions[b, q], mq, order, prof)\n                    decide[b, q] = DECIDE_NONE\n"
+     "t, decide[b, q], actions[b, q], mq, order, grid, prof)\n                    decide[b, q] = DECIDE_NONE\n"
      "                    t4 = rdtsc()\n                    prof[2] += t4 - t3\n                else:\n"
      "                    c, neck = taker_command(prm, plq, blq, ageq, mb, q, t, mq, prof)\n"
      "                    t4 = rdtsc()\n                    prof[3] += t4 - t3\n                if noisy:\n"
@@ -92,7 +95,7 @@ EDITS = [
     ("sim/engine.py", "\n@kernel\ndef _reset_all(",
      "\nCOUNT = 40\nPROF = np.zeros(64, dtype=np.int64)\n\n\n@kernel\ndef _reset_all("),
     ("sim/behaviours.py", "from .state_vector import", "from .tsc import rdtsc\nfrom .state_vector import"),
-    ("sim/behaviours.py", "decision, action, memo, order):", "decision, action, memo, order, prof):"),
+    ("sim/behaviours.py", "decision, action, memo, order, grid):", "decision, action, memo, order, grid, prof):"),
     ("sim/behaviours.py", "def taker_command(prm, pl, bl, age, mem, x, t, memo):", "def taker_command(prm, pl, bl, age, mem, x, t, memo, prof):"),
     ("sim/behaviours.py", "\n    f, _ = fastest(prm, pl, bl, age, k, True, memo)\n",
      "\n    t0 = rdtsc()\n    f, _ = fastest(prm, pl, bl, age, k, True, memo)\n    prof[10] += rdtsc() - t0\n"),
@@ -102,7 +105,9 @@ EDITS = [
      "\n            t0 = rdtsc()\n            c = mark_most_open(prm, pl, bl, age, x, w)\n            prof[14] += rdtsc() - t0\n"),
     ("sim/behaviours.py", "intercept(prm, pl, bl, age, mem, k, t)", "intercept(prm, pl, bl, age, mem, k, t, prof)"),
     ("sim/behaviours.py", "intercept(prm, pl, bl, age, mem, x, t)", "intercept(prm, pl, bl, age, mem, x, t, prof)"),
-    ("sim/behaviours.py", "get_open(prm, pl, bl, age, k, f, memo)", "get_open(prm, pl, bl, age, k, f, memo, prof)"),
+    ("sim/behaviours.py", "get_open(prm, pl, bl, age, k, f, memo, grid)", "get_open(prm, pl, bl, age, k, f, memo, grid, prof)"),
+    ("sim/behaviours.py", "        fill_open_grid(prm, pl, grid)\n",
+     "        t0 = rdtsc()\n        fill_open_grid(prm, pl, grid)\n        prof[13] += rdtsc() - t0\n"),
     ("sim/perception.py", "\nimport math\n", "\nimport math\n\nfrom .tsc import rdtsc\n"),
     ("sim/perception.py", "rep,\n                        matched, memo):", "rep,\n                        matched, memo, prof):"),
     ("sim/perception.py", "\n            see(b, prm, players[b], ball[b], p, rng, rep)\n",
@@ -115,16 +120,17 @@ EDITS = [
      "\n            t0 = rdtsc()\n            _apply_see(p, n, rep, pl, bl, age, matched, prm[PLAYER_SPEED_MAX] if v1 else 0.0)\n"
      "            prof[23] += rdtsc() - t0\n"),
     ("sim/skills.py", "\nimport math\n", "\nimport math\n\nfrom .tsc import rdtsc\n"),
-    ("sim/skills.py", "def get_open_point(prm, pl, bl, age, me, f, memo):", "def get_open_point(prm, pl, bl, age, me, f, memo, prof):"),
+    ("sim/skills.py", "def get_open_point(prm, pl, bl, age, me, f, memo, grid):",
+     "def get_open_point(prm, pl, bl, age, me, f, memo, grid, prof):"),
     ("sim/skills.py", "    c = cycles_to_object(prm, pl, bl, age, me, f, memo)\n    fx, fy = ball_after(bl, c)\n",
      "    t0 = rdtsc()\n    c = cycles_to_object(prm, pl, bl, age, me, f, memo)\n    t1 = rdtsc()\n    prof[12] += t1 - t0\n"
      "    fx, fy = ball_after(bl, c)\n"),
     ("sim/skills.py", "    if not found:\n        return 0.0, 0.0\n    return best_x, best_y\n",
      "    prof[13] += rdtsc() - t1\n    if not found:\n        return 0.0, 0.0\n    return best_x, best_y\n"),
-    ("sim/skills.py", "def get_open(prm, pl, bl, age, me, f, memo):\n    st = state_of(pl, me)\n"
-     "    gx, gy = get_open_point(prm, pl, bl, age, me, f, memo)",
-     "def get_open(prm, pl, bl, age, me, f, memo, prof):\n    st = state_of(pl, me)\n"
-     "    gx, gy = get_open_point(prm, pl, bl, age, me, f, memo, prof)"),
+    ("sim/skills.py", "def get_open(prm, pl, bl, age, me, f, memo, grid):\n    st = state_of(pl, me)\n"
+     "    gx, gy = get_open_point(prm, pl, bl, age, me, f, memo, grid)",
+     "def get_open(prm, pl, bl, age, me, f, memo, grid, prof):\n    st = state_of(pl, me)\n"
+     "    gx, gy = get_open_point(prm, pl, bl, age, me, f, memo, grid, prof)"),
     ("sim/skills.py", "def intercept(prm, pl, bl, age, mem, me, t_now):", "def intercept(prm, pl, bl, age, mem, me, t_now, prof):"),
     ("sim/skills.py", "    close = close_intercept(prm, pl, bl, age, me)\n    cmd = intercept_search(prm, pl, bl, mem, me, t_now, close)\n",
      "    t0 = rdtsc()\n    close = close_intercept(prm, pl, bl, age, me)\n    t1 = rdtsc()\n"
@@ -136,7 +142,7 @@ SECTIONS = [(0, "world models (noisy modes: sense, hear, update)"), (1, "state v
             (5, "physics"), (6, "referee")]
 DETAIL = [(20, "world models: see (the sensor model)"), (21, "world models: predict"), (22, "world models: hear"),
           (23, "world models: apply the see"), (10, "fastest (keepers, and takers that mark)"), (15, "close_intercept"), (16, "intercept_search"),
-          (12, "get_open: cycles_to_object"), (13, "get_open: the 5x5 grid"), (14, "mark_most_open")]
+          (12, "get_open: cycles_to_object"), (13, "get_open: the 5x5 grid (and its fill)"), (14, "mark_most_open")]
 
 RUNNER = '''
 import json, sys

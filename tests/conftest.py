@@ -9,7 +9,10 @@ from typing import Callable
 
 import pytest
 
+import numpy as np
+
 from keepaway_bench.cli import main
+from keepaway_bench.sim import skills
 
 TINY_LEARNER_SETTINGS = {  # a few hundred decisions of a tiny budget, with learning updates inside it
     "dqn": ["algorithm.learning_starts=50", "algorithm.exploration_decisions=200", "algorithm.train_freq=2"],
@@ -53,3 +56,14 @@ def fake_rcss(tmp_path: Path) -> Callable[..., Path]:
                 f.chmod(f.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
         return tmp_path / "prefix"
     return make
+
+
+@pytest.fixture(scope="session")
+def open_grid() -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """``open_grid(prm, pl)``: the get-open grid of beliefs pl (skills.fill_open_grid), which the field loop
+    fills before a keeper's command under `full` perception; for tests that call the skills directly."""
+    def fill(prm: np.ndarray, pl: np.ndarray) -> np.ndarray:
+        grid = np.zeros((pl.shape[0] + 2, skills.OPEN_GRID**2))
+        skills.fill_open_grid(prm, pl, grid)
+        return grid
+    return fill

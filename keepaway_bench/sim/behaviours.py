@@ -15,6 +15,8 @@ from .params import (
     N_TAKERS,
     NECK_MAX,
     PASS_END_SPEED,
+    PERCEPTION,
+    PERCEPTION_FULL,
     VERSION,
 )
 from .skills import (
@@ -23,6 +25,7 @@ from .skills import (
     ball_kickable,
     closest_to,
     fastest,
+    fill_open_grid,
     get_open,
     hold_ball,
     intercept,
@@ -66,9 +69,11 @@ def _receiver(prm, pl, k, a, order):
 
 
 @kernel
-def keeper_command(prm, pl, bl, age, mem, kb, k, t, decision, action, memo, order):
+def keeper_command(prm, pl, bl, age, mem, kb, k, t, decision, action, memo, order, grid):
     """keeper_cycle of §9.1 with keeper_with_ball of §9.2: (command, neck moment). kb: (n, 3) bookkeeping
-    of this field; decision: world.DECIDE_* of keeper k this cycle, with ``action`` the policy's."""
+    of this field; decision: world.DECIDE_* of keeper k this cycle, with ``action`` the policy's. grid
+    (P + 2, 25) is skills.fill_open_grid's: in `full` perception filled by the caller from the shared
+    beliefs, in the noisy modes filled here from the keeper's own when it gets open."""
     P = pl.shape[0]
     st = state_of(pl, k)
     neck = pl[k, 5]
@@ -96,7 +101,9 @@ def keeper_command(prm, pl, bl, age, mem, kb, k, t, decision, action, memo, orde
     if f == k:
         c = intercept(prm, pl, bl, age, mem, k, t)
         return c, neck_to_ball(prm, st, neck, c, bl)
-    c = get_open(prm, pl, bl, age, k, f, memo)
+    if prm[PERCEPTION] != PERCEPTION_FULL:
+        fill_open_grid(prm, pl, grid)
+    c = get_open(prm, pl, bl, age, k, f, memo, grid)
     return c, neck_to_point(prm, st, neck, c, 0.0, 0.0)  # toward the region centre C
 
 

@@ -38,7 +38,7 @@ from .params import (
     VERSION,
 )
 from .perception import N_REP, after_command, clear_beliefs, draw_phases, update_world_models
-from .skills import BALL_USABLE_AGE, MEMO_EMPTY, ball_kickable
+from .skills import BALL_USABLE_AGE, MEMO_EMPTY, OPEN_GRID, ball_kickable, fill_open_grid
 from .state_vector import state_vector
 from .world import (
     CYCLE,
@@ -79,11 +79,12 @@ def work_space(prm):
     """The work space of :func:`play_field` for one field: cmds (P, 4) the commands, scratch (P + 1, 5),
     memo (2, P, horizon + 1) one per ball view, views (2, 4) the ball views, age (P + 1, 2) the ages of
     `full` perception (all 0, §7.8), order (P,), and rep (P + 1, N_REP) and matched (P,) of the world
-    models. Allocated here, since kernels cannot allocate (kernel.py)."""
+    models, and grid (P + 2, 25) the get-open grid (skills.fill_open_grid). Allocated here, since kernels
+    cannot allocate (kernel.py)."""
     P = int(prm[N_KEEPERS]) + int(prm[N_TAKERS])
     return (np.zeros((P, 4)), np.zeros((P + 1, 5)), np.empty((2, P, INTERCEPT_HORIZON + 1), dtype=np.int64),
             np.zeros((2, 4)), np.zeros((P + 1, 2), dtype=np.int64), np.zeros(P, dtype=np.int64),
-            np.zeros((P + 1, N_REP)), np.zeros(P, dtype=np.bool_))
+            np.zeros((P + 1, N_REP)), np.zeros(P, dtype=np.bool_), np.zeros((P + 2, OPEN_GRID * OPEN_GRID)))
 
 
 @njit(cache=True, error_model="numpy")
@@ -103,7 +104,7 @@ def play_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, acti
     its own world model (bpl, bball, bage), updated once per cycle before anyone decides (§5.2, §7.5).
     ``work`` is a :func:`work_space` of the field's task; a caller that runs many calls keeps one.
     """
-    cmds, scratch, memo, views, age, order, rep, matched = work
+    cmds, scratch, memo, views, age, order, rep, matched, grid = work
     n = int(prm[N_KEEPERS])
     m = int(prm[N_TAKERS])
     P = n + m
@@ -174,6 +175,7 @@ def play_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, acti
                             else:
                                 taker_ctrl = True
                 memo[:] = MEMO_EMPTY  # beliefs are shared in `full` mode: one memo per ball view serves all
+                fill_open_grid(prm, pl, grid)  # and one get-open grid (the ball views do not enter it)
             for q in range(P):
                 if noisy:  # every player has its own beliefs, so its own memo
                     memo[0, :, :] = MEMO_EMPTY
@@ -182,7 +184,8 @@ def play_field(b, prm, players, ball, fi, ff, kbook, mem, rng, decide, obs, acti
                     v = ball_view(pl, bl, q, n, keeper_ctrl, taker_ctrl)
                     plq, blq, ageq, mq = pl, views[v], age, memo[v]
                 if q < n:
-                    c, neck = keeper_command(prm, plq, blq, ageq, mb, kb, q, t, decide[b, q], actions[b, q], mq, order)
+                    c, neck = keeper_command(prm, plq, blq, ageq, mb, kb, q, t, decide[b, q], actions[b, q], mq,
+                                             order, grid)
                     decide[b, q] = DECIDE_NONE
                 else:
                     c, neck = taker_command(prm, plq, blq, ageq, mb, q, t, mq)

@@ -56,6 +56,10 @@ _POW_N = 128
 COS_TURN_ANGLE = math.cos(math.radians(WHEN_TO_TURN_ANGLE))
 PLAYER_DECAY_POW = np.array([PLAYER_DECAY**k for k in range(_POW_N)])
 BALL_DECAY_POW = np.array([BALL_DECAY**k for k in range(_POW_N)])
+# the travel factors (1 - decay^k) / (1 - decay) of coast and ball_after, the same IEEE operations done
+# once here (numpy's float64 subtraction and division round as the compiled code's do)
+PLAYER_TRAVEL = (1.0 - PLAYER_DECAY_POW) / (1.0 - PLAYER_DECAY)
+BALL_TRAVEL = (1.0 - BALL_DECAY_POW) / (1.0 - BALL_DECAY)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -73,8 +77,8 @@ def speed_of(st):
 
 @kernel
 def coast(st, k):
-    """Position after k cycles with no command: pos + vel (1 - 0.4^k) / 0.6 (§2.2)."""
-    f = (1.0 - PLAYER_DECAY_POW[k]) / (1.0 - PLAYER_DECAY)
+    """Position after k < 128 cycles with no command: pos + vel (1 - 0.4^k) / 0.6 (§2.2)."""
+    f = PLAYER_TRAVEL[k]
     return st[0] + st[2] * f, st[1] + st[3] * f
 
 
@@ -86,7 +90,7 @@ def final_pos(st):
 @kernel
 def ball_after(bl, t):
     """Ball position after t cycles without kicks (§2.2)."""
-    f = (1.0 - (BALL_DECAY_POW[t] if t < _POW_N else BALL_DECAY**t)) / (1.0 - BALL_DECAY)
+    f = BALL_TRAVEL[t] if t < _POW_N else (1.0 - BALL_DECAY**t) / (1.0 - BALL_DECAY)
     return bl[0] + bl[2] * f, bl[1] + bl[3] * f
 
 
@@ -880,50 +884,70 @@ def in_cone(ox, oy, ax, ay, bx, by, w):
             and 0.0 <= u <= 1.0 and norm(ox - ax, oy - ay) < math.sqrt(l2))
 
 
+OPEN_GRID = 5  # §8.10: the get-open grid has 5 x 5 points
+
+
 @kernel
-def get_open_point(prm, pl, bl, age, me, f, memo):
-    """Least congested grid point open for a pass from where f will receive the ball (§8.10)."""
-    c = cycles_to_object(prm, pl, bl, age, me, f, memo)
-    fx, fy = ball_after(bl, c)
+def fill_open_grid(prm, pl, grid):
+    """The get-open grid of §8.10 for beliefs pl, into grid (P + 2, 25): rows P and P + 1 the x and y of
+    point 5 i + j, row q the inverse distance 1 / |p_q - point| of player q (0 where the distance is 0).
+    A loop without branches over the points, which numba vectorises (about a third of the scalar
+    loop's time in get_open_point); in `full` perception every keeper reads the same grid."""
     L = prm[LENGTH]
     W = prm[WIDTH]
+    P = pl.shape[0]
+    for i in range(OPEN_GRID):
+        for j in range(OPEN_GRID):
+            grid[P, OPEN_GRID * i + j] = -L / 2.0 + 0.15 * L + i * 0.7 * L / 4.0
+            grid[P + 1, OPEN_GRID * i + j] = -W / 2.0 + 0.15 * W + j * 0.7 * W / 4.0
+    for q in range(P):
+        x, y = pl[q, 0], pl[q, 1]
+        for g in range(OPEN_GRID * OPEN_GRID):
+            d = norm(x - grid[P, g], y - grid[P + 1, g])
+            grid[q, g] = 1.0 / d if d > 0.0 else 0.0
+
+
+@kernel
+def get_open_point(prm, pl, bl, age, me, f, memo, grid):
+    """Least congested grid point open for a pass from where f will receive the ball (§8.10); grid is
+    fill_open_grid of the same beliefs."""
+    c = cycles_to_object(prm, pl, bl, age, me, f, memo)
+    fx, fy = ball_after(bl, c)
     P = pl.shape[0]
     of, oc = team_range(prm, not is_keeper(prm, me))
     best_x, best_y = 0.0, 0.0
     found = False
     best_cong = 1000.0
-    for i in range(5):
-        for j in range(5):
-            gx = -L / 2.0 + 0.15 * L + i * 0.7 * L / 4.0
-            gy = -W / 2.0 + 0.15 * W + j * 0.7 * W / 4.0
-            cong = 0.0
-            for q in range(P):
-                if q == me or not usable(age, q):
-                    continue
-                d = norm(pl[q, 0] - gx, pl[q, 1] - gy)
-                if d > 0.0:
-                    cong += 1.0 / d
-                    if cong >= best_cong:  # terms are positive: this point cannot win any more
-                        break
-            if cong < best_cong:
-                blocked = False
-                for q in range(of, of + oc):
-                    if usable(age, q) and in_cone(pl[q, 0], pl[q, 1], fx, fy, gx, gy, 0.3):
-                        blocked = True
-                        break
-                if not blocked:
-                    best_x, best_y = gx, gy
-                    best_cong = cong
-                    found = True
+    for g in range(OPEN_GRID * OPEN_GRID):  # point 5 i + j: i outer, j inner, as upstream
+        gx, gy = grid[P, g], grid[P + 1, g]
+        cong = 0.0
+        for q in range(P):
+            if q == me or not usable(age, q):
+                continue
+            inv = grid[q, g]
+            if inv > 0.0:
+                cong += inv
+                if cong >= best_cong:  # terms are positive: this point cannot win any more
+                    break
+        if cong < best_cong:
+            blocked = False
+            for q in range(of, of + oc):
+                if usable(age, q) and in_cone(pl[q, 0], pl[q, 1], fx, fy, gx, gy, 0.3):
+                    blocked = True
+                    break
+            if not blocked:
+                best_x, best_y = gx, gy
+                best_cong = cong
+                found = True
     if not found:
         return 0.0, 0.0
     return best_x, best_y
 
 
 @kernel
-def get_open(prm, pl, bl, age, me, f, memo):
+def get_open(prm, pl, bl, age, me, f, memo, grid):
     st = state_of(pl, me)
-    gx, gy = get_open_point(prm, pl, bl, age, me, f, memo)
+    gx, gy = get_open_point(prm, pl, bl, age, me, f, memo, grid)
     if norm(st[0] - gx, st[1] - gy) < 1.5:
         return turn_body_to_point(st, bl[0], bl[1], 1)  # stand still, face the ball
     return move_to_pos(prm, st, gx, gy, WHEN_TO_TURN_ANGLE, 0.0)

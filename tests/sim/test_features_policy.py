@@ -304,11 +304,32 @@ def ref_get_open(L, W, pos, me, opponents, frm):
     return (0.0, 0.0) if best is None else tuple(best)
 
 
+def test_fill_open_grid_points_and_inverse_distances(open_grid):
+    """The grid of §8.10, and 1 / d exactly as a scalar square root and division give it (0 at d = 0)."""
+    task = TaskSpec(length=25.0, width=15.0)
+    prm = params.build(task, noise=False)
+    P = task.n_players
+    pl = np.zeros((P, 6))
+    pl[:, :2] = np.random.default_rng(3).uniform(-7.0, 7.0, (P, 2))
+    pl[2, :2] = (-8.75, 0.0)  # on grid point 5 * 0 + 2
+    grid = open_grid(prm, pl)
+    xs = [-8.75, -4.375, 0.0, 4.375, 8.75]
+    ys = [-5.25, -2.625, 0.0, 2.625, 5.25]
+    assert grid[P] == pytest.approx([x for x in xs for _ in ys], abs=1e-12)
+    assert grid[P + 1] == pytest.approx([y for _ in xs for y in ys], abs=1e-12)
+    for q in range(P):
+        for g in range(25):
+            dx, dy = pl[q, 0] - grid[P, g], pl[q, 1] - grid[P + 1, g]
+            d = math.sqrt(dx * dx + dy * dy)
+            assert grid[q, g] == (1.0 / d if d > 0.0 else 0.0)
+    assert grid[2, 2] == 0.0
+
+
 @pytest.mark.parametrize("L,W,grid_x,grid_y", [
     (20.0, 20.0, [-7.0, -3.5, 0.0, 3.5, 7.0], [-7.0, -3.5, 0.0, 3.5, 7.0]),
     (25.0, 15.0, [-8.75, -4.375, 0.0, 4.375, 8.75], [-5.25, -2.625, 0.0, 2.625, 5.25]),
 ])
-def test_get_open_grid(L, W, grid_x, grid_y):
+def test_get_open_grid(L, W, grid_x, grid_y, open_grid):
     task = TaskSpec(length=L, width=W)
     prm = params.build(task, noise=False)
     n, P = task.keepers, task.n_players
@@ -323,7 +344,7 @@ def test_get_open_grid(L, W, grid_x, grid_y):
         bl = np.array([pl[0, 0] + 0.5, pl[0, 1], 0.0, 0.0])  # a stopped ball next to keeper 1: From = ball
         memo = np.full((P, params.INTERCEPT_HORIZON + 1), skills.MEMO_EMPTY, dtype=np.int64)
         me = 1
-        gx, gy = skills.get_open_point(prm, pl, bl, age, me, 0, memo)
+        gx, gy = skills.get_open_point(prm, pl, bl, age, me, 0, memo, open_grid(prm, pl))
         ex, ey = ref_get_open(L, W, pl[:, :2], me, range(n, P), bl[:2])
         assert (gx, gy) == pytest.approx((ex, ey), abs=1e-9)
         assert min(abs(gx - v) for v in grid_x) < 1e-9
@@ -332,7 +353,7 @@ def test_get_open_grid(L, W, grid_x, grid_y):
     assert len(chosen) >= 5  # the tests visit several grid points
 
 
-def test_get_open_blocked_lane_moves_to_next_point():
+def test_get_open_blocked_lane_moves_to_next_point(open_grid):
     task = TaskSpec()
     prm = params.build(task, noise=False)
     P = task.n_players
@@ -346,13 +367,13 @@ def test_get_open_blocked_lane_moves_to_next_point():
     bl = np.array([0.5, 0.0, 0.0, 0.0])
     age = np.zeros((P + 1, 2), dtype=np.int64)
     memo = np.full((P, params.INTERCEPT_HORIZON + 1), skills.MEMO_EMPTY, dtype=np.int64)
-    got = skills.get_open_point(prm, pl, bl, age, 1, 0, memo)
+    got = skills.get_open_point(prm, pl, bl, age, 1, 0, memo, open_grid(prm, pl))
     assert got == pytest.approx(ref_get_open(20.0, 20.0, pl[:, :2], 1, range(3, 5), bl[:2]), abs=1e-9)
     assert got == pytest.approx((-7.0, -7.0), abs=1e-9)  # the far corner of the grid
     # a taker in the lane from the ball to (-7, -7) blocks it
     pl[4, :2] = (-3.0, -3.2)
     memo[:] = skills.MEMO_EMPTY
-    got2 = skills.get_open_point(prm, pl, bl, age, 1, 0, memo)
+    got2 = skills.get_open_point(prm, pl, bl, age, 1, 0, memo, open_grid(prm, pl))
     want2 = ref_get_open(20.0, 20.0, pl[:, :2], 1, range(3, 5), bl[:2])
     assert want2 != pytest.approx((-7.0, -7.0))
     assert got2 == pytest.approx(want2, abs=1e-9)

@@ -371,11 +371,12 @@ def searching_setup(me, body, neck, vel=(0.0, 0.0), ball_at=(-5.0, 5.0), ball_ag
     return prm, pl, bl, age, mem
 
 
-def run_behaviour(me, prm, pl, bl, age, mem, t):
+def run_behaviour(me, prm, pl, bl, age, mem, t, grid):
     memo = np.full((P, MEMO_W), skills.MEMO_EMPTY, dtype=np.int64)
     if me < N:
         kb = np.zeros((N, N_KB), dtype=np.int64)
-        return keeper_command(prm, pl, bl, age, mem, kb, me, t, DECIDE_NONE, 0, memo, np.zeros(P, dtype=np.int64))
+        return keeper_command(prm, pl, bl, age, mem, kb, me, t, DECIDE_NONE, 0, memo, np.zeros(P, dtype=np.int64),
+                              grid)
     return taker_command(prm, pl, bl, age, mem, me, t, memo)
 
 
@@ -391,12 +392,12 @@ def expected_search_moment(body, vel, side):
 @pytest.mark.parametrize("me", [0, 3])
 @pytest.mark.parametrize("ball_at,side,vel", [((-5.0, 5.0), 1, (0.0, 0.0)), ((3.0, -4.0), -1, (0.0, 0.0)),
                                               ((-5.0, 5.0), 1, (0.2, 0.0))])
-def test_unusable_ball_means_search_with_neck_aligned(me, ball_at, side, vel):
+def test_unusable_ball_means_search_with_neck_aligned(me, ball_at, side, vel, open_grid):
     """§7.4, §9.1, §9.3: ball age 11 (conf 0.89 < 0.90) -> search_ball, a 60-degree turn toward the side
     of the believed ball, and the neck aligned with the body."""
     body, neck, t = 20.0, 30.0, 100
     prm, pl, bl, age, mem = searching_setup(me, body, neck, vel, ball_at, ball_age=11)
-    (ctype, moment, _), neck_moment = run_behaviour(me, prm, pl, bl, age, mem, t)
+    (ctype, moment, _), neck_moment = run_behaviour(me, prm, pl, bl, age, mem, t, open_grid(prm, pl))
     assert ctype == physics.CMD_TURN
     assert moment == pytest.approx(expected_search_moment(body, vel, side), abs=1e-9)
     if vel == (0.0, 0.0):
@@ -406,13 +407,14 @@ def test_unusable_ball_means_search_with_neck_aligned(me, ball_at, side, vel):
 
 
 @pytest.mark.parametrize("me", [0, 3])
-def test_ball_of_age_ten_is_still_usable(me):
+def test_ball_of_age_ten_is_still_usable(me, open_grid):
     """§7.4: age 10 (conf 0.90) is usable: no search."""
     t = 100
     prm, pl, bl, age, mem = searching_setup(me, 20.0, 30.0, ball_at=(5.0, 2.0), ball_age=10)
     mem[me, M_SEARCH_CYCLE] = -50.0
-    search_cmd, _ = run_behaviour(me, *searching_setup(me, 20.0, 30.0, ball_at=(5.0, 2.0), ball_age=11), t=t)
-    cmd, _ = run_behaviour(me, prm, pl, bl, age, mem, t)
+    searching = searching_setup(me, 20.0, 30.0, ball_at=(5.0, 2.0), ball_age=11)
+    search_cmd, _ = run_behaviour(me, *searching, t=t, grid=open_grid(prm, searching[1]))
+    cmd, _ = run_behaviour(me, prm, pl, bl, age, mem, t, open_grid(prm, pl))
     assert mem[me, M_SEARCH_CYCLE] == -50.0  # search_ball was not called
     assert cmd != search_cmd
 
@@ -1027,7 +1029,7 @@ def test_v1_heard_opponent_replaces_a_belief_older_than_two_with_velocity_zero(o
         assert f.age(0, 3) == old_age and f.bpl[0, 0, 3, 0] != 2.0
 
 
-def test_v1_pass_is_followed_through_only_with_a_state_vector():
+def test_v1_pass_is_followed_through_only_with_a_state_vector(open_grid):
     """Version 1 (KeepawayPlayer::keeperWithBall): a keeper in the middle of a pass whose beliefs give no
     state vector (DECIDE_CLUELESS, set by the engine) holds; otherwise it kicks on toward the receiver."""
     prm = params.build(TaskSpec(**V1), noise=False)
@@ -1041,7 +1043,8 @@ def test_v1_pass_is_followed_through_only_with_a_state_vector():
         kb = np.zeros((N, N_KB), dtype=np.int64)
         kb[0, LAST_EXEC_ACTION], kb[0, LAST_EXEC_CYCLE], kb[0, PASS_TARGET] = 1, 9, 1
         memo = np.full((P, MEMO_W), skills.MEMO_EMPTY, dtype=np.int64)
-        cmd, _ = keeper_command(prm, pl, bl, age, mem, kb, 0, 10, decision, 0, memo, np.zeros(P, dtype=np.int64))
+        cmd, _ = keeper_command(prm, pl, bl, age, mem, kb, 0, 10, decision, 0, memo, np.zeros(P, dtype=np.int64),
+                                open_grid(prm, pl))
         commands[decision] = (tuple(cmd), int(kb[0, LAST_EXEC_ACTION]))
     hold = skills.hold_ball(prm, pl, bl, age, 0, params.HOLD_RATIO_KEEPER)
     assert commands[DECIDE_CLUELESS] == (tuple(hold), 0)
@@ -1093,7 +1096,7 @@ def test_hold_skill_in_place_test(version):
 
 
 @pytest.mark.parametrize("version,receiver", [(0, 1), (1, 2)])
-def test_pass_receiver_during_a_follow_through(version, receiver):
+def test_pass_receiver_during_a_follow_through(version, receiver, open_grid):
     """§9.2 / §17 Q9: version 0 keeps the receiver chosen at the decision; version 1, as keepaway-0.6's
     interpretKeeperAction, sorts the teammates by distance again on each kick of the pass."""
     prm = params.build(TaskSpec(profile="modern", version=version), noise=False)
@@ -1104,7 +1107,8 @@ def test_pass_receiver_during_a_follow_through(version, receiver):
     kb = np.zeros((N, N_KB), dtype=np.int64)
     kb[0, LAST_EXEC_ACTION], kb[0, LAST_EXEC_CYCLE], kb[0, PASS_TARGET] = 1, 9, 1  # action 1 chose keeper 1
     memo = np.full((P, MEMO_W), skills.MEMO_EMPTY, dtype=np.int64)
-    keeper_command(prm, pl, bl, age, np.zeros((P, N_MEM)), kb, 0, 10, DECIDE_NONE, 0, memo, np.zeros(P, dtype=np.int64))
+    keeper_command(prm, pl, bl, age, np.zeros((P, N_MEM)), kb, 0, 10, DECIDE_NONE, 0, memo, np.zeros(P, dtype=np.int64),
+                   open_grid(prm, pl))
     assert kb[0, PASS_TARGET] == receiver
 
 
