@@ -132,9 +132,11 @@ EDITS = [
      "def get_open(prm, pl, bl, age, me, f, memo, grid, prof):\n    st = state_of(pl, me)\n"
      "    gx, gy = get_open_point(prm, pl, bl, age, me, f, memo, grid, prof)"),
     ("sim/skills.py", "def intercept(prm, pl, bl, age, mem, me, t_now):", "def intercept(prm, pl, bl, age, mem, me, t_now, prof):"),
-    ("sim/skills.py", "    close = close_intercept(prm, pl, bl, age, me)\n    cmd = intercept_search(prm, pl, bl, mem, me, t_now, close)\n",
-     "    t0 = rdtsc()\n    close = close_intercept(prm, pl, bl, age, me)\n    t1 = rdtsc()\n"
-     "    cmd = intercept_search(prm, pl, bl, mem, me, t_now, close)\n    prof[15] += t1 - t0\n    prof[16] += rdtsc() - t1\n"),
+    ("sim/skills.py", "    close = close_intercept(prm, pl, bl, age, me, ux, uy)\n"
+     "    cmd = intercept_search(prm, pl, bl, mem, me, t_now, close, ux, uy)\n",
+     "    t0 = rdtsc()\n    close = close_intercept(prm, pl, bl, age, me, ux, uy)\n    t1 = rdtsc()\n"
+     "    cmd = intercept_search(prm, pl, bl, mem, me, t_now, close, ux, uy)\n    prof[15] += t1 - t0\n"
+     "    prof[16] += rdtsc() - t1\n"),
 ]
 
 SECTIONS = [(0, "world models (noisy modes: sense, hear, update)"), (1, "state vectors and decisions"),

@@ -25,6 +25,13 @@ def direction(x, y):
 
 
 @kernel
+def unit_vector(a):
+    """(cos a, sin a) of an angle in degrees."""
+    r = a * DEG
+    return math.cos(r), math.sin(r)
+
+
+@kernel
 def norm(x, y):
     """|(x, y)|. sqrt(x*x + y*y) rather than math.hypot, whose overflow-safe libm version was the
     single largest cost in the simulator profile; values here are far from overflow."""

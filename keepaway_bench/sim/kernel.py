@@ -14,5 +14,6 @@ allocate (engine.work_space, and the loops that call it) keep plain ``njit``.
 from numba import njit
 
 kernel = njit(cache=True, error_model="numpy", _nrt=False)
+inline_kernel = njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 # the Sarsa learners' kernels (algorithms/sarsa) keep Python's error model: a division by zero raises
 learner_kernel = njit(cache=True, _nrt=False)

@@ -15,8 +15,8 @@ import math
 
 import numpy as np
 
-from .geom import DEG, clip, direction, norm, normalize, rint, sqrt_vs
-from .kernel import kernel
+from .geom import DEG, clip, direction, norm, normalize, rint, sqrt_vs, unit_vector
+from .kernel import inline_kernel, kernel
 from .params import (
     BALL_ACCEL_MAX,
     BALL_DECAY,
@@ -123,11 +123,20 @@ def after_dash(prm, st, power, ux, uy):
 def predict(prm, st, cmd):
     """Noise-free state of a player one cycle after cmd (§8.1), with the profile's dash clip (Q17)."""
     if cmd[0] == CMD_DASH:
-        return after_dash(prm, st, cmd[1], math.cos(st[4] * DEG), math.sin(st[4] * DEG))
+        return after_dash(prm, st, cmd[1], *unit_vector(st[4]))
     x, y, vx, vy, body = st
     if cmd[0] == CMD_TURN:
         body = normalize(body + clip(cmd[1], -MOMENT_MAX, MOMENT_MAX) / (1.0 + INERTIA_MOMENT * norm(vx, vy)))
     return (x + vx, y + vy, vx * PLAYER_DECAY, vy * PLAYER_DECAY, body)
+
+
+@kernel
+def predict_along(prm, st, cmd, ux, uy):
+    """predict with (ux, uy) the unit vector of st's body direction given, for a caller that has it (the
+    same numbers: a dash is the only command that needs it)."""
+    if cmd[0] == CMD_DASH:
+        return after_dash(prm, st, cmd[1], ux, uy)
+    return predict(prm, st, cmd)
 
 
 @kernel
@@ -223,12 +232,18 @@ def dash_power_along(prm, relx, rely, vx, vy, ux, uy, n):
 
 @kernel
 def dash_power_for(prm, relx, rely, st, n):
-    return dash_power_along(prm, relx, rely, st[2], st[3], math.cos(st[4] * DEG), math.sin(st[4] * DEG), n)
+    return dash_power_along(prm, relx, rely, st[2], st[3], *unit_vector(st[4]), n)
 
 
 @kernel
 def dash_to_point(prm, st, px, py, n):
     return (CMD_DASH, dash_power_for(prm, px - st[0], py - st[1], st, n), 0.0)
+
+
+@kernel
+def dash_to_point_along(prm, st, px, py, n, ux, uy):
+    """dash_to_point with (ux, uy) the unit vector of st's body direction given."""
+    return (CMD_DASH, dash_power_along(prm, px - st[0], py - st[1], st[2], st[3], ux, uy, n), 0.0)
 
 
 @kernel
@@ -361,7 +376,7 @@ def kick_to(prm, pl, bl, age, me, tx, ty, e):
     st = state_of(pl, me)
     v0 = kick_speed_to_travel(norm(tx - bl[0], ty - bl[1]), e)
     a_v = direction(tx - bl[0], ty - bl[1])
-    ux, uy = math.cos(a_v * DEG), math.sin(a_v * DEG)
+    ux, uy = unit_vector(a_v)
     vdx, vdy = v0 * ux, v0 * uy
     m1x, m1y = coast(st, 1)
     if norm(m1x - (bl[0] + vdx), m1y - (bl[1] + vdy)) < 0.385:  # the kicked ball would hit me
@@ -395,7 +410,7 @@ def _perp(px, py, qx, qy, body):
     return abs((px - qx) * math.sin(a) - (py - qy) * math.cos(a))
 
 
-@kernel
+@inline_kernel
 def turn_towards(prm, st, px, py, n, back, ux, uy):
     """predictCommandTurnTowards; (ux, uy) is the unit vector of st's body direction."""
     qx, qy = coast(st, min(n, 4))
@@ -439,16 +454,16 @@ def turn_towards(prm, st, px, py, n, back, ux, uy):
 
 
 @kernel
-def move_command(prm, st, px, py, n):
-    """predictCommandToMoveToPos with back distance 2.5 (§8.6)."""
-    ux, uy = math.cos(st[4] * DEG), math.sin(st[4] * DEG)
+def move_command(prm, st, px, py, n, ux, uy):
+    """predictCommandToMoveToPos with back distance 2.5 (§8.6); (ux, uy) is the unit vector of st's body
+    direction."""
     c = turn_towards(prm, st, px, py, n, 2.5, ux, uy)
     if c[0] != CMD_NONE:
         return c
     return (CMD_DASH, dash_power_along(prm, px - st[0], py - st[1], st[2], st[3], ux, uy, n), 0.0)
 
 
-@kernel
+@inline_kernel
 def move_step(prm, st, px, py, n, ux, uy):
     """predict(st, move_command(st, P, n)) with (ux, uy) the unit vector of st's body direction, shared
     between the dash and its prediction. A caller that steps a player repeatedly keeps (ux, uy) while the
@@ -465,7 +480,7 @@ def body_unit(body, last, ux, uy):
     were computed for (NaN: none yet)."""
     if body == last:
         return ux, uy
-    return math.cos(body * DEG), math.sin(body * DEG)
+    return unit_vector(body)
 
 
 _DASH_ACCEL_MAX = EFFORT * DASH_POWER_RATE * POWER_MAX  # the largest velocity change of one dash (§4.2)
@@ -527,32 +542,34 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
     x, y = pl[o, 0], pl[o, 1]
     if norm(px - x, py - y) < KICKABLE_R:
         return 0
-    if o == me:
-        st = state_of(pl, o)
-        c = 0
-    elif age[o, 1] > 3:
+    if age[o, 1] > 3 and o != me:
         a_p = direction(px - x, py - y)
-        st = (x, y, 0.3 * math.cos(a_p * DEG), 0.3 * math.sin(a_p * DEG), a_p)
+        ux, uy = unit_vector(a_p)
+        st = (x, y, 0.3 * ux, 0.3 * uy, a_p)
         c = -2 if is_keeper(prm, o) != is_keeper(prm, me) else 0
     else:
         st = state_of(pl, o)
-        c = -int(age[o, 1])
-        if age[o, 0] < age[o, 1]:
-            c = max(c, -int(age[o, 0]))
-    cmd = move_command(prm, st, px, py, 1)
+        ux, uy = unit_vector(st[4])
+        c = 0
+        if o != me:
+            c = -int(age[o, 1])
+            if age[o, 0] < age[o, 1]:
+                c = max(c, -int(age[o, 0]))
+    last = st[4]  # (ux, uy) is the unit vector of direction ``last`` (body_unit)
+    cmd = move_command(prm, st, px, py, 1, ux, uy)
     it = 0
     while it < 100 and (cmd[0] == CMD_TURN or (cmd[0] == CMD_DASH and cmd[1] < 0.0
                                                and abs(normalize(st[4] - direction(px - x, py - y))) > 20.0)):
         c += 1
         it += 1
-        st = predict(prm, st, cmd)
+        st = predict_along(prm, st, cmd, ux, uy)
         if norm(px - st[0], py - st[1]) < KICKABLE_R:
             return c
-        cmd = move_command(prm, st, px, py, 1)
+        ux, uy = body_unit(st[4], last, ux, uy)
+        last = st[4]
+        cmd = move_command(prm, st, px, py, 1, ux, uy)
     if o != me:
-        a = st[4] * DEG
-        return c + cycles_for_distance(prm, norm(px - st[0], py - st[1]), st[2] * math.cos(a) + st[3] * math.sin(a))
-    last, ux, uy = math.nan, 0.0, 0.0
+        return c + cycles_for_distance(prm, norm(px - st[0], py - st[1]), st[2] * ux + st[3] * uy)
     if c >= cap:
         return c
     v, smax = norm(st[2], st[3]), prm[PLAYER_SPEED_MAX]
@@ -648,12 +665,12 @@ def desired_heading(prm, st, keeper):
 
 
 @kernel
-def collide_with_ball(prm, st, bl, h):
+def collide_with_ball(prm, st, bl, h, ux, uy):
     """Version 1: keepaway-0.6's collideWithBall (BasicPlayer.cc:625-653), which interceptClose takes when
     no turn leaves the ball kickable and the body is more than 25 degrees off the heading H
     (BasicPlayer.cc:894-898): a turn toward H, else a dash to the ball's next position, if after it the
     player overlaps the ball (distance < player_size + ball_size), which stops both (§5.7); NO_CMD
-    otherwise, or when the ball is farther than its speed + player_speed_max."""
+    otherwise, or when the ball is farther than its speed + player_speed_max. (ux, uy): st's body unit vector."""
     if norm(bl[0] - st[0], bl[1] - st[1]) > norm(bl[2], bl[3]) + prm[PLAYER_SPEED_MAX]:
         return NO_CMD
     b1x, b1y = ball_after(bl, 1)
@@ -661,15 +678,16 @@ def collide_with_ball(prm, st, bl, h):
     s = predict(prm, st, c)
     if norm(s[0] - b1x, s[1] - b1y) < COLLISION_BALL:
         return c
-    c = dash_to_point(prm, st, b1x, b1y, 1)
-    s = predict(prm, st, c)
+    c = dash_to_point_along(prm, st, b1x, b1y, 1, ux, uy)
+    s = predict_along(prm, st, c, ux, uy)
     if norm(s[0] - b1x, s[1] - b1y) < COLLISION_BALL:
         return c
     return NO_CMD
 
 
 @kernel
-def close_intercept(prm, pl, bl, age, me):
+def close_intercept(prm, pl, bl, age, me, ux, uy):
+    """interceptClose (§8.9); (ux, uy) is the unit vector of me's body direction."""
     st = state_of(pl, me)
     keeper = is_keeper(prm, me)
     if (norm(bl[0] - st[0], bl[1] - st[1])
@@ -682,7 +700,6 @@ def close_intercept(prm, pl, bl, age, me):
     _, od = closest_to(pl, age, of, oc, st[0], st[1], -1)
     opp_close = od < 3.0
     dash1 = NO_CMD
-    ux, uy = math.cos(st[4] * DEG), math.sin(st[4] * DEG)
     wx, wy = p1x - b1x, p1y - b1y
     r = 0.3 + 0.085 + 0.7 / 6.0
     bq = wx * ux + wy * uy
@@ -697,14 +714,14 @@ def close_intercept(prm, pl, bl, age, me):
         elif abs(s_b) < abs(s_a):
             s_a, s_b = s_b, s_a
         for s in (s_a, s_b):
-            c = (CMD_DASH, dash_power_for(prm, p1x + s * ux - st[0], p1y + s * uy - st[1], st, 1), 0.0)
-            n1 = predict(prm, st, c)
+            c = dash_to_point_along(prm, st, p1x + s * ux, p1y + s * uy, 1, ux, uy)
+            n1 = predict_along(prm, st, c, ux, uy)
             if norm(n1[0] - b1x, n1[1] - b1y) < 0.95 * KICKABLE_R:
                 dash1 = c
                 break
     if dash1[0] == CMD_NONE:
-        c = dash_to_point(prm, st, b1x, b1y, 1)
-        n1 = predict(prm, st, c)
+        c = dash_to_point_along(prm, st, b1x, b1y, 1, ux, uy)
+        n1 = predict_along(prm, st, c, ux, uy)
         if norm(n1[0] - b1x, n1[1] - b1y) < 0.95 * KICKABLE_R:
             dash1 = c
     if opp_close and dash1[0] != CMD_NONE:
@@ -724,23 +741,23 @@ def close_intercept(prm, pl, bl, age, me):
             return c
     if abs(normalize(h - st[4])) > 25.0:
         if prm[VERSION] >= 1.0:  # keepaway-0.6 collides with the ball on purpose first (docs/fidelity.md 5.14)
-            c = collide_with_ball(prm, st, bl, h)
+            c = collide_with_ball(prm, st, bl, h, ux, uy)
             if c[0] != CMD_NONE:
                 return c
-        c = dash_to_point(prm, st, st[0], st[1], 1)  # braking dash
-        n1 = predict(prm, st, c)
+        c = dash_to_point_along(prm, st, st[0], st[1], 1, ux, uy)  # braking dash
+        n1 = predict_along(prm, st, c, ux, uy)
         if norm(n1[0] - b2x, n1[1] - b2y) < 0.8 * KICKABLE_R:
             return c
     return turn_ok if turn_ok[0] != CMD_NONE else dash1
 
 
 @kernel
-def _reach_error(prm, st, bx, by, t):
+def _reach_error(prm, st, bx, by, t, ux, uy):
     """Distance to (bx, by) after t cycles of move_command toward it (§8.9); math.inf as soon as the
     remaining cycles cannot bring the player within KICKABLE_R any more (travel_bound), the only
-    question callers ask of a distance that large."""
+    question callers ask of a distance that large. (ux, uy): st's body unit vector."""
     s = st
-    last, ux, uy = math.nan, 0.0, 0.0
+    last = st[4]
     v, smax = norm(s[2], s[3]), prm[PLAYER_SPEED_MAX]
     m = first_travel_bound(v, smax)
     rest = travel_bound(v, t, smax)  # bound on the distance the cycles not simulated yet can cover
@@ -776,8 +793,9 @@ def _safer_candidate(t, t_min, t_old, d_int):
 
 
 @kernel
-def intercept_search(prm, pl, bl, mem, me, t_now, close):
-    """predictCommandToInterceptBall, horizon 30 cycles (§8.9; Q4 kept).
+def intercept_search(prm, pl, bl, mem, me, t_now, close, ux, uy):
+    """predictCommandToInterceptBall, horizon 30 cycles (§8.9; Q4 kept); (ux, uy) is the unit vector of
+    me's body direction.
 
     Reach errors are only simulated for cycles whose outcome can change the result.
     """
@@ -819,7 +837,7 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
         d_old = norm(bx - pox, by - poy)
         cond_old = has_old and d_old < min(1.0, best_old) and norm(vbx, vby) > 0.6
         if t_first < 0 or cond_old or _safer_candidate(t, t_min, t_old, d_int):
-            e = _reach_error(prm, st, bx, by, t)
+            e = _reach_error(prm, st, bx, by, t, ux, uy)
             if e < KICKABLE_R:
                 if t_first < 0:
                     t_first = t
@@ -853,14 +871,15 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close):
     cx, cy = coast(st, min(t_star, 4))
     if norm(cx - px, cy - py) < 0.5:
         return NO_CMD
-    return move_command(prm, st, px, py, t_star)
+    return move_command(prm, st, px, py, t_star, ux, uy)
 
 
 @kernel
 def intercept(prm, pl, bl, age, mem, me, t_now):
     """Go to the ball: close intercept, else the predicted interception point (§8.9)."""
-    close = close_intercept(prm, pl, bl, age, me)
-    cmd = intercept_search(prm, pl, bl, mem, me, t_now, close)
+    ux, uy = unit_vector(pl[me, 4])
+    close = close_intercept(prm, pl, bl, age, me, ux, uy)
+    cmd = intercept_search(prm, pl, bl, mem, me, t_now, close, ux, uy)
     if cmd[0] == CMD_NONE:
         st = state_of(pl, me)
         h = desired_heading(prm, st, is_keeper(prm, me)) * DEG

@@ -1139,7 +1139,7 @@ def test_turn_guard_of_move_command(version, turns):
     than 0.9 x 1.085). Version 0 applies the 7-degree guard to the real angle and dashes; version 1, as
     keepaway-0.6's predictCommandTurnTowards (the guard always true), turns."""
     prm = params.build(TaskSpec(profile="modern", version=version), noise=False)
-    cmd = skills.move_command(prm, (0.0, 0.0, 0.0, 0.0, 0.0), 9.5, 1.1, 10)
+    cmd = skills.move_command(prm, (0.0, 0.0, 0.0, 0.0, 0.0), 9.5, 1.1, 10, 1.0, 0.0)
     assert (int(cmd[0]) == physics.CMD_TURN) == turns
     assert int(cmd[0]) in (physics.CMD_TURN, physics.CMD_DASH)
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from keepaway_bench.sim import params, physics, skills
+from keepaway_bench.sim.geom import unit_vector
 from keepaway_bench.task import TaskSpec
 
 
@@ -71,7 +72,8 @@ def test_the_cut_short_reach_error_is_exact_below_kickable_and_cut_only_above_it
         st = random_state(rng, p[params.PLAYER_SPEED_MAX])
         t = int(rng.integers(1, 31))
         bx, by = st[0] + rng.uniform(-t - 2, t + 2), st[1] + rng.uniform(-t - 2, t + 2)
-        e, full = skills._reach_error(p, st, bx, by, t), full_reach_error(p, st, bx, by, t)
+        e = skills._reach_error(p, st, bx, by, t, *unit_vector(st[4]))
+        full = full_reach_error(p, st, bx, by, t)
         if e == math.inf:
             cut += 1
             assert full >= params.KICKABLE_R
@@ -89,14 +91,14 @@ def full_cycles_to_point(p, st, px, py, cap):
         return 0
     a_p = skills.direction(px - st[0], py - st[1])
     c = 0
-    cmd = skills.move_command(p, st, px, py, 1)
+    cmd = skills.move_command(p, st, px, py, 1, *unit_vector(st[4]))
     while c < 100 and (cmd[0] == physics.CMD_TURN or (cmd[0] == physics.CMD_DASH and cmd[1] < 0.0
                                                        and abs(skills.normalize(st[4] - a_p)) > 20.0)):
         c += 1
         st = skills.predict(p, st, cmd)
         if dist(st) < params.KICKABLE_R:
             return c
-        cmd = skills.move_command(p, st, px, py, 1)
+        cmd = skills.move_command(p, st, px, py, 1, *unit_vector(st[4]))
     while dist(st) > params.KICKABLE_R and c < cap:
         st = skills.move_step(p, st, px, py, 1, math.cos(st[4] * skills.DEG), math.sin(st[4] * skills.DEG))
         c += 1

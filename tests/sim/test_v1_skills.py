@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from keepaway_bench.sim import params, physics, skills
+from keepaway_bench.sim.geom import unit_vector
 from keepaway_bench.task import TaskSpec
 
 P = 5
@@ -33,11 +34,12 @@ def test_collide_with_ball_turns_dashes_or_gives_up():
     """collideWithBall (BasicPlayer.cc:625-653): a turn when coasting overlaps the ball's next position, else
     a dash to it when that overlaps, else nothing; nothing when the ball is farther than its speed + 1.05."""
     p1 = prm(1)
-    turn = skills.collide_with_ball(p1, (0.0, 0.0, 0.5, 0.0, 180.0), np.array([1.2, 0.0, -0.6, 0.0]), 0.0)
+    turn = skills.collide_with_ball(p1, (0.0, 0.0, 0.5, 0.0, 180.0), np.array([1.2, 0.0, -0.6, 0.0]), 0.0,
+                                   *unit_vector(180.0))
     assert turn == (physics.CMD_TURN, 180.0, 0.0)  # coasts to (0.5, 0), the ball comes to (0.6, 0)
-    dash = skills.collide_with_ball(p1, (0.0, 0.0, 0.0, 0.0, 90.0), np.array([0.0, 1.0, 0.0, -0.3]), 0.0)
+    dash = skills.collide_with_ball(p1, (0.0, 0.0, 0.0, 0.0, 90.0), np.array([0.0, 1.0, 0.0, -0.3]), 0.0, 0.0, 1.0)
     assert dash == (physics.CMD_DASH, 100.0, 0.0)  # 0.6 m along the body to (0, 0.6); the ball at (0, 0.7)
-    far = skills.collide_with_ball(p1, (0.0, 0.0, 0.0, 0.0, 90.0), np.array([0.0, 1.5, 0.0, -0.3]), 0.0)
+    far = skills.collide_with_ball(p1, (0.0, 0.0, 0.0, 0.0, 90.0), np.array([0.0, 1.5, 0.0, -0.3]), 0.0, 0.0, 1.0)
     assert far[0] == physics.CMD_NONE  # 1.5 > 0.3 + 1.05
 
 
@@ -50,7 +52,8 @@ def test_close_intercept_collides_on_purpose_in_version_1():
     pl[0] = 0.0, 0.0, 0.5, 0.0, 180.0, 0.0
     bl = np.array([1.2, 0.0, -0.6, 0.0])
     age = np.zeros((P + 1, 2), dtype=np.int64)
-    v0 = skills.close_intercept(prm(0), pl, bl, age, 0)
-    v1 = skills.close_intercept(prm(1), pl, bl, age, 0)
+    v0 = skills.close_intercept(prm(0), pl, bl, age, 0, *unit_vector(180.0))
+    v1 = skills.close_intercept(prm(1), pl, bl, age, 0, *unit_vector(180.0))
     assert v0[0] == physics.CMD_DASH  # the braking dash
-    assert v1 == skills.collide_with_ball(prm(1), (0.0, 0.0, 0.5, 0.0, 180.0), bl, 0.0) == (physics.CMD_TURN, 180.0, 0.0)
+    assert v1 == skills.collide_with_ball(prm(1), (0.0, 0.0, 0.5, 0.0, 180.0), bl, 0.0, *unit_vector(180.0)) == (
+        physics.CMD_TURN, 180.0, 0.0)
