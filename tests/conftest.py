@@ -63,7 +63,7 @@ def open_grid() -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """``open_grid(prm, pl)``: the get-open grid of beliefs pl (skills.fill_open_grid), which the field loop
     fills before a keeper's command under `full` perception; for tests that call the skills directly."""
     def fill(prm: np.ndarray, pl: np.ndarray) -> np.ndarray:
-        grid = np.zeros((pl.shape[0] + 2, skills.OPEN_GRID**2))
+        grid = np.zeros((pl.shape[0] + 3, skills.OPEN_GRID**2))
         skills.fill_open_grid(prm, pl, grid)
         return grid
     return fill

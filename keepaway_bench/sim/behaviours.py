@@ -72,7 +72,7 @@ def _receiver(prm, pl, k, a, order):
 def keeper_command(prm, pl, bl, age, mem, kb, k, t, decision, action, memo, order, grid):
     """keeper_cycle of §9.1 with keeper_with_ball of §9.2: (command, neck moment). kb: (n, 3) bookkeeping
     of this field; decision: world.DECIDE_* of keeper k this cycle, with ``action`` the policy's. grid
-    (P + 2, 25) is skills.fill_open_grid's: in `full` perception filled by the caller from the shared
+    (P + 3, 25) is skills.fill_open_grid's: in `full` perception filled by the caller from the shared
     beliefs, in the noisy modes filled here from the keeper's own when it gets open."""
     P = pl.shape[0]
     st = state_of(pl, k)

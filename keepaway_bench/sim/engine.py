@@ -79,12 +79,12 @@ def work_space(prm):
     """The work space of :func:`play_field` for one field: cmds (P, 4) the commands, scratch (P + 1, 5),
     memo (2, P, horizon + 1) one per ball view, views (2, 4) the ball views, age (P + 1, 2) the ages of
     `full` perception (all 0, §7.8), order (P,), and rep (P + 1, N_REP) and matched (P,) of the world
-    models, and grid (P + 2, 25) the get-open grid (skills.fill_open_grid). Allocated here, since kernels
+    models, and grid (P + 3, 25) the get-open grid (skills.fill_open_grid). Allocated here, since kernels
     cannot allocate (kernel.py)."""
     P = int(prm[N_KEEPERS]) + int(prm[N_TAKERS])
     return (np.zeros((P, 4)), np.zeros((P + 1, 5)), np.empty((2, P, INTERCEPT_HORIZON + 1), dtype=np.int64),
             np.zeros((2, 4)), np.zeros((P + 1, 2), dtype=np.int64), np.zeros(P, dtype=np.int64),
-            np.zeros((P + 1, N_REP)), np.zeros(P, dtype=np.bool_), np.zeros((P + 2, OPEN_GRID * OPEN_GRID)))
+            np.zeros((P + 1, N_REP)), np.zeros(P, dtype=np.bool_), np.zeros((P + 3, OPEN_GRID * OPEN_GRID)))
 
 
 @njit(cache=True, error_model="numpy")

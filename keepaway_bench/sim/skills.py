@@ -908,10 +908,10 @@ OPEN_GRID = 5  # §8.10: the get-open grid has 5 x 5 points
 
 @kernel
 def fill_open_grid(prm, pl, grid):
-    """The get-open grid of §8.10 for beliefs pl, into grid (P + 2, 25): rows P and P + 1 the x and y of
-    point 5 i + j, row q the inverse distance 1 / |p_q - point| of player q (0 where the distance is 0).
-    A loop without branches over the points, which numba vectorises (about a third of the scalar
-    loop's time in get_open_point); in `full` perception every keeper reads the same grid."""
+    """The get-open grid of §8.10 for beliefs pl, into grid (P + 3, 25): rows P and P + 1 the x and y of
+    point 5 i + j, row q the inverse distance 1 / |p_q - point| of player q (0 where the distance is 0);
+    row P + 2 is get_open_point's. A loop without branches over the points, which numba vectorises; in
+    `full` perception every keeper reads the same grid."""
     L = prm[LENGTH]
     W = prm[WIDTH]
     P = pl.shape[0]
@@ -929,25 +929,28 @@ def fill_open_grid(prm, pl, grid):
 @kernel
 def get_open_point(prm, pl, bl, age, me, f, memo, grid):
     """Least congested grid point open for a pass from where f will receive the ball (§8.10); grid is
-    fill_open_grid of the same beliefs."""
+    fill_open_grid of the same beliefs.
+
+    A point's congestion is the sum of 1 / d over the usable players but me, added in player order, so
+    each point's sum is the same whether the points are summed one after another or, as here, side by
+    side in row P + 2 (vectorised; a zero term, d = 0, adds nothing)."""
     c = cycles_to_object(prm, pl, bl, age, me, f, memo)
     fx, fy = ball_after(bl, c)
     P = pl.shape[0]
+    G = OPEN_GRID * OPEN_GRID
+    for g in range(G):
+        grid[P + 2, g] = 0.0
+    for q in range(P):
+        if q != me and usable(age, q):
+            for g in range(G):
+                grid[P + 2, g] += grid[q, g]
     of, oc = team_range(prm, not is_keeper(prm, me))
     best_x, best_y = 0.0, 0.0
     found = False
     best_cong = 1000.0
-    for g in range(OPEN_GRID * OPEN_GRID):  # point 5 i + j: i outer, j inner, as upstream
+    for g in range(G):  # point 5 i + j: i outer, j inner, as upstream
         gx, gy = grid[P, g], grid[P + 1, g]
-        cong = 0.0
-        for q in range(P):
-            if q == me or not usable(age, q):
-                continue
-            inv = grid[q, g]
-            if inv > 0.0:
-                cong += inv
-                if cong >= best_cong:  # terms are positive: this point cannot win any more
-                    break
+        cong = grid[P + 2, g]
         if cong < best_cong:
             blocked = False
             for q in range(of, of + oc):
