@@ -111,9 +111,10 @@ def after_dash(prm, st, power, ux, uy):
     p = clip(power, -POWER_MAX, POWER_MAX) if prm[VERSION] >= 1.0 else clip_dash_power(prm, power)
     vx += EFFORT * DASH_POWER_RATE * p * ux
     vy += EFFORT * DASH_POWER_RATE * p * uy
-    v = norm(vx, vy)
+    v2 = vx * vx + vy * vy
     smax = prm[PLAYER_SPEED_MAX]
-    if v > smax:
+    if sqrt_vs(v2, smax)[1]:  # norm(vx, vy) > smax, the square root taken only then
+        v = math.sqrt(v2)
         vx *= smax / v
         vy *= smax / v
     return (x + vx, y + vy, vx * PLAYER_DECAY, vy * PLAYER_DECAY, body)
@@ -422,12 +423,14 @@ def turn_towards(prm, st, px, py, n, back, ux, uy):
     ratio = (0.9 if sqrt_vs(dp2, 10.0)[0] else
              (2.0 if sqrt_vs(dp2, 20.0)[0] else (3.0 if upstream or sqrt_vs(dp2, 30.0)[0] else 4.0)))
     rx, ry = px - qx, py - qy
-    dqp = norm(rx, ry)
-    # the loop's first test without trigonometry: perp distance, |a| > 90 <=> dot < 0, |a| > 7 <=> dot < |r| cos 7
+    # the loop's first test without trigonometry: perp distance, |a| > 90 <=> dot < 0, |a| > 7 <=> dot < |r| cos 7;
+    # |r| > back from the squared distance (sqrt_vs), the square root only where the turns need it
     dot = rx * ux + ry * uy
-    if not ((abs(rx * uy - ry * ux) > ratio * KICKABLE_R or (dqp > back and dot < 0.0))
-            and (upstream or dot < dqp * COS_TURN_ANGLE)):
+    dq2 = rx * rx + ry * ry
+    if not ((abs(rx * uy - ry * ux) > ratio * KICKABLE_R or (dot < 0.0 and sqrt_vs(dq2, back)[1]))
+            and (upstream or dot < math.sqrt(dq2) * COS_TURN_ANGLE)):
         return NO_CMD
+    dqp = math.sqrt(dq2)  # norm(rx, ry)
     a_to = direction(rx, ry)
     sim = st
     first = NO_CMD
