@@ -59,6 +59,21 @@ def sqrt_vs(d2, r):
 
 
 @kernel
+def sqrt_over(d2, s, r):
+    """(math.sqrt(d2) / s < r, math.sqrt(d2) / s > r) for s > 0 and r >= 0, exactly, mostly without the
+    square root and the division: they and the squaring of r s move the quotient by a relative 1e-15 at
+    most, far inside the band above; (False, False) for a NaN d2. With s = 1, sqrt(d2) against r."""
+    rs = r * s
+    r2 = rs * rs
+    if d2 < r2 * _SQ_LOW:
+        return True, False
+    if d2 > r2 * _SQ_HIGH:
+        return False, True
+    q = math.sqrt(d2) / s
+    return q < r, q > r
+
+
+@kernel
 def clip(v, lo, hi):
     return lo if v < lo else (hi if v > hi else v)
 

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from .geom import DEG, clip, direction, norm, normalize, rint, sqrt_vs, unit_vector
+from .geom import DEG, clip, direction, norm, normalize, rint, sqrt_over, sqrt_vs, unit_vector
 from .kernel import inline_kernel, kernel
 from .params import (
     BALL_ACCEL_MAX,
@@ -170,6 +170,18 @@ def k_eff(st, bl):
     return max(1e-9, KICK_POWER_RATE * (1.0 - 0.25 * ang / 180.0 - 0.25 * (d - 0.385) / 0.7))
 
 
+@kernel
+def _sq(x, y):
+    """x^2 + y^2: norm(x, y) squared, for the comparisons of geom.sqrt_vs and sqrt_over."""
+    return x * x + y * y
+
+
+@kernel
+def _dist_below(x, y, r):
+    """norm(x, y) < r, exactly (geom.sqrt_over)."""
+    return sqrt_over(_sq(x, y), 1.0, r)[0]
+
+
 # ----------------------------------------------------------------------------------------------
 # beliefs: usability, teams, closest (§7.4, §8)
 # ----------------------------------------------------------------------------------------------
@@ -181,7 +193,7 @@ def usable(age, q):
 @kernel
 def ball_kickable(pl, bl, p):
     """The player believes the ball kickable: distance < 1.085 (§9)."""
-    return norm(bl[0] - pl[p, 0], bl[1] - pl[p, 1]) < KICKABLE_R
+    return _dist_below(bl[0] - pl[p, 0], bl[1] - pl[p, 1], KICKABLE_R)
 
 
 @kernel
@@ -543,7 +555,7 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
     to know whether the answer is below some bound pass a smaller cap (the result is exact below it).
     """
     x, y = pl[o, 0], pl[o, 1]
-    if norm(px - x, py - y) < KICKABLE_R:
+    if _dist_below(px - x, py - y, KICKABLE_R):
         return 0
     if age[o, 1] > 3 and o != me:
         a_p = direction(px - x, py - y)
@@ -566,7 +578,7 @@ def cycles_to_point(prm, pl, age, me, o, px, py, cap=100):
         c += 1
         it += 1
         st = predict_along(prm, st, cmd, ux, uy)
-        if norm(px - st[0], py - st[1]) < KICKABLE_R:
+        if _dist_below(px - st[0], py - st[1], KICKABLE_R):
             return c
         ux, uy = body_unit(st[4], last, ux, uy)
         last = st[4]
@@ -608,20 +620,20 @@ def cycles_to_ball_after(prm, pl, bl, age, me, q, t, memo):
 @kernel
 def cycles_to_object(prm, pl, bl, age, me, f, memo):
     """predictNrCyclesToObject: cycles player f (not me) needs to reach the ball (§8.7)."""
-    if norm(pl[f, 0] - bl[0], pl[f, 1] - bl[1]) > 40.0:
+    if sqrt_vs(_sq(pl[f, 0] - bl[0], pl[f, 1] - bl[1]), 40.0)[1]:  # farther than 40 m
         return 101
-    if norm(bl[2], bl[3]) < 0.01:
+    if _dist_below(bl[2], bl[3], 0.01):
         return cycles_to_ball_after(prm, pl, bl, age, me, f, 0, memo)
     t = 0
     c = 100
     px, py = math.nan, math.nan
     bx, by = math.nan, math.nan
     smax = prm[PLAYER_SPEED_MAX]
-    while t <= c and t < INTERCEPT_HORIZON and (t <= 1 or norm(bx - px, by - py) > 1e-4):
+    while t <= c and t < INTERCEPT_HORIZON and (t <= 1 or sqrt_vs(_sq(bx - px, by - py), 1e-4)[1]):
         t += 1
         px, py = bx, by
         bx, by = ball_after(bl, t)
-        if norm(pl[f, 0] - bx, pl[f, 1] - by) / smax < t + 1:
+        if sqrt_over(_sq(pl[f, 0] - bx, pl[f, 1] - by), smax, t + 1)[0]:  # norm / smax < t + 1
             c = cycles_to_ball_after(prm, pl, bl, age, me, f, t, memo)
     return c
 
@@ -639,7 +651,7 @@ def fastest(prm, pl, bl, age, me, keepers, memo):
         for q in range(first + count - 1, first - 1, -1):
             if not usable(age, q):
                 continue
-            if norm(pl[q, 0] - bx, pl[q, 1] - by) / smax < t + 1:
+            if sqrt_over(_sq(pl[q, 0] - bx, pl[q, 1] - by), smax, t + 1)[0]:  # norm / smax < t + 1
                 if q == me:  # only "c <= t" matters before the horizon: stop simulating after t + 1
                     c = cycles_to_point(prm, pl, age, me, q, bx, by, t + 1 if t < INTERCEPT_HORIZON else 100)
                 else:
@@ -782,9 +794,9 @@ def _old_point_ahead(bl, pox, poy, t0, t1):
     for t in range(t0 + 1, t1 + 1):
         bx, by = ball_after(bl, t)
         qx, qy = ball_after(bl, t - 1)
-        if norm(bx - qx, by - qy) <= 0.6:
+        if sqrt_vs(_sq(bx - qx, by - qy), 0.6)[0]:
             return False  # the ball only slows down from here
-        if norm(bx - pox, by - poy) < 1.0:
+        if _dist_below(bx - pox, by - poy, 1.0):
             return True
     return False
 
@@ -833,12 +845,13 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close, ux, uy):
             reach += s_k
         cx, cy = coast(st, min(t, 4))
         # upstream's "too far" test, then: no command sequence gets within 1.085 of B in t cycles
-        if (norm(cx - bx, cy - by) / smax > t + KICKABLE_R
+        if (sqrt_over(_sq(cx - bx, cy - by), smax, t + KICKABLE_R)[1]  # norm / smax > t + KICKABLE_R
                 or norm(st[0] - bx, st[1] - by) - reach >= KICKABLE_R + 1e-9):
             t += 1
             continue
-        d_old = norm(bx - pox, by - poy)
-        cond_old = has_old and d_old < min(1.0, best_old) and norm(vbx, vby) > 0.6
+        ball_slow, ball_fast = sqrt_vs(_sq(vbx, vby), 0.6)  # the ball's move this cycle against 0.6
+        d_old = norm(bx - pox, by - poy) if has_old else math.inf
+        cond_old = has_old and d_old < min(1.0, best_old) and ball_fast
         if t_first < 0 or cond_old or _safer_candidate(t, t_min, t_old, d_int):
             e = _reach_error(prm, st, bx, by, t, ux, uy)
             if e < KICKABLE_R:
@@ -856,7 +869,7 @@ def intercept_search(prm, pl, bl, mem, me, t_now, close, ux, uy):
                         t_old = t_min
         if t_first == t and has_old:  # can a later cycle still take the old point (its first condition)?
             has_old = _old_point_ahead(bl, pox, poy, t, min(INTERCEPT_HORIZON, t_first + 20))
-        if t_first >= 0 and t_old < 0 and (not has_old or norm(vbx, vby) <= 0.6):
+        if t_first >= 0 and t_old < 0 and (not has_old or ball_slow):
             break  # no old point can be taken any more, so t_first is the answer
         t += 1
     if t_old >= 0 and t_min <= t_old + 2:
