@@ -12,6 +12,7 @@ message it says. `full` perception does not use this module (§7.8).
 
 import math
 
+import numpy as np
 
 from .geom import DEG, clip, direction, norm, normalize, rint
 from .kernel import kernel
@@ -94,10 +95,26 @@ def quantize(v, q):
     return rint(v / q) * q
 
 
+def _reported_distances(k_min: int, count: int) -> np.ndarray:
+    """Q(exp(k 0.1), 0.1) for k = k_min, ..., k_min + count - 1: the operations of quantize_distance after
+    its logarithm, done here once (math.exp is the C library's exp, which the compiled code calls too;
+    tests/sim/test_perception_sensor.py compares the two)."""
+    return np.array([rint.py_func(math.exp(float(k) * QUANTIZE_STEP) / 0.1) * 0.1 for k in range(k_min, k_min + count)])
+
+
+_DQ_K_MIN = -231  # rint(ln(1e-10) / 0.1) = -230, the k of d = 0
+_DQ_COUNT = 300  # up to k = 68: d below exp(6.85) = 944 m
+REPORTED_DISTANCE = _reported_distances(_DQ_K_MIN, _DQ_COUNT)
+
+
 @kernel
 def quantize_distance(d):
-    """Reported distance d_q = Q(exp(Q(ln(d + 1e-10), 0.1)), 0.1) (§7.3)."""
-    return quantize(math.exp(quantize(math.log(d + 1e-10), QUANTIZE_STEP)), 0.1)
+    """Reported distance d_q = Q(exp(Q(ln(d + 1e-10), 0.1)), 0.1) (§7.3). The inner Q gives k 0.1 for an
+    integer k, so the rest is looked up (REPORTED_DISTANCE), the same numbers."""
+    k = rint(math.log(d + 1e-10) / QUANTIZE_STEP)
+    if _DQ_K_MIN <= k < _DQ_K_MIN + _DQ_COUNT:  # else (a distance beyond 944 m) the formula
+        return REPORTED_DISTANCE[int(k) - _DQ_K_MIN]
+    return quantize(math.exp(k * QUANTIZE_STEP), 0.1)
 
 
 @kernel

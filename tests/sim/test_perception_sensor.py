@@ -2,6 +2,7 @@
 
 import math
 
+import numba
 import numpy as np
 import pytest
 
@@ -18,6 +19,23 @@ def test_quantized_distance_error_at_most_about_five_percent():
     q = np.array([pc.quantize_distance(x) for x in d])
     # exp(+-0.05) - 1 = +-5.1 %, plus the final 0.1 rounding
     assert np.all(np.abs(q - d) <= 0.0513 * d + 0.05 + 1e-9)
+
+
+@numba.njit(cache=False)
+def _distance_by_formula(d):
+    """§7.3's formula, compiled as it stands (exp and log of the C library, called from compiled code)."""
+    return pc.quantize(math.exp(pc.quantize(math.log(d + 1e-10), pc.QUANTIZE_STEP)), 0.1)
+
+
+def test_the_looked_up_reported_distance_equals_the_compiled_formula():
+    """quantize_distance looks up Q(exp(k 0.1), 0.1), computed by Python at import: the same bits as the
+    formula compiled, at every k of the table (d at the middle and the rounding edges of each k), for
+    random distances, and beyond the table."""
+    ks = np.arange(pc._DQ_K_MIN, pc._DQ_K_MIN + pc._DQ_COUNT)
+    ds = [max(0.0, math.exp((k + f) * 0.1) - 1e-10) for k in ks for f in (-0.4999, 0.0, 0.4999)]
+    ds += list(np.random.default_rng(0).uniform(0.0, 130.0, 20000)) + [0.0, 1e-12, 2000.0, 1e5]
+    for d in ds:
+        assert pc.quantize_distance(d) == _distance_by_formula(d), d
 
 
 @pytest.mark.parametrize("phase", [0, 1, 2])
