@@ -2,6 +2,8 @@
 
 import math
 
+import numpy as np
+
 from .kernel import kernel
 
 DEG = math.pi / 180.0
@@ -86,9 +88,5 @@ def angle_between(ax, ay, ox, oy, bx, by):
 
 @kernel
 def rint(x):
-    """Round half to even, as C rint (§2.2)."""
-    r = math.floor(x)
-    d = x - r
-    if d > 0.5 or (d == 0.5 and r % 2 != 0):
-        r += 1.0
-    return r
+    """Round half to even, as C rint (§2.2): numpy's rint, one instruction in the default rounding mode."""
+    return np.rint(x)

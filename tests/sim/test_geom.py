@@ -63,3 +63,20 @@ def test_sqrt_over_equals_the_quotient_on_random_values():
         q = math.sqrt(d2) / s
         assert geom.sqrt_over(d2, s, r) == (q < r, q > r)
     assert geom.sqrt_over(math.nan, 1.05, 2.0) == (False, False)
+
+
+def round_half_even(x):
+    """C rint in the default rounding mode, from its definition: the nearest integer, ties to even."""
+    r = math.floor(x)
+    d = x - r
+    if d > 0.5 or (d == 0.5 and r % 2 != 0):
+        r += 1
+    return float(r)
+
+
+def test_rint_rounds_half_to_even_as_c_rint():
+    halves = [k + 0.5 for k in range(-6, 6)]
+    assert [geom.rint(x) for x in halves] == [-6.0, -4.0, -4.0, -2.0, -2.0, -0.0, 0.0, 2.0, 2.0, 4.0, 4.0, 6.0]
+    xs = halves + list(np.random.default_rng(2).uniform(-400.0, 400.0, 20000)) + [y for h in halves for y in near(h, 2)]
+    for x in xs:
+        assert geom.rint(x) == round_half_even(x), x
