@@ -14,7 +14,7 @@ def normalize(a):
     """Angle mapped to (-180, 180] (§2.2)."""
     if -180.0 < a <= 180.0:
         return a
-    a = a - 360.0 * math.floor(a / 360.0)  # [0, 360)
+    a = a - 360.0 * np.floor(a / 360.0)  # [0, 360)
     if a > 180.0:
         a -= 360.0
     return a
