@@ -908,15 +908,16 @@ def intercept(prm, pl, bl, age, mem, me, t_now):
 # ----------------------------------------------------------------------------------------------
 @kernel
 def in_cone(ox, oy, ax, ay, bx, by, w):
-    """getNrInSetInCone's test: o inside the cone from a toward b with half-slope w (§8.10)."""
+    """getNrInSetInCone's test: o inside the cone from a toward b with half-slope w (§8.10). The projection's
+    range is tested first: the three tests are pure, so their order does not change the answer."""
     abx, aby = bx - ax, by - ay
     l2 = abx * abx + aby * aby
     if l2 == 0.0:
         return False
     u = ((ox - ax) * abx + (oy - ay) * aby) / l2
     fx, fy = ax + u * abx, ay + u * aby
-    return (norm(ox - fx, oy - fy) < w * norm(fx - ax, fy - ay)
-            and 0.0 <= u <= 1.0 and norm(ox - ax, oy - ay) < math.sqrt(l2))
+    return (0.0 <= u <= 1.0 and norm(ox - fx, oy - fy) < w * norm(fx - ax, fy - ay)
+            and norm(ox - ax, oy - ay) < math.sqrt(l2))
 
 
 OPEN_GRID = 5  # §8.10: the get-open grid has 5 x 5 points
