@@ -4,7 +4,8 @@
 
 Every figure is one measurement in a fresh process (numba's kernels loaded from its cache, compiled
 outside the timing), repeated ``repeats`` times, the runs of the current tree and of ``base`` taking
-turns; the median is printed. ``base`` is checked out with `git worktree` into a temporary folder and
+turns; the median is printed, and with ``base`` the median and range of the ratios now/base of the runs
+taken one after the other (the machine's speed drifts between runs; a ratio of neighbours drifts less). ``base`` is checked out with `git worktree` into a temporary folder and
 imported from there (the same Python and packages). Names (``only=``):
 
   sim_full / sim_unrestricted / sim_narrow  simulator, hand-coded keepers, 3v2 20x20, one field on one core
@@ -144,8 +145,10 @@ def main(args: list[str]) -> int:
                            capture_output=True)
             trees[f"base ({opts['base']})"] = shadow(wt, Path(d) / "base")
         try:
-            print(f"issue 18 speed targets; {os.cpu_count()} cores; median of {repeats} runs each, taking turns")
-            print(f"{'target':20s} " + " ".join(f"{label:>26s}" for label in trees) + "   target")
+            print(f"issue 18 speed targets; {os.cpu_count()} cores; median of {repeats} runs each, taking turns"
+                  + ("; now/base: the median (and range) of the ratios of the runs taken together" if len(trees) > 1 else ""))
+            print(f"{'target':20s} " + " ".join(f"{label:>26s}" for label in trees)
+                  + (f" {'now/base':>20s}" if len(trees) > 1 else "") + "   target")
             for name in names:
                 runs: dict[str, list[float]] = {label: [] for label in trees}
                 for _ in range(repeats):
@@ -153,9 +156,14 @@ def main(args: list[str]) -> int:
                         runs[label].append(measure(name, path))
                 value, unit, sense = TARGETS[name]
                 cells = [_fmt(statistics.median(v), unit) for v in runs.values()]
+                if len(runs) > 1:
+                    now_runs, base_runs = runs.values()
+                    ratios = sorted(a / b for a, b in zip(now_runs, base_runs))
+                    cells.append(f"{statistics.median(ratios):.3f} ({ratios[0]:.2f}-{ratios[-1]:.2f})")
                 now = statistics.median(next(iter(runs.values())))
                 met = now >= value if sense == ">=" else now <= value
-                print(f"{name:20s} " + " ".join(f"{c:>26s}" for c in cells)
+                print(f"{name:20s} " + " ".join(f"{c:>26s}" for c in cells[:len(trees)])
+                      + "".join(f" {c:>20s}" for c in cells[len(trees):])
                       + f"   {sense} {_fmt(value, unit)} ({'met' if met else 'not met'})", flush=True)
         finally:
             if opts["base"]:

@@ -9,6 +9,10 @@ must not allocate (numba refuses to compile one that does: "NRT required but not
 not return an array, since a caller with the runtime would release a reference it was never given
 (tests/sim/test_kernels.py checks every compiled kernel's return type). The few functions that
 allocate (engine.work_space, and the loops that call it) keep plain ``njit``.
+
+``inline_kernel`` is a kernel that numba inlines into its callers (``inline="always"``), for the few small
+functions called tens of times per cycle where the call itself cost more than their work (docs/speed.md,
+"What changed"); inlining larger ones made the simulator slower and its compilation longer.
 """
 
 from numba import njit
