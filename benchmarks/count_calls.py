@@ -15,7 +15,7 @@ import os
 import subprocess
 import sys
 
-from keepaway_bench.options import int_option, parse_options
+from keepaway_bench.options import choice_option, int_option, parse_options
 from keepaway_bench.task import PERCEPTIONS, ConfigError
 
 TASKS = {"3v2": (3, 2, 20.0, 20.0), "4v3": (4, 3, 30.0, 30.0), "5v4": (5, 4, 35.0, 35.0)}
@@ -65,10 +65,8 @@ for (name, caller), c in calls.most_common(top):
 def main(args: list[str]) -> int:
     try:
         opts = parse_options(args, {"perception": "full", "cycles": "3000", "task": "3v2", "top": "20"}, "count_calls")
-        if opts["perception"] not in PERCEPTIONS:
-            raise ConfigError(f"count_calls: perception: {opts['perception']!r}; allowed: {', '.join(PERCEPTIONS)}")
-        if opts["task"] not in TASKS:
-            raise ConfigError(f"count_calls: task: {opts['task']!r} is not allowed; allowed: {', '.join(TASKS)}")
+        choice_option("count_calls", "perception", opts["perception"], PERCEPTIONS)
+        choice_option("count_calls", "task", opts["task"], TASKS)
         cycles = int_option("count_calls", "cycles", opts["cycles"], lo=1)
         top = int_option("count_calls", "top", opts["top"], lo=1)
     except ConfigError as e:

@@ -13,7 +13,6 @@ Unlike profile_sim.py it runs the package unchanged, so its samples cost the run
 from __future__ import annotations
 
 import collections
-import os
 import re
 import shutil
 import subprocess
@@ -22,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from keepaway_bench.options import int_option, parse_options
+from keepaway_bench.options import choice_option, int_option, parse_options
 from keepaway_bench.task import PERCEPTIONS, ConfigError
 
 TASKS = {"3v2": (3, 2, 20.0, 20.0), "4v3": (4, 3, 30.0, 30.0), "5v4": (5, 4, 35.0, 35.0)}
@@ -78,10 +77,8 @@ def shares(counts: collections.Counter, names: dict[str, str]) -> list[tuple[str
 def main(args: list[str]) -> int:
     try:
         opts = parse_options(args, {"perception": "full", "seconds": "15", "task": "3v2", "top": "25"}, "profile_perf")
-        if opts["perception"] not in PERCEPTIONS:
-            raise ConfigError(f"profile_perf: perception: {opts['perception']!r}; allowed: {', '.join(PERCEPTIONS)}")
-        if opts["task"] not in TASKS:
-            raise ConfigError(f"profile_perf: task: {opts['task']!r} is not allowed; allowed: {', '.join(TASKS)}")
+        choice_option("profile_perf", "perception", opts["perception"], PERCEPTIONS)
+        choice_option("profile_perf", "task", opts["task"], TASKS)
         seconds = int_option("profile_perf", "seconds", opts["seconds"], lo=1)
         top = int_option("profile_perf", "top", opts["top"], lo=1)
         missing = [tool for tool in ("perf", "gdb") if shutil.which(tool) is None]

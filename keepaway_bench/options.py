@@ -11,7 +11,7 @@ names the tool, the key and the allowed values.
 from __future__ import annotations
 
 import math
-from typing import Mapping
+from typing import Iterable, Mapping
 
 from .task import ConfigError
 
@@ -67,6 +67,14 @@ def float_option(tool: str, key: str, value: str, above: float | None = None) ->
     if not math.isfinite(v) or (above is not None and v <= above):
         raise ConfigError(f"{tool}: {key}: {value!r} is not allowed; allowed: {allowed}")
     return v
+
+
+def choice_option(tool: str, key: str, value: str, allowed: Iterable[str]) -> str:
+    """``value`` if it is one of ``allowed``; else a ConfigError naming ``key`` and the allowed values."""
+    allowed = list(allowed)
+    if value not in allowed:
+        raise ConfigError(f"{tool}: {key}: {value!r} is not allowed; allowed: {', '.join(allowed)}")
+    return value
 
 
 def bool_option(tool: str, key: str, value: str) -> bool:

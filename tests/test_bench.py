@@ -67,7 +67,7 @@ def test_profile_perf_sums_samples_per_function_named_by_gdb_or_perf(capsys):
     assert perf.shares(counts, names) == [("keepaway_bench::sim::skills::_reach_error", 0.6), ("__sincos_fma", 0.2),
                                           ("unnamed", 0.2)]
     assert perf.main(["perception=blurry"]) == 2
-    assert "profile_perf: perception: 'blurry'" in capsys.readouterr().err
+    assert "profile_perf: perception: 'blurry' is not allowed; allowed: full, unrestricted, narrow" in capsys.readouterr().err
     assert perf.main(["seconds=0"]) == 2
     assert "profile_perf: seconds: 0 is not allowed; allowed: integers >= 1" in capsys.readouterr().err
 
@@ -75,7 +75,7 @@ def test_profile_perf_sums_samples_per_function_named_by_gdb_or_perf(capsys):
 def test_count_calls_rejects_bad_options(capsys):
     calls = _benchmark_module("count_calls")
     assert calls.main(["perception=blurry"]) == 2
-    assert "count_calls: perception: 'blurry'" in capsys.readouterr().err
+    assert "count_calls: perception: 'blurry' is not allowed; allowed: full, unrestricted, narrow" in capsys.readouterr().err
     assert calls.main(["cycles=0"]) == 2
     assert "count_calls: cycles: 0 is not allowed; allowed: integers >= 1" in capsys.readouterr().err
 
