@@ -22,17 +22,17 @@ import time
 
 import numba
 
-from keepaway_bench.bench import cycles_per_second
+from keepaway_bench.bench import SCALING_TASKS, cycles_per_second
 from keepaway_bench.cli import main as cli
 from keepaway_bench.options import float_option, int_option, parse_options
 from keepaway_bench.task import PERCEPTIONS, ConfigError, TaskSpec
 
-TASKS = {"3v2": (3, 2, 20.0), "4v3": (4, 3, 30.0), "5v4": (5, 4, 35.0)}
+TASKS = SCALING_TASKS
 
 
 def sarsa_trial_seconds(task: str, mode: str, hours: float) -> float:
     """Wall time of one fused Sarsa trial of ``hours`` on one core (kernels compiled before the timing)."""
-    n, m, side = TASKS[task]
+    n, m, side, _ = TASKS[task]
     over = [f"task.keepers={n}", f"task.takers={m}", f"task.length={side}", f"task.width={side}",
             f"task.perception={mode}", "progress=false", "seed=0"]
     numba.set_num_threads(1)
@@ -75,7 +75,7 @@ def main(args: list[str]) -> int:
              "|---|---|" + "---|" * (len(head) + len(sarsa_col))]
     print("\n".join(lines), flush=True)
     for task in tasks:
-        n, m, side = TASKS[task]
+        n, m, side, _ = TASKS[task]
         for mode in modes:
             spec = TaskSpec(keepers=n, takers=m, length=side, width=side, perception=mode)
             cells = [f"{cycles_per_second(spec, b, cycles * (1 if b == 1 else 2), parallel=b > 1):,.0f}"

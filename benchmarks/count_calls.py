@@ -15,10 +15,11 @@ import os
 import subprocess
 import sys
 
+from keepaway_bench.bench import SCALING_TASKS
 from keepaway_bench.options import choice_option, int_option, parse_options
 from keepaway_bench.task import PERCEPTIONS, ConfigError
 
-TASKS = {"3v2": (3, 2, 20.0, 20.0), "4v3": (4, 3, 30.0, 30.0), "5v4": (5, 4, 35.0, 35.0)}
+TASKS = SCALING_TASKS
 
 RUNNER = '''
 import collections, math, sys, types

@@ -28,6 +28,9 @@ from .sim.native_policy import POLICY_HANDCODED
 from .sim.world import CYCLE, World, field_seeds
 from .task import PERCEPTIONS, PHYSICS_BACKENDS, ConfigError, TaskSpec
 
+# the tasks of the paper's scaling study, (keepers, takers, length, width), for the benchmark scripts
+SCALING_TASKS = {"3v2": (3, 2, 20.0, 20.0), "4v3": (4, 3, 30.0, 30.0), "5v4": (5, 4, 35.0, 35.0)}
+
 _COMPILE_SNIPPET = (
     "import time; t0 = time.time();"
     "from keepaway_bench.task import TaskSpec; from keepaway_bench.sim import engine;"

@@ -99,8 +99,8 @@ def _reported_distances(k_min: int, count: int) -> np.ndarray:
     """Q(exp(k 0.1), 0.1) for k = k_min, ..., k_min + count - 1: the operations of quantize_distance after
     its logarithm, done here once (math.exp is the C library's exp, which the compiled code calls too;
     tests/sim/test_perception_sensor.py compares the two)."""
-    round_half_even = getattr(rint, "py_func", rint)  # the Python function, also under NUMBA_DISABLE_JIT=1
-    return np.array([round_half_even(math.exp(float(k) * QUANTIZE_STEP) / 0.1) * 0.1 for k in range(k_min, k_min + count)])
+    e = np.array([math.exp(float(k) * QUANTIZE_STEP) for k in range(k_min, k_min + count)])
+    return np.rint(e / 0.1) * 0.1  # geom.rint is numpy's rint
 
 
 _DQ_K_MIN = -231  # rint(ln(1e-10) / 0.1) = -230, the k of d = 0

@@ -7,7 +7,6 @@ player's turn_neck moment of the same cycle (0 = none).
 
 import math
 
-
 from .geom import DEG, clip, direction, norm, normalize
 from .kernel import kernel
 from .params import (

@@ -244,19 +244,14 @@ def dash_power_along(prm, relx, rely, vx, vy, ux, uy, n):
 
 
 @kernel
-def dash_power_for(prm, relx, rely, st, n):
-    return dash_power_along(prm, relx, rely, st[2], st[3], *unit_vector(st[4]), n)
+def dash_to_point_along(prm, st, px, py, n, ux, uy):
+    """A dash toward (px, py) in n cycles (getPowerForDash, §8.2); (ux, uy) is st's body unit vector."""
+    return (CMD_DASH, dash_power_along(prm, px - st[0], py - st[1], st[2], st[3], ux, uy, n), 0.0)
 
 
 @kernel
 def dash_to_point(prm, st, px, py, n):
-    return (CMD_DASH, dash_power_for(prm, px - st[0], py - st[1], st, n), 0.0)
-
-
-@kernel
-def dash_to_point_along(prm, st, px, py, n, ux, uy):
-    """dash_to_point with (ux, uy) the unit vector of st's body direction given."""
-    return (CMD_DASH, dash_power_along(prm, px - st[0], py - st[1], st[2], st[3], ux, uy, n), 0.0)
+    return dash_to_point_along(prm, st, px, py, n, *unit_vector(st[4]))
 
 
 @kernel
